@@ -1,0 +1,1 @@
+//! The cair command: serve, client, experiment, analyze, ontology check, mic.

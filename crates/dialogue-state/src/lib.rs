@@ -1,0 +1,1 @@
+//! Wire types of the CAIR dialogue (state, statistics, turn XML) and the client-exact statistics update. No I/O.

@@ -1,0 +1,1 @@
+//! The Plan Manager service: recognises requests for robot actions and returns plans.

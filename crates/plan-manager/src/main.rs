@@ -1,0 +1,5 @@
+//! The plan-manager service. Run: `cargo run -p plan-manager`.
+
+fn main() {
+    eprintln!("plan-manager: not built yet");
+}

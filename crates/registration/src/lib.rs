@@ -1,0 +1,1 @@
+//! The Registration service: voice profiles, enrollment and identification, in SQLite.

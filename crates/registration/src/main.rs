@@ -1,0 +1,5 @@
+//! The registration service. Run: `cargo run -p registration`.
+
+fn main() {
+    eprintln!("registration: not built yet");
+}

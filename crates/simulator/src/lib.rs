@@ -1,0 +1,1 @@
+//! A group-conversation simulator: participants with dominance, responsiveness, shyness and affinity.

@@ -1,1 +1,7 @@
-//! Audio loading, resampling, the RMS segmenter and offline speaker identification (GE2E encoder). No HTTP.
+//! Audio loading, resampling, the RMS segmenter and offline speaker identification (GE2E encoder).
+//! No HTTP, no async: the Audio Recorder and Registration services call it from their handlers.
+//!
+//! - [`audio`]: [`audio::Audio`] (mono f32), [`audio::load_wav`], [`audio::resample`],
+//!   [`audio::write_wav_16bit`].
+
+pub mod audio;

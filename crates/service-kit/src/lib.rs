@@ -1,1 +1,182 @@
-//! What every CAIR-rs HTTP service shares: the JSON error shape, health route, tracing set-up, graceful shutdown.
+//! What every CAIR-rs HTTP service shares, so each service stays a thin layer.
+//!
+//! - [`ErrorBody`] and [`error_response`]: the one JSON error shape `{"error", "detail"}`
+//!   every service answers with; each service keeps its own error enum and converts.
+//! - [`Json`]: a JSON extractor whose rejection uses that shape (axum's default answers
+//!   plain text).
+//! - [`health_router`]: `GET /health`.
+//! - [`init_tracing`], [`shutdown_signal`] and [`serve`]: structured logs, graceful
+//!   shutdown on SIGTERM or Ctrl-C, and serving an already-bound listener (tests bind
+//!   `127.0.0.1:0` and call the same function as `main`).
+//!
+//! It owns no service logic.
+
+use std::future::Future;
+
+use axum::extract::rejection::JsonRejection;
+use axum::extract::{FromRequest, Request};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::Router;
+use serde::{Deserialize, Serialize};
+use tokio::net::TcpListener;
+
+/// The body of every error answer of every service.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ErrorBody {
+    /// A short, stable, machine-readable name of the problem (`"bad_json"`, ...).
+    pub error: String,
+    /// A human-readable explanation naming what is wrong.
+    pub detail: String,
+}
+
+/// An error answer with the shared JSON shape.
+pub fn error_response(status: StatusCode, error: &str, detail: impl Into<String>) -> Response {
+    let body = ErrorBody {
+        error: error.to_owned(),
+        detail: detail.into(),
+    };
+    (status, axum::Json(body)).into_response()
+}
+
+/// A JSON body extractor whose rejection answers with [`ErrorBody`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Json<T>(pub T);
+
+impl<S, T> FromRequest<S> for Json<T>
+where
+    axum::Json<T>: FromRequest<S, Rejection = JsonRejection>,
+    S: Send + Sync,
+{
+    type Rejection = Response;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        match axum::Json::<T>::from_request(req, state).await {
+            Ok(axum::Json(value)) => Ok(Json(value)),
+            Err(rejection) => Err(json_rejection_response(&rejection)),
+        }
+    }
+}
+
+impl<T: Serialize> IntoResponse for Json<T> {
+    fn into_response(self) -> Response {
+        axum::Json(self.0).into_response()
+    }
+}
+
+/// Maps axum's JSON rejection to the shared shape, keeping its status and explanation.
+pub fn json_rejection_response(rejection: &JsonRejection) -> Response {
+    let error = match rejection {
+        JsonRejection::JsonDataError(_) => "invalid_json_fields",
+        JsonRejection::JsonSyntaxError(_) => "bad_json",
+        JsonRejection::MissingJsonContentType(_) => "not_json",
+        _ => "bad_body",
+    };
+    error_response(rejection.status(), error, rejection.body_text())
+}
+
+/// `GET /health`: `{"status": "ok", "service": NAME, "version": ...}`.
+pub fn health_router<S: Clone + Send + Sync + 'static>(service: &'static str) -> Router<S> {
+    Router::new().route(
+        "/health",
+        get(move || async move {
+            axum::Json(serde_json::json!({
+                "status": "ok",
+                "service": service,
+                "version": env!("CARGO_PKG_VERSION"),
+            }))
+        }),
+    )
+}
+
+/// Sets up structured logs on stderr, filtered by `RUST_LOG` (default `info`).
+/// `CAIR_LOG_FORMAT=json` is not needed: the compact format is one event a line.
+/// Calling it twice is harmless (the second call keeps the first set-up).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Resolves on SIGTERM (what `docker stop` sends) or Ctrl-C.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = terminate => {},
+    }
+    tracing::info!("shutdown signal received");
+}
+
+/// Serves `router` on an already-bound listener until `shutdown` resolves, then lets
+/// requests in flight finish.
+pub async fn serve(
+    listener: TcpListener,
+    router: Router,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    axum::serve(listener, router)
+        .with_graceful_shutdown(shutdown)
+        .await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use axum::body::Body;
+    use axum::routing::post;
+    use tower::ServiceExt;
+
+    #[tokio::test]
+    async fn health_answers_ok() {
+        let app: Router = health_router("test-service");
+        let response = app
+            .oneshot(Request::get("/health").body(Body::empty()).unwrap())
+            .await
+            .unwrap();
+        assert_eq!(response.status(), StatusCode::OK);
+    }
+
+    #[tokio::test]
+    async fn json_rejection_uses_the_shared_shape() {
+        async fn echo(Json(v): Json<serde_json::Value>) -> Json<serde_json::Value> {
+            Json(v)
+        }
+        let app = Router::new().route("/", post(echo));
+        let response = app
+            .oneshot(
+                Request::post("/")
+                    .header("content-type", "application/json")
+                    .body(Body::from("{not json"))
+                    .unwrap(),
+            )
+            .await
+            .unwrap();
+        assert_eq!(response.status(), StatusCode::BAD_REQUEST);
+        let bytes = axum::body::to_bytes(response.into_body(), 1 << 16)
+            .await
+            .unwrap();
+        let body: ErrorBody = serde_json::from_slice(&bytes).unwrap();
+        assert_eq!(body.error, "bad_json");
+        assert!(!body.detail.is_empty());
+    }
+}

@@ -15,8 +15,10 @@ mod turn;
 
 pub use error::DialogueError;
 pub use state::DialogueState;
-pub use statistics::{DialogueStatistics, SpeakingTime, StatisticsConfig, WindowEntry};
-pub use turn::{Piece, Turn};
+pub use statistics::{
+    DialogueStatistics, SpeakingTime, StatisticsConfig, WindowEntry, WindowTotal,
+};
+pub use turn::{ClientSentence, MAX_PIECE_CHARS, Piece, Turn};
 
 /// The profile id of the generic (unknown) speaker: index 0 of every list and matrix.
 pub const GENERIC_SPEAKER: &str = "00000000-0000-0000-0000-000000000000";

@@ -1,7 +1,20 @@
+//! The dialogue statistics and their update, exactly as the 2023 multi-party client keeps
+//! them (checked against `shared/reference/client_statistics_trace.json`).
+//!
+//! How the client treats the generic speaker (read from the trace): it is an ordinary
+//! row/column of `same_turn` and `successive_turn` (also as the previous turn's last
+//! speaker), it is counted in `speakers_turns` and so in `a_priori_prob`, and it is
+//! appended to `latest_turns`; only `moving_window` leaves it out (its pieces neither
+//! enter nor evict). An empty previous speaker (`""`, the first turn) updates no
+//! `successive_turn` cell.
+
+use std::collections::HashSet;
+
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::{DialogueError, Turn};
+use crate::turn::parse_seconds;
+use crate::{DialogueError, GENERIC_SPEAKER, Turn};
 
 /// How the statistics are kept; the defaults are the 2023 client's.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,12 +36,33 @@ impl Default for StatisticsConfig {
 
 /// A speaking time as the client sends it: a decimal string in window entries built from
 /// the XML (`"3.2"`), a number elsewhere. Kept in its original form so a round trip
-/// returns exactly what came in.
+/// returns exactly what came in (`3` stays `3`, `3.0` stays `3.0`, `"3"` stays `"3"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum SpeakingTime {
+    /// A JSON integer (tried first so that `3` is not rewritten as `3.0`).
+    Integer(u64),
     Number(f64),
     Text(String),
+}
+
+impl SpeakingTime {
+    /// The time in seconds, `None` when negative, non-finite or (as text) not a number.
+    pub fn seconds(&self) -> Option<f64> {
+        match self {
+            Self::Integer(n) => Some(*n as f64),
+            Self::Number(n) => Some(*n).filter(|s| s.is_finite() && *s >= 0.0),
+            Self::Text(t) => parse_seconds(t),
+        }
+    }
+
+    fn describe(&self) -> String {
+        match self {
+            Self::Integer(n) => n.to_string(),
+            Self::Number(n) => n.to_string(),
+            Self::Text(t) => t.clone(),
+        }
+    }
 }
 
 /// One entry of the moving window: one piece of speech of a registered speaker.
@@ -40,6 +74,16 @@ pub struct WindowEntry {
     /// Fields we do not model, kept as they came.
     #[serde(flatten)]
     pub extra: Map<String, Value>,
+}
+
+/// What one registered speaker said inside the moving window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowTotal {
+    pub profile_id: String,
+    /// Sum of the speaker's window entries' speaking times, in seconds.
+    pub speaking_time: f64,
+    /// Sum of the speaker's window entries' `number_of_words`.
+    pub number_of_words: u64,
 }
 
 /// The dialogue statistics of `shared/protocol.md`. Index 0 of every list and matrix is
@@ -66,4 +110,345 @@ pub struct DialogueStatistics {
     /// Fields we do not model, kept as they came.
     #[serde(flatten)]
     pub extra: Map<String, Value>,
+}
+
+impl Default for DialogueStatistics {
+    /// The statistics of a conversation with no registered speaker (only the generic one).
+    fn default() -> Self {
+        Self {
+            mapping_index_speaker: vec![GENERIC_SPEAKER.to_owned()],
+            same_turn: vec![vec![0]],
+            successive_turn: vec![vec![0]],
+            average_topic_distance: vec![vec![0.0]],
+            speakers_turns: vec![0],
+            a_priori_prob: vec![0.0],
+            moving_window: Vec::new(),
+            latest_turns: Vec::new(),
+            extra: Map::new(),
+        }
+    }
+}
+
+impl DialogueStatistics {
+    /// Zeroed statistics for the generic speaker followed by `registered_ids`, in order.
+    pub fn new<S: AsRef<str>>(registered_ids: &[S]) -> Result<Self, DialogueError> {
+        let mut statistics = Self::default();
+        for id in registered_ids {
+            statistics.add_speaker(id.as_ref())?;
+        }
+        Ok(statistics)
+    }
+
+    /// Parses the wire JSON and [validates](Self::validate) it.
+    pub fn from_json(json: &str) -> Result<Self, DialogueError> {
+        let statistics: Self = serde_json::from_str(json)?;
+        statistics.validate()?;
+        Ok(statistics)
+    }
+
+    /// Parses a JSON value (e.g. the `dialogue_statistics` of a PUT) and validates it.
+    pub fn from_value(value: Value) -> Result<Self, DialogueError> {
+        let statistics: Self = serde_json::from_value(value)?;
+        statistics.validate()?;
+        Ok(statistics)
+    }
+
+    /// Registers a new speaker: every matrix grows by a zero row and column, every list by
+    /// a zero, and the id is appended to `mapping_index_speaker`.
+    pub fn add_speaker(&mut self, profile_id: &str) -> Result<(), DialogueError> {
+        if profile_id.is_empty() {
+            return Err(DialogueError::Invalid {
+                field: "profile_id".into(),
+                reason: "empty".into(),
+            });
+        }
+        if self.speaker_index(profile_id).is_some() {
+            return Err(DialogueError::DuplicateSpeaker(profile_id.to_owned()));
+        }
+        // Growing a malformed object would hide where it went wrong.
+        self.validate()?;
+        let n = self.mapping_index_speaker.len() + 1;
+        grow(&mut self.same_turn, n, 0);
+        grow(&mut self.successive_turn, n, 0);
+        grow(&mut self.average_topic_distance, n, 0.0);
+        self.speakers_turns.push(0);
+        self.a_priori_prob.push(0.0);
+        self.mapping_index_speaker.push(profile_id.to_owned());
+        Ok(())
+    }
+
+    /// The index of a speaker in every list and matrix.
+    pub fn speaker_index(&self, profile_id: &str) -> Option<usize> {
+        self.mapping_index_speaker
+            .iter()
+            .position(|id| id == profile_id)
+    }
+
+    /// The registered speakers: the mapping without the generic speaker, in mapping order
+    /// (so `registered_speakers()[i]` has index `i + 1`).
+    pub fn registered_speakers(&self) -> &[String] {
+        self.mapping_index_speaker.get(1..).unwrap_or(&[])
+    }
+
+    /// Speaking time and words inside the moving window for every registered speaker, in
+    /// mapping order (zero for one who said nothing there); the generic speaker is left out.
+    /// Entries with an unusable time count as zero seconds ([`validate`](Self::validate)
+    /// rejects them).
+    pub fn window_totals(&self) -> Vec<WindowTotal> {
+        let mut totals: Vec<WindowTotal> = self
+            .registered_speakers()
+            .iter()
+            .map(|id| WindowTotal {
+                profile_id: id.clone(),
+                speaking_time: 0.0,
+                number_of_words: 0,
+            })
+            .collect();
+        for entry in &self.moving_window {
+            if let Some(total) = totals.iter_mut().find(|t| t.profile_id == entry.profile_id) {
+                total.speaking_time += entry.speaking_time.seconds().unwrap_or(0.0);
+                total.number_of_words += entry.number_of_words;
+            }
+        }
+        totals
+    }
+
+    /// Total speaking time inside the moving window, in seconds.
+    pub fn window_seconds(&self) -> f64 {
+        self.moving_window
+            .iter()
+            .map(|e| e.speaking_time.seconds().unwrap_or(0.0))
+            .sum()
+    }
+
+    /// Checks the object against the protocol: index 0 is the generic speaker, no
+    /// duplicate or empty id, every matrix square and every list as long as the mapping,
+    /// finite numbers, valid window times, and window and `latest_turns` ids known.
+    pub fn validate(&self) -> Result<(), DialogueError> {
+        let mapping = &self.mapping_index_speaker;
+        match mapping.first() {
+            Some(first) if first == GENERIC_SPEAKER => {}
+            Some(first) => {
+                return Err(DialogueError::Invalid {
+                    field: "mapping_index_speaker[0]".into(),
+                    reason: format!("is {first:?}, expected the generic speaker {GENERIC_SPEAKER}"),
+                });
+            }
+            None => {
+                return Err(DialogueError::Invalid {
+                    field: "mapping_index_speaker".into(),
+                    reason: "empty (index 0 must be the generic speaker)".into(),
+                });
+            }
+        }
+        let mut seen = HashSet::with_capacity(mapping.len());
+        for (i, id) in mapping.iter().enumerate() {
+            if id.is_empty() {
+                return Err(DialogueError::Invalid {
+                    field: format!("mapping_index_speaker[{i}]"),
+                    reason: "empty profile id".into(),
+                });
+            }
+            if !seen.insert(id.as_str()) {
+                return Err(DialogueError::DuplicateSpeaker(id.clone()));
+            }
+        }
+        let n = mapping.len();
+        check_square(&self.same_turn, "same_turn", n)?;
+        check_square(&self.successive_turn, "successive_turn", n)?;
+        check_square(&self.average_topic_distance, "average_topic_distance", n)?;
+        check_len(self.speakers_turns.len(), "speakers_turns", n)?;
+        check_len(self.a_priori_prob.len(), "a_priori_prob", n)?;
+        for (r, row) in self.average_topic_distance.iter().enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                check_finite(*v, || format!("average_topic_distance[{r}][{c}]"))?;
+            }
+        }
+        for (i, p) in self.a_priori_prob.iter().enumerate() {
+            check_finite(*p, || format!("a_priori_prob[{i}]"))?;
+        }
+        for (i, entry) in self.moving_window.iter().enumerate() {
+            if entry.speaking_time.seconds().is_none() {
+                return Err(DialogueError::InvalidTime {
+                    field: format!("moving_window[{i}].speaking_time"),
+                    value: entry.speaking_time.describe(),
+                });
+            }
+            if !seen.contains(entry.profile_id.as_str()) {
+                return Err(DialogueError::UnknownSpeaker(entry.profile_id.clone()));
+            }
+        }
+        for id in &self.latest_turns {
+            if !seen.contains(id.as_str()) {
+                return Err(DialogueError::UnknownSpeaker(id.clone()));
+            }
+        }
+        Ok(())
+    }
+
+    /// Counts one turn, as the client does before each PUT. `prev_turn_last_speaker` is
+    /// the last speaker of the previous turn (`None` or `""` on the first turn).
+    ///
+    /// Everything (the statistics, the turn, the previous speaker, the config) is checked
+    /// before anything changes: on error the statistics are untouched.
+    pub fn update(
+        &mut self,
+        turn: &Turn,
+        prev_turn_last_speaker: Option<&str>,
+        config: &StatisticsConfig,
+    ) -> Result<(), DialogueError> {
+        if !(config.moving_window_s.is_finite() && config.moving_window_s >= 0.0) {
+            return Err(DialogueError::InvalidTime {
+                field: "moving_window_s".into(),
+                value: config.moving_window_s.to_string(),
+            });
+        }
+        self.validate()?;
+        if turn.pieces.is_empty() {
+            return Err(DialogueError::EmptyTurn);
+        }
+        let index = |id: &str| {
+            self.speaker_index(id)
+                .ok_or_else(|| DialogueError::UnknownSpeaker(id.to_owned()))
+        };
+        let prev = match prev_turn_last_speaker {
+            Some(id) if !id.is_empty() => Some(index(id)?),
+            _ => None,
+        };
+        let mut pieces = Vec::with_capacity(turn.pieces.len());
+        for (i, piece) in turn.pieces.iter().enumerate() {
+            let seconds =
+                parse_seconds(&piece.speaking_time).ok_or_else(|| DialogueError::InvalidTime {
+                    field: format!("turn piece {i} speaking_time"),
+                    value: piece.speaking_time.clone(),
+                })?;
+            pieces.push((index(&piece.profile_id)?, seconds, piece));
+        }
+
+        // Everything is valid: from here on nothing fails.
+        for pair in pieces.windows(2) {
+            self.same_turn[pair[0].0][pair[1].0] += 1;
+        }
+        if let Some(prev) = prev {
+            self.successive_turn[prev][pieces[0].0] += 1;
+        }
+        for (i, _, _) in &pieces {
+            self.speakers_turns[*i] += 1;
+        }
+        let total: u64 = self.speakers_turns.iter().sum();
+        if total > 0 {
+            for (p, count) in self.a_priori_prob.iter_mut().zip(&self.speakers_turns) {
+                *p = *count as f64 / total as f64;
+            }
+        }
+        for (i, seconds, piece) in &pieces {
+            if *i != 0 {
+                self.push_window(piece, *seconds, config.moving_window_s);
+            }
+        }
+        for (_, _, piece) in &pieces {
+            if self.latest_turns.len() > config.community_turns {
+                let excess = self.latest_turns.len() - config.community_turns;
+                self.latest_turns.drain(..excess);
+            }
+            self.latest_turns.push(piece.profile_id.clone());
+        }
+        Ok(())
+    }
+
+    /// The client's window rule: before appending a piece of duration d, while
+    /// `total + d − first > M`, drop the first entry; then append.
+    fn push_window(&mut self, piece: &crate::Piece, seconds: f64, bound: f64) {
+        let mut total = self.window_seconds();
+        let mut drop = 0;
+        while let Some(first) = self.moving_window.get(drop) {
+            let first = first.speaking_time.seconds().unwrap_or(0.0);
+            if total + seconds - first > bound {
+                total -= first;
+                drop += 1;
+            } else {
+                break;
+            }
+        }
+        self.moving_window.drain(..drop);
+        self.moving_window.push(WindowEntry {
+            profile_id: piece.profile_id.clone(),
+            speaking_time: SpeakingTime::Text(piece.speaking_time.clone()),
+            number_of_words: piece.number_of_words(),
+            extra: Map::new(),
+        });
+    }
+
+    /// Folds one topic distance into `average_topic_distance[prev][current]`, the server's
+    /// part of the statistics: `avg = (avg·(n−1) + d) / n` with `n =
+    /// successive_turn[prev][current]`, which the client has already counted for this turn.
+    ///
+    /// Returns whether the mean changed: with n = 0 the client has not counted this
+    /// transition (no previous speaker, or statistics kept by an older client), there is
+    /// nothing to average and the cell is left as it is.
+    pub fn update_average_topic_distance(
+        &mut self,
+        prev_speaker: &str,
+        current_speaker: &str,
+        distance: f64,
+    ) -> Result<bool, DialogueError> {
+        if !(distance.is_finite() && distance >= 0.0) {
+            return Err(DialogueError::Invalid {
+                field: "topic distance".into(),
+                reason: format!("{distance} is not a finite non-negative number"),
+            });
+        }
+        self.validate()?;
+        let row = self
+            .speaker_index(prev_speaker)
+            .ok_or_else(|| DialogueError::UnknownSpeaker(prev_speaker.to_owned()))?;
+        let col = self
+            .speaker_index(current_speaker)
+            .ok_or_else(|| DialogueError::UnknownSpeaker(current_speaker.to_owned()))?;
+        let n = self.successive_turn[row][col];
+        if n == 0 {
+            return Ok(false);
+        }
+        let avg = &mut self.average_topic_distance[row][col];
+        *avg = (*avg * (n - 1) as f64 + distance) / n as f64;
+        Ok(true)
+    }
+}
+
+fn grow<T: Clone>(matrix: &mut Vec<Vec<T>>, n: usize, zero: T) {
+    for row in matrix.iter_mut() {
+        row.push(zero.clone());
+    }
+    matrix.push(vec![zero; n]);
+}
+
+fn check_len(found: usize, field: &str, expected: usize) -> Result<(), DialogueError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(DialogueError::SizeMismatch {
+            field: field.to_owned(),
+            expected,
+            found,
+        })
+    }
+}
+
+fn check_square<T>(matrix: &[Vec<T>], field: &str, n: usize) -> Result<(), DialogueError> {
+    check_len(matrix.len(), field, n)?;
+    for (r, row) in matrix.iter().enumerate() {
+        check_len(row.len(), &format!("{field}[{r}]"), n)?;
+    }
+    Ok(())
+}
+
+fn check_finite(v: f64, field: impl FnOnce() -> String) -> Result<(), DialogueError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(DialogueError::Invalid {
+            field: field(),
+            reason: format!("{v} is not a finite number"),
+        })
+    }
 }

@@ -5,3 +5,4 @@
 //!   [`audio::write_wav_16bit`].
 
 pub mod audio;
+pub mod encoder;

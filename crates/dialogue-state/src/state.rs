@@ -1,6 +1,8 @@
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
+use crate::DialogueError;
+
 /// The dialogue state, carried by the client from answer to request.
 ///
 /// The server keeps no per-conversation memory: everything it must remember between
@@ -21,7 +23,8 @@ pub struct DialogueState {
     /// (`"w"`: wait for a long answer).
     #[serde(default)]
     pub sentence_type: String,
-    /// Other fields of the 2023 client's state, kept as they came.
+    /// Other fields of the 2023 client's state, kept as they came (a `null` one is written
+    /// back absent: the client treats the state as opaque, so the two mean the same).
     #[serde(default, skip_serializing_if = "Value::is_null")]
     pub pattern: Value,
     #[serde(default, rename = "bool", skip_serializing_if = "Value::is_null")]
@@ -37,4 +40,68 @@ pub struct DialogueState {
     /// newer clients we do not model, kept as they came.
     #[serde(flatten)]
     pub extra: Map<String, Value>,
+}
+
+impl DialogueState {
+    /// Parses the wire JSON of a dialogue state.
+    pub fn from_json(json: &str) -> Result<Self, DialogueError> {
+        Ok(serde_json::from_str(json)?)
+    }
+
+    /// Parses a JSON value (e.g. the `dialogue_state` of a PUT).
+    pub fn from_value(value: Value) -> Result<Self, DialogueError> {
+        Ok(serde_json::from_value(value)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    use super::*;
+
+    /// Parses `input` and compares its serialisation with `expected`.
+    fn check(input: Value, expected: Value) {
+        let state = DialogueState::from_value(input.clone()).expect("a valid state");
+        assert_eq!(
+            serde_json::to_value(&state).expect("serialises"),
+            expected,
+            "{input}"
+        );
+    }
+
+    #[test]
+    fn the_state_round_trips_with_unmodelled_fields_at_every_level() {
+        let full = json!({
+            "dialogue_sentence": [["s", "ciao", "00000000-0000-0000-0000-000000000000"]],
+            "addressed_speaker": "52e6b438-f2a7-4269-8651-0c5ca6a3a450",
+            "topic": "Football",
+            "sentence_type": "w",
+            "pattern": {"p": ["a", {"deep": 1.5}]},
+            "bool": false,
+            "likelinesses": [0.25, 1],
+            "flags": {"x": true},
+            "addressed_community": ["52e6b438-f2a7-4269-8651-0c5ca6a3a450"],
+            "prev_topic": "Music",
+            "dialogue_nuances": {"flags": [], "values": {"n": [1, 2]}},
+            "conversation_history": [{"role": "user", "content": "hi"}],
+            "session_policy": {"name": "equal_speaking_time"}
+        });
+        check(full.clone(), full);
+        // Missing modelled strings and lists default to empty; missing opaque fields stay out.
+        check(
+            json!({"topic": "x", "our_own": 1}),
+            json!({"dialogue_sentence": [], "addressed_speaker": "", "topic": "x", "sentence_type": "", "our_own": 1}),
+        );
+    }
+
+    #[test]
+    fn a_state_of_the_wrong_shape_is_an_error() {
+        for bad in ["", "[]", "{\"topic\": 3}", "{\"dialogue_sentence\": \"x\"}"] {
+            assert!(
+                matches!(DialogueState::from_json(bad), Err(DialogueError::Json(_))),
+                "{bad:?} accepted"
+            );
+        }
+    }
 }

@@ -103,7 +103,8 @@ pub struct DialogueStatistics {
     pub speakers_turns: Vec<u64>,
     /// `speakers_turns[i] / sum(speakers_turns)`.
     pub a_priori_prob: Vec<f64>,
-    /// The latest pieces of registered speakers, bounded by total speaking time.
+    /// The latest pieces of registered speakers: their total speaking time, less the oldest
+    /// entry's, is at most M (see [`DialogueStatistics::update`]).
     pub moving_window: Vec<WindowEntry>,
     /// Speaker ids of the latest pieces, used to find communities.
     pub latest_turns: Vec<String>,
@@ -357,7 +358,9 @@ impl DialogueStatistics {
     }
 
     /// The client's window rule: before appending a piece of duration d, while
-    /// `total + d − first > M`, drop the first entry; then append.
+    /// `total + d − first > M`, drop the first entry; then append. So what is bounded by
+    /// M is the window *without its oldest entry*; the whole window may exceed M by up to
+    /// that entry (the client's trace holds 300.031 s after its turn 34).
     fn push_window(&mut self, piece: &crate::Piece, seconds: f64, bound: f64) {
         let mut total = self.window_seconds();
         let mut drop = 0;
@@ -450,5 +453,420 @@ fn check_finite(v: f64, field: impl FnOnce() -> String) -> Result<(), DialogueEr
             field: field(),
             reason: format!("{v} is not a finite number"),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    use super::*;
+    use crate::Piece;
+
+    const A: &str = "52e6b438-f2a7-4269-8651-0c5ca6a3a450";
+    const B: &str = "128b2f33-d23f-4892-8181-95315d9dc9f8";
+    const C: &str = "0ed90475-e8e2-481e-836f-1600099950d8";
+    const G: &str = GENERIC_SPEAKER;
+
+    fn stats() -> DialogueStatistics {
+        DialogueStatistics::new(&[A, B, C]).expect("distinct ids")
+    }
+
+    fn turn(pieces: &[(&str, &str, &str)]) -> Turn {
+        Turn {
+            pieces: pieces
+                .iter()
+                .map(|(i, t, s)| Piece::new(*i, *t, *s))
+                .collect(),
+        }
+    }
+
+    /// Applies `change` to valid statistics and compares what `validate` says.
+    fn check(change: impl FnOnce(&mut DialogueStatistics), expected: Result<(), DialogueError>) {
+        let mut s = stats();
+        change(&mut s);
+        assert_eq!(s.validate(), expected, "validating {s:?}");
+    }
+
+    fn size(field: &str, expected: usize, found: usize) -> Result<(), DialogueError> {
+        Err(DialogueError::SizeMismatch {
+            field: field.into(),
+            expected,
+            found,
+        })
+    }
+
+    #[test]
+    fn validate_names_the_field_that_breaks_the_protocol() {
+        check(|_| {}, Ok(()));
+        check(
+            |s| s.same_turn.pop().map(drop).unwrap_or(()),
+            size("same_turn", 4, 3),
+        );
+        check(
+            |s| s.successive_turn[2].push(0),
+            size("successive_turn[2]", 4, 5),
+        );
+        check(
+            |s| s.average_topic_distance[3].pop().map(drop).unwrap_or(()),
+            size("average_topic_distance[3]", 4, 3),
+        );
+        check(|s| s.speakers_turns.push(0), size("speakers_turns", 4, 5));
+        check(|s| s.a_priori_prob.clear(), size("a_priori_prob", 4, 0));
+        check(
+            |s| s.mapping_index_speaker.push(A.into()),
+            Err(DialogueError::DuplicateSpeaker(A.into())),
+        );
+        check(
+            |s| s.mapping_index_speaker.swap(0, 1),
+            Err(DialogueError::Invalid {
+                field: "mapping_index_speaker[0]".into(),
+                reason: format!("is {A:?}, expected the generic speaker {G}"),
+            }),
+        );
+        check(
+            |s| s.mapping_index_speaker.clear(),
+            Err(DialogueError::Invalid {
+                field: "mapping_index_speaker".into(),
+                reason: "empty (index 0 must be the generic speaker)".into(),
+            }),
+        );
+        let entry = |time: SpeakingTime| WindowEntry {
+            profile_id: A.into(),
+            speaking_time: time,
+            number_of_words: 1,
+            extra: Map::new(),
+        };
+        check(
+            |s| s.moving_window.push(entry(SpeakingTime::Integer(3))),
+            Ok(()),
+        );
+        check(
+            |s| {
+                s.moving_window
+                    .push(entry(SpeakingTime::Text("3.2".into())))
+            },
+            Ok(()),
+        );
+        for (bad, shown) in [
+            (SpeakingTime::Number(-0.5), "-0.5"),
+            (SpeakingTime::Number(f64::INFINITY), "inf"),
+            (SpeakingTime::Number(f64::NAN), "NaN"),
+            (SpeakingTime::Text("abc".into()), "abc"),
+            (SpeakingTime::Text("-1".into()), "-1"),
+        ] {
+            check(
+                |s| {
+                    s.moving_window.push(entry(SpeakingTime::Integer(1)));
+                    s.moving_window.push(entry(bad));
+                },
+                Err(DialogueError::InvalidTime {
+                    field: "moving_window[1].speaking_time".into(),
+                    value: shown.into(),
+                }),
+            );
+        }
+        check(
+            |s| {
+                s.moving_window.push(WindowEntry {
+                    profile_id: "who".into(),
+                    ..entry(SpeakingTime::Integer(1))
+                })
+            },
+            Err(DialogueError::UnknownSpeaker("who".into())),
+        );
+        check(
+            |s| s.latest_turns.push("who".into()),
+            Err(DialogueError::UnknownSpeaker("who".into())),
+        );
+        check(
+            |s| s.average_topic_distance[1][1] = f64::NAN,
+            Err(DialogueError::Invalid {
+                field: "average_topic_distance[1][1]".into(),
+                reason: "NaN is not a finite number".into(),
+            }),
+        );
+    }
+
+    #[test]
+    fn new_and_add_speaker_grow_everything_by_zeros() {
+        let mut s = DialogueStatistics::new::<&str>(&[]).expect("no ids");
+        assert_eq!(s.mapping_index_speaker, [G]);
+        assert!(s.registered_speakers().is_empty());
+        s.add_speaker(A).expect("new id");
+        s.same_turn[1][1] = 7;
+        s.add_speaker(B).expect("new id");
+        assert_eq!(s.mapping_index_speaker, [G, A, B]);
+        assert_eq!(s.registered_speakers(), [A, B]);
+        assert_eq!(s.same_turn, [[0, 0, 0], [0, 7, 0], [0, 0, 0]]);
+        assert_eq!(s.successive_turn, [[0; 3]; 3]);
+        assert_eq!(s.average_topic_distance, [[0.0; 3]; 3]);
+        assert_eq!(s.speakers_turns, [0; 3]);
+        assert_eq!(s.a_priori_prob, [0.0; 3]);
+        assert_eq!(s.speaker_index(B), Some(2));
+        assert_eq!(s.speaker_index(C), None);
+        let before = s.clone();
+        assert_eq!(
+            s.add_speaker(A),
+            Err(DialogueError::DuplicateSpeaker(A.into()))
+        );
+        assert_eq!(
+            s.add_speaker(G),
+            Err(DialogueError::DuplicateSpeaker(G.into()))
+        );
+        assert!(s.add_speaker("").is_err());
+        assert_eq!(s, before);
+        assert_eq!(
+            DialogueStatistics::new(&[A, B, A]),
+            Err(DialogueError::DuplicateSpeaker(A.into()))
+        );
+    }
+
+    #[test]
+    fn update_counts_pieces_like_the_client() {
+        let mut s = stats();
+        let config = StatisticsConfig::default();
+        s.update(
+            &turn(&[(A, "a b", "1.5"), (G, "x", "2"), (B, "c", "3.25")]),
+            None,
+            &config,
+        )
+        .expect("valid turn");
+        // Generic speaker: in the matrices, counts, probabilities and latest turns,
+        // not in the window.
+        assert_eq!(s.same_turn, [[0, 0, 1, 0], [1, 0, 0, 0], [0; 4], [0; 4]]);
+        assert_eq!(s.successive_turn, [[0; 4]; 4]);
+        assert_eq!(s.speakers_turns, [1, 1, 1, 0]);
+        assert_eq!(s.a_priori_prob, [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 0.0]);
+        assert_eq!(s.latest_turns, [A, G, B]);
+        let window: Vec<_> = s
+            .moving_window
+            .iter()
+            .map(|e| {
+                (
+                    e.profile_id.as_str(),
+                    e.speaking_time.clone(),
+                    e.number_of_words,
+                )
+            })
+            .collect();
+        assert_eq!(
+            window,
+            [
+                (A, SpeakingTime::Text("1.5".into()), 2),
+                (B, SpeakingTime::Text("3.25".into()), 1)
+            ]
+        );
+        // Previous speaker: generic counts; "" does not.
+        s.update(&turn(&[(C, "", "1")]), Some(G), &config)
+            .expect("valid");
+        assert_eq!(s.successive_turn[0][3], 1);
+        s.update(&turn(&[(C, "", "1")]), Some(""), &config)
+            .expect("valid");
+        assert_eq!(s.successive_turn.iter().flatten().sum::<u64>(), 1);
+        s.update(&turn(&[(A, "", "1")]), Some(C), &config)
+            .expect("valid");
+        assert_eq!(s.successive_turn[3][1], 1);
+        assert_eq!(s.speakers_turns, [1, 2, 1, 2]);
+        let totals = s.window_totals();
+        assert_eq!(
+            totals,
+            [
+                WindowTotal {
+                    profile_id: A.into(),
+                    speaking_time: 2.5,
+                    number_of_words: 2
+                },
+                WindowTotal {
+                    profile_id: B.into(),
+                    speaking_time: 3.25,
+                    number_of_words: 1
+                },
+                WindowTotal {
+                    profile_id: C.into(),
+                    speaking_time: 2.0,
+                    number_of_words: 0
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn an_invalid_update_leaves_the_statistics_untouched() {
+        let mut s = stats();
+        let config = StatisticsConfig::default();
+        s.update(&turn(&[(A, "a", "1")]), None, &config)
+            .expect("valid");
+        let before = s.clone();
+        let cases = [
+            (turn(&[]), None, DialogueError::EmptyTurn),
+            (
+                turn(&[(A, "a", "1"), ("who", "b", "1")]),
+                None,
+                DialogueError::UnknownSpeaker("who".into()),
+            ),
+            (
+                turn(&[(A, "a", "1")]),
+                Some("who"),
+                DialogueError::UnknownSpeaker("who".into()),
+            ),
+            (
+                turn(&[(A, "a", "1"), (B, "b", "x")]),
+                None,
+                DialogueError::InvalidTime {
+                    field: "turn piece 1 speaking_time".into(),
+                    value: "x".into(),
+                },
+            ),
+        ];
+        for (t, prev, error) in cases {
+            assert_eq!(s.update(&t, prev, &config), Err(error));
+            assert_eq!(s, before);
+        }
+        let bad_config = StatisticsConfig {
+            moving_window_s: f64::NAN,
+            ..config.clone()
+        };
+        assert!(
+            s.update(&turn(&[(A, "a", "1")]), None, &bad_config)
+                .is_err()
+        );
+        assert_eq!(s, before);
+        let mut broken = s.clone();
+        broken.speakers_turns.pop();
+        let snapshot = broken.clone();
+        assert!(
+            broken
+                .update(&turn(&[(A, "a", "1")]), None, &config)
+                .is_err()
+        );
+        assert_eq!(broken, snapshot);
+    }
+
+    #[test]
+    fn the_window_evicts_before_appending_and_latest_turns_hold_21() {
+        let mut s = stats();
+        let config = StatisticsConfig {
+            moving_window_s: 10.0,
+            community_turns: 3,
+        };
+        let times = |s: &DialogueStatistics| -> Vec<f64> {
+            s.moving_window
+                .iter()
+                .map(|e| e.speaking_time.seconds().unwrap_or(-1.0))
+                .collect()
+        };
+        for t in ["4", "4", "2"] {
+            s.update(&turn(&[(A, "", t)]), None, &config)
+                .expect("valid");
+        }
+        // 4 + 4 + 2 = 10 is not more than 10: nothing dropped.
+        assert_eq!(times(&s), [4.0, 4.0, 2.0]);
+        // 10 + 3 − 4 = 9 ≤ 10: nothing dropped, and the window holds 13 s > M. This is the
+        // client's rule (its trace holds 300.031 s after turn 34): only the window without
+        // its oldest entry is bounded by M.
+        s.update(&turn(&[(B, "", "3")]), None, &config)
+            .expect("valid");
+        assert_eq!(times(&s), [4.0, 4.0, 2.0, 3.0]);
+        // 13 + 1 − 4 = 10 ≤ 10: nothing dropped; 14 + 2 − 4 = 12 > 10: one dropped.
+        s.update(&turn(&[(B, "", "1"), (B, "", "2")]), None, &config)
+            .expect("valid");
+        assert_eq!(times(&s), [4.0, 2.0, 3.0, 1.0, 2.0]);
+        // A piece longer than the window empties it and stays alone...
+        s.update(&turn(&[(C, "", "25")]), None, &config)
+            .expect("valid");
+        assert_eq!(times(&s), [25.0]);
+        // ...and the next one does not evict it (25 + 1 − 25 ≤ 10).
+        s.update(&turn(&[(C, "", "1")]), None, &config)
+            .expect("valid");
+        assert_eq!(times(&s), [25.0, 1.0]);
+        // It goes once the rest exceeds M: 25 + 1 + 9 − 25 = 10 ≤ 10, then 10 + 0.5 > 10.
+        s.update(&turn(&[(C, "", "9")]), None, &config)
+            .expect("valid");
+        assert_eq!(times(&s), [25.0, 1.0, 9.0]);
+        s.update(&turn(&[(C, "", "0.5")]), None, &config)
+            .expect("valid");
+        assert_eq!(times(&s), [1.0, 9.0, 0.5]);
+        assert_eq!(s.latest_turns, [C, C, C, C]);
+        s.update(&turn(&[(A, "", "1"), (B, "", "1")]), None, &config)
+            .expect("valid");
+        assert_eq!(s.latest_turns, [C, C, A, B]);
+    }
+
+    #[test]
+    fn average_topic_distance_is_a_running_mean_over_counted_transitions() {
+        let mut s = stats();
+        let config = StatisticsConfig::default();
+        assert_eq!(s.update_average_topic_distance(A, B, 2.0), Ok(false));
+        assert_eq!(s.average_topic_distance[1][2], 0.0);
+        for d in [2.0, 4.0, 9.0] {
+            s.update(&turn(&[(B, "", "1")]), Some(A), &config)
+                .expect("valid");
+            assert_eq!(s.update_average_topic_distance(A, B, d), Ok(true));
+        }
+        assert_eq!(s.average_topic_distance[1][2], 5.0);
+        assert_eq!(
+            s.update_average_topic_distance(A, "who", 1.0),
+            Err(DialogueError::UnknownSpeaker("who".into()))
+        );
+        assert!(s.update_average_topic_distance(A, B, -1.0).is_err());
+        assert!(
+            s.update_average_topic_distance(A, B, f64::INFINITY)
+                .is_err()
+        );
+        assert_eq!(s.average_topic_distance[1][2], 5.0);
+    }
+
+    #[test]
+    fn unmodelled_fields_survive_a_round_trip_at_every_level() {
+        let wire = json!({
+            "mapping_index_speaker": [G, A],
+            "same_turn": [[0, 1], [2, 3]],
+            "successive_turn": [[0, 0], [1, 0]],
+            "average_topic_distance": [[0.0, 0.5], [0.25, 0.0]],
+            "same_turn_prob": [[0.0, 1.0], [0.4, 0.6]],
+            "speakers_turns": [3, 3],
+            "a_priori_prob": [0.5, 0.5],
+            "moving_window": [
+                {"profile_id": A, "speaking_time": "3.2", "number_of_words": 4, "confidence": 0.9},
+                {"profile_id": A, "speaking_time": 3, "number_of_words": 1},
+                {"profile_id": A, "speaking_time": 2.5, "number_of_words": 1, "x": {"y": [1, null]}}
+            ],
+            "latest_turns": [A, G],
+            "newer_field": {"nested": ["kept", 1, true, null]}
+        });
+        let parsed = DialogueStatistics::from_value(wire.clone()).expect("valid statistics");
+        assert_eq!(
+            parsed.moving_window[0].speaking_time,
+            SpeakingTime::Text("3.2".into())
+        );
+        assert_eq!(
+            parsed.moving_window[1].speaking_time,
+            SpeakingTime::Integer(3)
+        );
+        assert_eq!(
+            parsed.moving_window[2].speaking_time,
+            SpeakingTime::Number(2.5)
+        );
+        assert_eq!(serde_json::to_value(&parsed).expect("serialises"), wire);
+        let text = serde_json::to_string(&parsed).expect("serialises");
+        assert_eq!(DialogueStatistics::from_json(&text), Ok(parsed));
+    }
+
+    #[test]
+    fn from_json_rejects_what_is_not_statistics() {
+        for bad in [
+            "",
+            "[]",
+            "{}",
+            r#"{"mapping_index_speaker": [], "same_turn": [], "successive_turn": [], "average_topic_distance": [], "speakers_turns": [], "a_priori_prob": [], "moving_window": [], "latest_turns": []}"#,
+            r#"{"mapping_index_speaker": ["00000000-0000-0000-0000-000000000000"], "same_turn": [[-1]], "successive_turn": [[0]], "average_topic_distance": [[0.0]], "speakers_turns": [0], "a_priori_prob": [0.0], "moving_window": [], "latest_turns": []}"#,
+            r#"{"mapping_index_speaker": ["00000000-0000-0000-0000-000000000000"], "same_turn": [[0]], "successive_turn": [[0]], "average_topic_distance": [[0.0]], "speakers_turns": [0], "a_priori_prob": [0.0], "moving_window": [{"profile_id": "x", "speaking_time": true, "number_of_words": 1}], "latest_turns": []}"#,
+        ] {
+            assert!(
+                DialogueStatistics::from_json(bad).is_err(),
+                "{bad:?} accepted"
+            );
+        }
     }
 }

@@ -345,17 +345,22 @@ fn unescape<'a>(t: &BytesText<'a>) -> Result<Cow<'a, str>, DialogueError> {
 }
 
 fn profile_id_of(e: &BytesStart<'_>, index: usize) -> Result<String, DialogueError> {
-    let attr = e
-        .try_get_attribute("value")
-        .map_err(|err| DialogueError::Xml(err.to_string()))?
-        .ok_or(DialogueError::MissingProfileId { index })?;
-    let value = attr
-        .unescape_value()
-        .map_err(|err| DialogueError::Xml(err.to_string()))?;
-    if value.trim().is_empty() {
-        return Err(DialogueError::MissingProfileId { index });
+    // Every attribute is read, so a duplicate or malformed one is an error (it makes
+    // the document not well-formed), not silently skipped.
+    let mut value = None;
+    for attr in e.attributes() {
+        let attr = attr.map_err(|err| DialogueError::Xml(err.to_string()))?;
+        if attr.key.as_ref() == b"value" {
+            let text = attr
+                .unescape_value()
+                .map_err(|err| DialogueError::Xml(err.to_string()))?;
+            value = Some(text.into_owned());
+        }
     }
-    Ok(value.into_owned())
+    match value {
+        Some(v) if !v.trim().is_empty() => Ok(v),
+        _ => Err(DialogueError::MissingProfileId { index }),
+    }
 }
 
 /// Reads a `<profile_id>` after its start tag, up to and including its end tag.
@@ -450,5 +455,285 @@ fn read_speaking_time(reader: &mut Reader<&[u8]>) -> Result<String, DialogueErro
                 ));
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const A: &str = "52e6b438-f2a7-4269-8651-0c5ca6a3a450";
+    const B: &str = "128b2f33-d23f-4892-8181-95315d9dc9f8";
+
+    fn piece(id: &str, text: &str, time: &str) -> Piece {
+        Piece::new(id, text, time)
+    }
+
+    fn turn(pieces: &[(&str, &str, &str)]) -> Turn {
+        Turn {
+            pieces: pieces.iter().map(|(i, t, s)| piece(i, t, s)).collect(),
+        }
+    }
+
+    /// Parses `xml` and compares with the expected turn or error.
+    fn check(xml: &str, expected: Result<Turn, DialogueError>) {
+        assert_eq!(Turn::from_xml(xml), expected, "parsing {xml:?}");
+    }
+
+    #[test]
+    fn from_xml_accepts_the_recorders_turns() {
+        let one = format!(
+            r#"<response><profile_id value="{A}">i like football<speaking_time>2.051</speaking_time></profile_id></response>"#
+        );
+        check(&one, Ok(turn(&[(A, "i like football", "2.051")])));
+        let two = format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+            <!-- pretty-printed -->
+            <response>
+              <profile_id value="{A}">ciao<speaking_time> 1.5 </speaking_time></profile_id>
+              <profile_id value="{B}"><speaking_time>0</speaking_time></profile_id>
+            </response>
+            "#
+        );
+        check(&two, Ok(turn(&[(A, "ciao", "1.5"), (B, "", "0")])));
+        // Escapes and character references both ways; text after the time is kept too.
+        let escaped = format!(
+            r#"<response><profile_id value="{A}">a &lt;b&gt; &amp; &quot;c&quot; &#233;t&#xE9;<speaking_time>1</speaking_time> fin</profile_id></response>"#
+        );
+        check(&escaped, Ok(turn(&[(A, "a <b> & \"c\" été fin", "1")])));
+        let cdata = format!(
+            r#"<response><profile_id value="{A}"><![CDATA[x < y]]><speaking_time>1</speaking_time></profile_id></response>"#
+        );
+        check(&cdata, Ok(turn(&[(A, "x < y", "1")])));
+        // Unknown annotations of a piece are skipped.
+        let annotated = format!(
+            r#"<response><profile_id value="{A}">hi<confidence><x>0.9</x></confidence><speaking_time>1</speaking_time><lang/></profile_id></response>"#
+        );
+        check(&annotated, Ok(turn(&[(A, "hi", "1")])));
+        let unicode = format!(
+            r#"<response><profile_id value="{A}">perché 日本語 🙂<speaking_time>3.2</speaking_time></profile_id></response>"#
+        );
+        check(&unicode, Ok(turn(&[(A, "perché 日本語 🙂", "3.2")])));
+    }
+
+    #[test]
+    fn from_xml_rejects_malformed_turns_with_a_typed_error() {
+        let p = |inner: &str| {
+            format!(r#"<response><profile_id value="{A}">{inner}</profile_id></response>"#)
+        };
+        let xml_error = |xml: &str| match Turn::from_xml(xml) {
+            Err(DialogueError::Xml(_)) => {}
+            other => panic!("{xml:?} gave {other:?}, expected an Xml error"),
+        };
+        for bad in [
+            "",
+            "i like football",
+            "<response>",
+            "<response><profile_id value=\"x\">hi",
+            "<response></profile_id>",
+            "<response></response><response></response>",
+            "<response></response>trailing",
+            "<response>loose text</response>",
+            "<response><profile_id value=\"x\">&unknown;<speaking_time>1</speaking_time></profile_id></response>",
+            "<response><profile_id value=\"x\" value=\"y\"><speaking_time>1</speaking_time></profile_id></response>",
+        ] {
+            xml_error(bad);
+        }
+        check(
+            "<turn></turn>",
+            Err(DialogueError::WrongRoot("turn".into())),
+        );
+        check("<html/>", Err(DialogueError::WrongRoot("html".into())));
+        check("<response></response>", Err(DialogueError::EmptyTurn));
+        check("<response/>", Err(DialogueError::EmptyTurn));
+        check(
+            "<response><profile_id>hi<speaking_time>1</speaking_time></profile_id></response>",
+            Err(DialogueError::MissingProfileId { index: 0 }),
+        );
+        check(
+            "<response><profile_id value=\" \">hi<speaking_time>1</speaking_time></profile_id></response>",
+            Err(DialogueError::MissingProfileId { index: 0 }),
+        );
+        check(
+            &p("hi"),
+            Err(DialogueError::MissingSpeakingTime { index: 0 }),
+        );
+        check(
+            &format!("<response><profile_id value=\"{A}\"/></response>"),
+            Err(DialogueError::MissingSpeakingTime { index: 0 }),
+        );
+        for time in ["-1", "abc", "", "NaN", "inf", "1,5"] {
+            let xml = p(&format!("hi<speaking_time>{time}</speaking_time>"));
+            check(
+                &xml,
+                Err(DialogueError::InvalidTime {
+                    field: "response.profile_id[0].speaking_time".into(),
+                    value: time.into(),
+                }),
+            );
+        }
+        check(
+            &p("<speaking_time/>"),
+            Err(DialogueError::InvalidTime {
+                field: "response.profile_id[0].speaking_time".into(),
+                value: String::new(),
+            }),
+        );
+        check(
+            &p("<speaking_time>1</speaking_time><speaking_time>2</speaking_time>"),
+            Err(DialogueError::UnexpectedElement {
+                element: "speaking_time".into(),
+                place: "a second time in one <profile_id>",
+            }),
+        );
+        check(
+            &p("<speaking_time><b>1</b></speaking_time>"),
+            Err(DialogueError::UnexpectedElement {
+                element: "b".into(),
+                place: "inside <speaking_time>",
+            }),
+        );
+        check(
+            "<response><piece/></response>",
+            Err(DialogueError::UnexpectedElement {
+                element: "piece".into(),
+                place: "inside <response>",
+            }),
+        );
+    }
+
+    #[test]
+    fn to_xml_writes_what_from_xml_reads_escaping_markup() {
+        let t = turn(&[
+            (A, "a <b> & \"c\" 'd' été", "2.051"),
+            ("id\"<&>", "", "0"),
+            (B, "日本語 🙂", "3.2"),
+        ]);
+        let xml = t.to_xml();
+        assert!(xml.starts_with(&format!(
+            r#"<response><profile_id value="{A}">a &lt;b&gt; &amp; &quot;c&quot; &apos;d&apos; été<speaking_time>2.051</speaking_time></profile_id>"#
+        )), "{xml}");
+        assert!(xml.contains(r#"value="id&quot;&lt;&amp;&gt;""#), "{xml}");
+        assert_eq!(Turn::from_xml(&xml), Ok(t));
+    }
+
+    #[test]
+    fn long_texts_are_cut_to_512_characters_at_a_char_boundary() {
+        let long: String = "é".repeat(600);
+        let xml = format!(
+            r#"<response><profile_id value="{A}">{long}<speaking_time>1</speaking_time></profile_id></response>"#
+        );
+        let parsed = Turn::from_xml(&xml).expect("valid turn");
+        assert_eq!(parsed.pieces[0].text, "é".repeat(MAX_PIECE_CHARS));
+        assert_eq!(
+            Piece::new(A, "🙂".repeat(513), "1").text.chars().count(),
+            512
+        );
+        assert_eq!(Piece::new(A, "short", "1").text, "short");
+    }
+
+    #[test]
+    fn number_of_words_counts_whitespace_separated_words() {
+        for (text, n) in [
+            ("", 0),
+            ("   ", 0),
+            ("one", 1),
+            ("i like  football", 3),
+            (" a\tb\nc ", 3),
+            ("perché 日本語", 2),
+        ] {
+            assert_eq!(piece(A, text, "1").number_of_words(), n, "{text:?}");
+        }
+    }
+
+    #[test]
+    fn merge_joins_consecutive_pieces_of_one_speaker() {
+        let check_merge = |input: Turn, expected: Turn| {
+            assert_eq!(input.merge_consecutive(), Ok(expected), "merging {input:?}");
+        };
+        check_merge(
+            turn(&[
+                (A, "i like", "2.051"),
+                (A, "football", "0.82"),
+                (B, "me too", "1"),
+            ]),
+            turn(&[(A, "i like football", "2.871"), (B, "me too", "1")]),
+        );
+        check_merge(
+            turn(&[(A, "a", "1.5"), (A, "b", "1.5"), (A, "c", "7")]),
+            turn(&[(A, "a b c", "10.0")]),
+        );
+        check_merge(
+            turn(&[(A, "", "0.1"), (A, "x", "0.2"), (A, "", "0.3")]),
+            turn(&[(A, "x", "0.6")]),
+        );
+        // Not consecutive: nothing to merge.
+        check_merge(
+            turn(&[(A, "a", "1"), (B, "b", "2"), (A, "c", "3")]),
+            turn(&[(A, "a", "1"), (B, "b", "2"), (A, "c", "3")]),
+        );
+        check_merge(
+            turn(&[(A, "a", "1e1"), (A, "b", "0.5")]),
+            turn(&[(A, "a b", "10.5")]),
+        );
+        check_merge(Turn::default(), Turn::default());
+        let long = turn(&[(A, &"x".repeat(400), "1"), (A, &"y".repeat(400), "1")]);
+        let merged = long.merge_consecutive().expect("valid times");
+        assert_eq!(merged.pieces[0].text.chars().count(), MAX_PIECE_CHARS);
+        assert_eq!(
+            turn(&[(A, "a", "1"), (A, "b", "-1")]).merge_consecutive(),
+            Err(DialogueError::InvalidTime {
+                field: "speaking_time".into(),
+                value: "-1".into()
+            })
+        );
+    }
+
+    #[test]
+    fn decimal_addition_is_exact() {
+        for (a, b, sum) in [
+            ("2.051", "0.82", Some("2.871")),
+            ("0.1", "0.2", Some("0.3")),
+            ("1.5", "1.5", Some("3.0")),
+            ("2", "3", Some("5")),
+            (".5", "5.", Some("5.5")),
+            ("9.999", "0.001", Some("10.000")),
+            ("1e1", "1", None),
+            ("-1", "1", None),
+            ("", "1", None),
+        ] {
+            assert_eq!(add_decimal(a, b).as_deref(), sum, "{a} + {b}");
+        }
+    }
+
+    #[test]
+    fn from_seconds_writes_milliseconds() {
+        assert_eq!(
+            Piece::from_seconds(A, "hi", 2.0512).map(|p| p.speaking_time),
+            Ok("2.051".into())
+        );
+        assert!(Piece::from_seconds(A, "hi", -0.5).is_err());
+        assert!(Piece::from_seconds(A, "hi", f64::NAN).is_err());
+    }
+
+    #[test]
+    fn client_sentences_are_told_apart() {
+        let xml = format!(
+            r#"  <response><profile_id value="{A}">hi<speaking_time>1</speaking_time></profile_id></response>"#
+        );
+        assert_eq!(
+            ClientSentence::parse(&xml),
+            Ok(ClientSentence::Turn(turn(&[(A, "hi", "1")])))
+        );
+        assert_eq!(
+            ClientSentence::parse(" hello robot "),
+            Ok(ClientSentence::PlainText("hello robot".into()))
+        );
+        assert_eq!(
+            ClientSentence::parse(""),
+            Ok(ClientSentence::PlainText(String::new()))
+        );
+        assert!(ClientSentence::parse("<response>").is_err());
+        assert!(!ClientSentence::looks_like_xml("i like <b>"));
     }
 }

@@ -6,3 +6,4 @@
 
 pub mod audio;
 pub mod encoder;
+pub mod segmenter;

@@ -11,28 +11,50 @@ use speech::audio::load_wav;
 use speech::encoder::{HOP, N_MELS, VoiceEncoder, cosine, preprocess_wav};
 
 fn reference() -> Value {
-    let path = std::env::var("CAIR_RESEMBLYZER_REFERENCE")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/resemblyzer_embeddings.json").into());
+    let path = std::env::var("CAIR_RESEMBLYZER_REFERENCE").unwrap_or_else(|_| {
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/reference/resemblyzer_embeddings.json"
+        )
+        .into()
+    });
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
     serde_json::from_str(&text).expect("reference is JSON")
 }
 
 fn encoder() -> VoiceEncoder {
-    VoiceEncoder::load(None).unwrap_or_else(|e| panic!("{e}\n(the voice encoder weights are installed by scripts/setup/voice-encoder.sh)"))
+    VoiceEncoder::load(None).unwrap_or_else(|e| {
+        panic!("{e}\n(the voice encoder weights are installed by scripts/setup/voice-encoder.sh)")
+    })
 }
 
 fn floats(v: &Value) -> Vec<f32> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number") as f32).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number") as f32)
+        .collect()
 }
 
 fn decode_f32le(b64: &str) -> Vec<f32> {
-    let bytes = base64::engine::general_purpose::STANDARD.decode(b64).expect("base64");
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(b64)
+        .expect("base64");
     assert_eq!(bytes.len() % 4, 0);
-    bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
 }
 
 fn fsdd(name: &str) -> Vec<f32> {
-    let path = format!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/fsdd/recordings/{}"), name);
+    let path = format!(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data/fsdd/recordings/{}"
+        ),
+        name
+    );
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
     let audio = load_wav(&bytes).expect("FSDD WAV decodes");
     assert_eq!(audio.sample_rate, 8000);
@@ -47,20 +69,44 @@ fn embeddings_match_resemblyzer() {
     assert!(!cases.is_empty());
     let mut worst = 1.0f32;
     for (i, case) in cases.iter().enumerate() {
-        let wav = decode_f32le(case["preprocessed_16k_f32le_b64"].as_str().expect("waveform"));
-        assert_eq!(wav.len() as u64, case["preprocessed_samples"].as_u64().expect("count"));
+        let wav = decode_f32le(
+            case["preprocessed_16k_f32le_b64"]
+                .as_str()
+                .expect("waveform"),
+        );
+        assert_eq!(
+            wav.len() as u64,
+            case["preprocessed_samples"].as_u64().expect("count")
+        );
         let ours = enc.embed_utterance(&wav);
         let theirs = floats(&case["embedding_of_preprocessed"]);
         let cos = cosine(&ours.embedding, &theirs);
-        println!("case {i} ({}): {} samples, {} partials, cosine {cos:.6}", case["speaker"], wav.len(), ours.partials.len());
+        println!(
+            "case {i} ({}): {} samples, {} partials, cosine {cos:.6}",
+            case["speaker"],
+            wav.len(),
+            ours.partials.len()
+        );
         worst = worst.min(cos);
         assert!(cos >= 0.999, "case {i}: cosine {cos}");
 
         if let Some(slices) = case["partial_slices"].as_array() {
-            let expected: Vec<(u64, u64)> = slices.iter().map(|s| (s[0].as_u64().expect("start"), s[1].as_u64().expect("end"))).collect();
-            let got: Vec<(u64, u64)> = ours.slices.iter().map(|r| ((r.start * HOP) as u64, (r.end * HOP) as u64)).collect();
+            let expected: Vec<(u64, u64)> = slices
+                .iter()
+                .map(|s| (s[0].as_u64().expect("start"), s[1].as_u64().expect("end")))
+                .collect();
+            let got: Vec<(u64, u64)> = ours
+                .slices
+                .iter()
+                .map(|r| ((r.start * HOP) as u64, (r.end * HOP) as u64))
+                .collect();
             assert_eq!(got, expected, "partial slices");
-            for (p, (a, b)) in ours.partials.iter().zip(case["partial_embeddings"].as_array().expect("partials")).enumerate() {
+            for (p, (a, b)) in ours
+                .partials
+                .iter()
+                .zip(case["partial_embeddings"].as_array().expect("partials"))
+                .enumerate()
+            {
                 let c = cosine(a, &floats(b));
                 println!("  partial {p}: cosine {c:.6}");
                 assert!(c >= 0.999, "partial {p}: cosine {c}");
@@ -69,7 +115,10 @@ fn embeddings_match_resemblyzer() {
         if let Some(frames) = case["mel_frames_first_5"].as_array() {
             let mel = enc.mel_spectrogram(&wav);
             let shape = &case["mel_shape"];
-            assert_eq!((mel.len() / N_MELS) as u64, shape[0].as_u64().expect("rows"));
+            assert_eq!(
+                (mel.len() / N_MELS) as u64,
+                shape[0].as_u64().expect("rows")
+            );
             assert_eq!(N_MELS as u64, shape[1].as_u64().expect("cols"));
             let mut worst_rel = 0f64;
             for (t, frame) in frames.iter().enumerate() {
@@ -108,12 +157,29 @@ fn our_preprocessing_is_close_to_resemblyzers() {
     let reference = reference();
     let enc = encoder();
     let mut worst_emb = 1.0f32;
-    for (i, case) in reference["cases"].as_array().expect("cases").iter().enumerate() {
-        let raw: Vec<f32> = case["files"].as_array().expect("files").iter().flat_map(|f| fsdd(f.as_str().expect("name"))).collect();
-        let theirs = decode_f32le(case["preprocessed_16k_f32le_b64"].as_str().expect("waveform"));
+    for (i, case) in reference["cases"]
+        .as_array()
+        .expect("cases")
+        .iter()
+        .enumerate()
+    {
+        let raw: Vec<f32> = case["files"]
+            .as_array()
+            .expect("files")
+            .iter()
+            .flat_map(|f| fsdd(f.as_str().expect("name")))
+            .collect();
+        let theirs = decode_f32le(
+            case["preprocessed_16k_f32le_b64"]
+                .as_str()
+                .expect("waveform"),
+        );
         let ours = preprocess_wav(&speech::audio::Audio::new(raw.clone(), 8000));
         let corr = correlation(&ours, &theirs);
-        let cos = cosine(&enc.embed_utterance(&ours).embedding, &floats(&case["embedding_of_preprocessed"]));
+        let cos = cosine(
+            &enc.embed_utterance(&ours).embedding,
+            &floats(&case["embedding_of_preprocessed"]),
+        );
         println!(
             "case {i}: raw {} samples at 8 kHz -> ours {} / resemblyzer {} at 16 kHz ({:+}), correlation {corr:.4}, embedding cosine {cos:.4}",
             raw.len(),
@@ -127,8 +193,15 @@ fn our_preprocessing_is_close_to_resemblyzers() {
             assert!(corr > 0.99, "case {i}: correlation {corr}");
         }
         let rel = (ours.len() as f64 - theirs.len() as f64).abs() / theirs.len() as f64;
-        assert!(rel < 0.15, "case {i}: length differs by {:.1} %", rel * 100.0);
-        assert!(cos > 0.98, "case {i}: embedding of our preprocessing has cosine {cos}");
+        assert!(
+            rel < 0.15,
+            "case {i}: length differs by {:.1} %",
+            rel * 100.0
+        );
+        assert!(
+            cos > 0.98,
+            "case {i}: embedding of our preprocessing has cosine {cos}"
+        );
     }
     println!("worst embedding cosine with our preprocessing: {worst_emb:.4}");
 }

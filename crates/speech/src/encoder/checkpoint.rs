@@ -71,7 +71,10 @@ pub(crate) enum Value {
     Tuple(Vec<Rc<Value>>),
     List(Vec<Rc<Value>>),
     Dict(Vec<(Rc<Value>, Rc<Value>)>),
-    Global { module: String, name: String },
+    Global {
+        module: String,
+        name: String,
+    },
     PersistentId(Rc<Value>),
     /// A tensor rebuilt by `torch._utils._rebuild_tensor_v2`.
     Tensor(TensorRef),
@@ -90,9 +93,10 @@ impl Value {
 
     pub(crate) fn get(&self, key: &str) -> Option<&Value> {
         match self {
-            Value::Dict(items) => {
-                items.iter().find(|(k, _)| matches!(&**k, Value::Str(s) if s == key)).map(|(_, v)| &**v)
-            }
+            Value::Dict(items) => items
+                .iter()
+                .find(|(k, _)| matches!(&**k, Value::Str(s) if s == key))
+                .map(|(_, v)| &**v),
             _ => None,
         }
     }
@@ -127,7 +131,11 @@ struct Machine<'a> {
 
 impl<'a> Machine<'a> {
     fn take(&mut self, n: usize) -> Result<&'a [u8], CheckpointError> {
-        let end = self.pos.checked_add(n).filter(|&e| e <= self.data.len()).ok_or(CheckpointError::Truncated(self.pos))?;
+        let end = self
+            .pos
+            .checked_add(n)
+            .filter(|&e| e <= self.data.len())
+            .ok_or(CheckpointError::Truncated(self.pos))?;
         let s = &self.data[self.pos..end];
         self.pos = end;
         Ok(s)
@@ -150,15 +158,20 @@ impl<'a> Machine<'a> {
     fn line(&mut self) -> Result<String, CheckpointError> {
         let start = self.pos;
         let rest = &self.data[start..];
-        let nl = rest.iter().position(|&c| c == b'\n').ok_or(CheckpointError::Truncated(self.data.len()))?;
+        let nl = rest
+            .iter()
+            .position(|&c| c == b'\n')
+            .ok_or(CheckpointError::Truncated(self.data.len()))?;
         self.pos = start + nl + 1;
-        String::from_utf8(rest[..nl].to_vec()).map_err(|_| CheckpointError::Malformed(start, "non-UTF-8 name".into()))
+        String::from_utf8(rest[..nl].to_vec())
+            .map_err(|_| CheckpointError::Malformed(start, "non-UTF-8 name".into()))
     }
 
     fn utf8(&mut self, n: usize) -> Result<String, CheckpointError> {
         let at = self.pos;
         let b = self.take(n)?;
-        String::from_utf8(b.to_vec()).map_err(|_| CheckpointError::Malformed(at, "invalid UTF-8 string".into()))
+        String::from_utf8(b.to_vec())
+            .map_err(|_| CheckpointError::Malformed(at, "invalid UTF-8 string".into()))
     }
 
     /// Runs one pickle from the current position to its STOP and returns its value.
@@ -258,18 +271,32 @@ impl<'a> Machine<'a> {
                     stack.push(Rc::new(Value::Tuple(items)));
                 }
                 b'q' | b'r' => {
-                    let idx = if op == b'q' { u32::from(self.u8()?) } else { self.u32()? };
+                    let idx = if op == b'q' {
+                        u32::from(self.u8()?)
+                    } else {
+                        self.u32()?
+                    };
                     let top = stack.last().ok_or_else(|| bad("PUT with an empty stack"))?;
                     memo.insert(idx, Rc::clone(top));
                 }
                 b'h' | b'j' => {
-                    let idx = if op == b'h' { u32::from(self.u8()?) } else { self.u32()? };
-                    let v = memo.get(&idx).ok_or_else(|| bad("GET of an unset memo slot"))?;
+                    let idx = if op == b'h' {
+                        u32::from(self.u8()?)
+                    } else {
+                        self.u32()?
+                    };
+                    let v = memo
+                        .get(&idx)
+                        .ok_or_else(|| bad("GET of an unset memo slot"))?;
                     stack.push(Rc::clone(v));
                 }
                 b'a' => {
-                    let item = stack.pop().ok_or_else(|| bad("APPEND with an empty stack"))?;
-                    let list = stack.last_mut().ok_or_else(|| bad("APPEND without a list"))?;
+                    let item = stack
+                        .pop()
+                        .ok_or_else(|| bad("APPEND with an empty stack"))?;
+                    let list = stack
+                        .last_mut()
+                        .ok_or_else(|| bad("APPEND without a list"))?;
                     match Rc::make_mut(list) {
                         Value::List(items) => items.push(item),
                         _ => return Err(bad("APPEND to a non-list")),
@@ -299,7 +326,7 @@ impl<'a> Machine<'a> {
                 }
                 b'u' => {
                     let m = marks.pop().ok_or_else(|| bad("SETITEMS without MARK"))?;
-                    if m == 0 || m > stack.len() || (stack.len() - m) % 2 != 0 {
+                    if m == 0 || m > stack.len() || !(stack.len() - m).is_multiple_of(2) {
                         return Err(bad("SETITEMS with a bad item count"));
                     }
                     let flat = stack.split_off(m);
@@ -319,17 +346,27 @@ impl<'a> Machine<'a> {
                     stack.push(Rc::new(Value::Global { module, name }));
                 }
                 b'Q' => {
-                    let pid = stack.pop().ok_or_else(|| bad("BINPERSID with an empty stack"))?;
+                    let pid = stack
+                        .pop()
+                        .ok_or_else(|| bad("BINPERSID with an empty stack"))?;
                     stack.push(Rc::new(Value::PersistentId(pid)));
                 }
                 b'R' => {
-                    let args = stack.pop().ok_or_else(|| bad("REDUCE with an empty stack"))?;
-                    let callable = stack.pop().ok_or_else(|| bad("REDUCE without a callable"))?;
-                    stack.push(Rc::new(reduce(callable, args).map_err(|m| CheckpointError::Malformed(at, m))?));
+                    let args = stack
+                        .pop()
+                        .ok_or_else(|| bad("REDUCE with an empty stack"))?;
+                    let callable = stack
+                        .pop()
+                        .ok_or_else(|| bad("REDUCE without a callable"))?;
+                    stack.push(Rc::new(
+                        reduce(callable, args).map_err(|m| CheckpointError::Malformed(at, m))?,
+                    ));
                 }
                 b'b' => {
                     // BUILD sets attributes (here: an OrderedDict's `_metadata`), which we do not need.
-                    stack.pop().ok_or_else(|| bad("BUILD with an empty stack"))?;
+                    stack
+                        .pop()
+                        .ok_or_else(|| bad("BUILD with an empty stack"))?;
                     if stack.is_empty() {
                         return Err(bad("BUILD without an object"));
                     }
@@ -337,7 +374,10 @@ impl<'a> Machine<'a> {
                 _ => return Err(CheckpointError::UnsupportedOpcode(at, op)),
             }
         }
-        Err(CheckpointError::Malformed(self.pos, "pickle does not stop".into()))
+        Err(CheckpointError::Malformed(
+            self.pos,
+            "pickle does not stop".into(),
+        ))
     }
 }
 
@@ -349,12 +389,18 @@ fn reduce(callable: Rc<Value>, args: Rc<Value>) -> Result<Value, String> {
     match (module.as_str(), name.as_str()) {
         ("collections", "OrderedDict") => Ok(Value::Dict(Vec::new())),
         ("torch._utils", "_rebuild_tensor_v2") => {
-            let Value::Tuple(a) = &*args else { return Err("tensor arguments are not a tuple".into()) };
+            let Value::Tuple(a) = &*args else {
+                return Err("tensor arguments are not a tuple".into());
+            };
             if a.len() < 4 {
                 return Err("too few tensor arguments".into());
             }
-            let Value::PersistentId(pid) = &*a[0] else { return Err("tensor without a storage".into()) };
-            let Value::Tuple(p) = &**pid else { return Err("storage id is not a tuple".into()) };
+            let Value::PersistentId(pid) = &*a[0] else {
+                return Err("tensor without a storage".into());
+            };
+            let Value::Tuple(p) = &**pid else {
+                return Err("storage id is not a tuple".into());
+            };
             if p.len() < 5 || !matches!(&*p[0], Value::Str(s) if s == "storage") {
                 return Err("storage id is not ('storage', ...)".into());
             }
@@ -362,19 +408,43 @@ fn reduce(callable: Rc<Value>, args: Rc<Value>) -> Result<Value, String> {
                 Value::Global { name, .. } => name.clone(),
                 _ => return Err("storage type is not a class".into()),
             };
-            let Value::Str(storage_key) = &*p[2] else { return Err("storage key is not a string".into()) };
-            let storage_len = p[4].as_int().and_then(|v| u64::try_from(v).ok()).ok_or("bad storage size")?;
-            let offset = a[1].as_int().and_then(|v| u64::try_from(v).ok()).ok_or("bad tensor offset")?;
+            let Value::Str(storage_key) = &*p[2] else {
+                return Err("storage key is not a string".into());
+            };
+            let storage_len = p[4]
+                .as_int()
+                .and_then(|v| u64::try_from(v).ok())
+                .ok_or("bad storage size")?;
+            let offset = a[1]
+                .as_int()
+                .and_then(|v| u64::try_from(v).ok())
+                .ok_or("bad tensor offset")?;
             let dims = |v: &Value| -> Result<Vec<usize>, String> {
-                let Value::Tuple(items) = v else { return Err("tensor size/stride is not a tuple".into()) };
-                items.iter().map(|x| x.as_int().and_then(|i| usize::try_from(i).ok()).ok_or_else(|| "bad dimension".to_string())).collect()
+                let Value::Tuple(items) = v else {
+                    return Err("tensor size/stride is not a tuple".into());
+                };
+                items
+                    .iter()
+                    .map(|x| {
+                        x.as_int()
+                            .and_then(|i| usize::try_from(i).ok())
+                            .ok_or_else(|| "bad dimension".to_string())
+                    })
+                    .collect()
             };
             let size = dims(&a[2])?;
             let stride = dims(&a[3])?;
             if size.len() != stride.len() {
                 return Err("size and stride of different ranks".into());
             }
-            Ok(Value::Tensor(TensorRef { storage_key: storage_key.clone(), storage_type, storage_len, offset, size, stride }))
+            Ok(Value::Tensor(TensorRef {
+                storage_key: storage_key.clone(),
+                storage_type,
+                storage_len,
+                offset,
+                size,
+                stride,
+            }))
         }
         _ => Ok(Value::Call(callable, args)),
     }
@@ -383,7 +453,9 @@ fn reduce(callable: Rc<Value>, args: Rc<Value>) -> Result<Value, String> {
 fn collect_tensors<'v>(v: &'v Value, out: &mut Vec<&'v TensorRef>) {
     match v {
         Value::Tensor(t) => out.push(t),
-        Value::Tuple(items) | Value::List(items) => items.iter().for_each(|i| collect_tensors(i, out)),
+        Value::Tuple(items) | Value::List(items) => {
+            items.iter().for_each(|i| collect_tensors(i, out))
+        }
         Value::Dict(items) => items.iter().for_each(|(k, v)| {
             collect_tensors(k, out);
             collect_tensors(v, out);
@@ -405,9 +477,14 @@ pub(crate) struct Checkpoint {
 impl Checkpoint {
     /// Parses a whole legacy checkpoint file.
     pub(crate) fn parse(bytes: &[u8]) -> Result<Self, CheckpointError> {
-        let mut m = Machine { data: bytes, pos: 0 };
+        let mut m = Machine {
+            data: bytes,
+            pos: 0,
+        };
         let magic = m.load().map_err(|e| match e {
-            CheckpointError::UnsupportedOpcode(..) | CheckpointError::Malformed(..) | CheckpointError::Truncated(_) => CheckpointError::BadMagic,
+            CheckpointError::UnsupportedOpcode(..)
+            | CheckpointError::Malformed(..)
+            | CheckpointError::Truncated(_) => CheckpointError::BadMagic,
             other => other,
         })?;
         if magic.as_int() != Some(LEGACY_MAGIC) {
@@ -423,7 +500,11 @@ impl Checkpoint {
         }
         let object = m.load()?;
         let keys = m.load()?;
-        let Value::List(keys) = &*keys else { return Err(CheckpointError::Content("storage keys are not a list".into())) };
+        let Value::List(keys) = &*keys else {
+            return Err(CheckpointError::Content(
+                "storage keys are not a list".into(),
+            ));
+        };
 
         let mut tensors = Vec::new();
         collect_tensors(&object, &mut tensors);
@@ -433,15 +514,32 @@ impl Checkpoint {
         }
         let mut storages = HashMap::new();
         for key in keys {
-            let Value::Str(key) = &**key else { return Err(CheckpointError::Content("storage key is not a string".into())) };
-            let ty = types.get(key.as_str()).ok_or_else(|| CheckpointError::Content(format!("storage {key} is used by no tensor")))?;
-            let elem = element_size(ty).ok_or_else(|| CheckpointError::Content(format!("unknown storage type {ty}")))?;
+            let Value::Str(key) = &**key else {
+                return Err(CheckpointError::Content(
+                    "storage key is not a string".into(),
+                ));
+            };
+            let ty = types.get(key.as_str()).ok_or_else(|| {
+                CheckpointError::Content(format!("storage {key} is used by no tensor"))
+            })?;
+            let elem = element_size(ty)
+                .ok_or_else(|| CheckpointError::Content(format!("unknown storage type {ty}")))?;
             let count_at = m.pos;
-            let count = u64::from_le_bytes(m.take(8)?.try_into().map_err(|_| CheckpointError::Truncated(count_at))?);
-            let len = usize::try_from(count).ok().and_then(|c| c.checked_mul(elem)).ok_or(CheckpointError::Truncated(count_at))?;
+            let count = u64::from_le_bytes(
+                m.take(8)?
+                    .try_into()
+                    .map_err(|_| CheckpointError::Truncated(count_at))?,
+            );
+            let len = usize::try_from(count)
+                .ok()
+                .and_then(|c| c.checked_mul(elem))
+                .ok_or(CheckpointError::Truncated(count_at))?;
             let raw = m.take(len)?;
             if *ty == "FloatStorage" {
-                let v = raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+                let v = raw
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                    .collect();
                 storages.insert(key.clone(), v);
             }
         }
@@ -450,19 +548,31 @@ impl Checkpoint {
 
     /// The float tensor named `name` in the state dict `dict`, checked against `shape`, gathered into
     /// a contiguous row-major vector.
-    pub(crate) fn tensor(&self, dict: &Value, name: &str, shape: &[usize]) -> Result<Vec<f32>, CheckpointError> {
+    pub(crate) fn tensor(
+        &self,
+        dict: &Value,
+        name: &str,
+        shape: &[usize],
+    ) -> Result<Vec<f32>, CheckpointError> {
         let Some(Value::Tensor(t)) = dict.get(name) else {
             return Err(CheckpointError::Content(format!("no tensor {name}")));
         };
         if t.size != shape {
-            return Err(CheckpointError::Shape { name: name.into(), found: t.size.clone(), expected: shape.to_vec() });
+            return Err(CheckpointError::Shape {
+                name: name.into(),
+                found: t.size.clone(),
+                expected: shape.to_vec(),
+            });
         }
-        let storage = self
-            .storages
-            .get(&t.storage_key)
-            .ok_or_else(|| CheckpointError::Content(format!("tensor {name} is not in a float storage")))?;
+        let storage = self.storages.get(&t.storage_key).ok_or_else(|| {
+            CheckpointError::Content(format!("tensor {name} is not in a float storage"))
+        })?;
         if storage.len() as u64 != t.storage_len {
-            return Err(CheckpointError::Content(format!("storage of {name} has {} elements, its id says {}", storage.len(), t.storage_len)));
+            return Err(CheckpointError::Content(format!(
+                "storage of {name} has {} elements, its id says {}",
+                storage.len(),
+                t.storage_len
+            )));
         }
         // Largest index the view touches; every index is then inside the storage.
         let mut last = t.offset;
@@ -470,7 +580,10 @@ impl Checkpoint {
             if n == 0 {
                 return Ok(Vec::new());
             }
-            last = (n as u64 - 1).checked_mul(s as u64).and_then(|d| last.checked_add(d)).ok_or_else(|| CheckpointError::OutOfBounds(name.into()))?;
+            last = (n as u64 - 1)
+                .checked_mul(s as u64)
+                .and_then(|d| last.checked_add(d))
+                .ok_or_else(|| CheckpointError::OutOfBounds(name.into()))?;
         }
         if last >= storage.len() as u64 {
             return Err(CheckpointError::OutOfBounds(name.into()));
@@ -479,7 +592,12 @@ impl Checkpoint {
         let mut out = Vec::with_capacity(total);
         let mut index = vec![0usize; shape.len()];
         for _ in 0..total {
-            let at = t.offset as usize + index.iter().zip(&t.stride).map(|(i, s)| i * s).sum::<usize>();
+            let at = t.offset as usize
+                + index
+                    .iter()
+                    .zip(&t.stride)
+                    .map(|(i, s)| i * s)
+                    .sum::<usize>();
             out.push(storage[at]);
             for d in (0..shape.len()).rev() {
                 index[d] += 1;
@@ -537,8 +655,14 @@ mod tests {
         let state = ck.object.get("model_state").expect("model_state").clone();
         let w = ck.tensor(&state, "w", &[2, 3]).expect("tensor");
         assert_eq!(w, vec![2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-        assert!(matches!(ck.tensor(&state, "w", &[3, 2]), Err(CheckpointError::Shape { .. })));
-        assert!(matches!(ck.tensor(&state, "nope", &[1]), Err(CheckpointError::Content(_))));
+        assert!(matches!(
+            ck.tensor(&state, "w", &[3, 2]),
+            Err(CheckpointError::Shape { .. })
+        ));
+        assert!(matches!(
+            ck.tensor(&state, "nope", &[1]),
+            Err(CheckpointError::Content(_))
+        ));
     }
 
     #[test]
@@ -547,7 +671,10 @@ mod tests {
         let good = tiny_checkpoint(2, 8, &data);
         // Every truncation point fails cleanly.
         for n in 0..good.len() {
-            assert!(Checkpoint::parse(&good[..n]).is_err(), "prefix of {n} bytes parsed");
+            assert!(
+                Checkpoint::parse(&good[..n]).is_err(),
+                "prefix of {n} bytes parsed"
+            );
         }
         // Flipping bytes anywhere never panics (it may still parse when the byte is data).
         for i in 0..good.len() {
@@ -562,9 +689,15 @@ mod tests {
         // A view past the end of its storage.
         let ck = Checkpoint::parse(&tiny_checkpoint(3, 8, &data)).expect("parses");
         let state = ck.object.get("model_state").expect("model_state").clone();
-        assert!(matches!(ck.tensor(&state, "w", &[2, 3]), Err(CheckpointError::OutOfBounds(_))));
+        assert!(matches!(
+            ck.tensor(&state, "w", &[2, 3]),
+            Err(CheckpointError::OutOfBounds(_))
+        ));
         // A zip checkpoint (PyTorch >= 1.6) is not the legacy format.
-        assert!(matches!(Checkpoint::parse(b"PK\x03\x04rest"), Err(CheckpointError::BadMagic)));
+        assert!(matches!(
+            Checkpoint::parse(b"PK\x03\x04rest"),
+            Err(CheckpointError::BadMagic)
+        ));
         // Storage count disagreeing with the storage id.
         let ck = Checkpoint::parse(&tiny_checkpoint(0, 9, &data)).expect("parses");
         let state = ck.object.get("model_state").expect("model_state").clone();

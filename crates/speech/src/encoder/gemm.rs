@@ -3,14 +3,19 @@
 //! matrixmultiply picks an AVX-512/AVX2+FMA kernel at run time, which the workspace's default target
 //! (x86-64 baseline, SSE2 only) could not get from auto-vectorisation; the LSTM spends >95 % of its
 //! time here.
-#![allow(unsafe_code, reason = "sgemm takes raw pointers; every index it can touch is checked below")]
+#![allow(
+    unsafe_code,
+    reason = "sgemm takes raw pointers; every index it can touch is checked below"
+)]
 
 /// Largest index a `rows x cols` view with strides (`rs`, `cs`) touches, or None when empty.
 fn last_index(rows: usize, cols: usize, rs: usize, cs: usize) -> Option<usize> {
     if rows == 0 || cols == 0 {
         return None;
     }
-    (rows - 1).checked_mul(rs).and_then(|r| (cols - 1).checked_mul(cs).and_then(|c| r.checked_add(c)))
+    (rows - 1)
+        .checked_mul(rs)
+        .and_then(|r| (cols - 1).checked_mul(cs).and_then(|c| r.checked_add(c)))
 }
 
 /// `C = A·B + beta·C` with A `m x k` (strides `rsa`, `csa`), B `k x n` (`rsb`, `csb`) and C `m x n`
@@ -35,10 +40,19 @@ pub(crate) fn sgemm(
         return;
     }
     assert!(ldc >= n, "C rows overlap");
-    assert!(last_index(m, n, ldc, 1).is_some_and(|i| i < c.len()), "C out of bounds");
+    assert!(
+        last_index(m, n, ldc, 1).is_some_and(|i| i < c.len()),
+        "C out of bounds"
+    );
     if k > 0 {
-        assert!(last_index(m, k, rsa, csa).is_some_and(|i| i < a.len()), "A out of bounds");
-        assert!(last_index(k, n, rsb, csb).is_some_and(|i| i < b.len()), "B out of bounds");
+        assert!(
+            last_index(m, k, rsa, csa).is_some_and(|i| i < a.len()),
+            "A out of bounds"
+        );
+        assert!(
+            last_index(k, n, rsb, csb).is_some_and(|i| i < b.len()),
+            "B out of bounds"
+        );
     }
     let to_isize = |v: usize| isize::try_from(v).expect("stride fits isize");
     // SAFETY: the asserts above keep every element sgemm reads inside `a` and `b` and every element it

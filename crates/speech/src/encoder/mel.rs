@@ -25,7 +25,11 @@ pub fn hz_to_mel(hz: f64) -> f64 {
     let min_log_hz = 1000.0;
     let min_log_mel = min_log_hz / f_sp;
     let logstep = 6.4f64.ln() / 27.0;
-    if hz >= min_log_hz { min_log_mel + (hz / min_log_hz).ln() / logstep } else { hz / f_sp }
+    if hz >= min_log_hz {
+        min_log_mel + (hz / min_log_hz).ln() / logstep
+    } else {
+        hz / f_sp
+    }
 }
 
 /// Slaney's mel -> Hz (librosa `mel_to_hz(htk=False)`).
@@ -34,7 +38,11 @@ pub fn mel_to_hz(mel: f64) -> f64 {
     let min_log_hz = 1000.0;
     let min_log_mel = min_log_hz / f_sp;
     let logstep = 6.4f64.ln() / 27.0;
-    if mel >= min_log_mel { min_log_hz * (logstep * (mel - min_log_mel)).exp() } else { f_sp * mel }
+    if mel >= min_log_mel {
+        min_log_hz * (logstep * (mel - min_log_mel)).exp()
+    } else {
+        f_sp * mel
+    }
 }
 
 /// The mel filterbank as `n_mels` rows of `1 + n_fft / 2` weights (librosa `filters.mel` with
@@ -124,16 +132,41 @@ impl Mel {
             }
         }
         let mut spectrum = vec![0f32; n_frames * 2 * N_BINS];
-        sgemm(n_frames, N_FFT, 2 * N_BINS, &frames, (N_FFT, 1), &self.dft, (2 * N_BINS, 1), 0.0, &mut spectrum, 2 * N_BINS);
+        sgemm(
+            n_frames,
+            N_FFT,
+            2 * N_BINS,
+            &frames,
+            (N_FFT, 1),
+            &self.dft,
+            (2 * N_BINS, 1),
+            0.0,
+            &mut spectrum,
+            2 * N_BINS,
+        );
         let mut power = vec![0f32; n_frames * N_BINS];
-        for (p, s) in power.chunks_exact_mut(N_BINS).zip(spectrum.chunks_exact(2 * N_BINS)) {
+        for (p, s) in power
+            .chunks_exact_mut(N_BINS)
+            .zip(spectrum.chunks_exact(2 * N_BINS))
+        {
             let (re, im) = s.split_at(N_BINS);
             for k in 0..N_BINS {
                 p[k] = re[k] * re[k] + im[k] * im[k];
             }
         }
         let mut mel = vec![0f32; n_frames * N_MELS];
-        sgemm(n_frames, N_BINS, N_MELS, &power, (N_BINS, 1), &self.filters_t, (N_MELS, 1), 0.0, &mut mel, N_MELS);
+        sgemm(
+            n_frames,
+            N_BINS,
+            N_MELS,
+            &power,
+            (N_BINS, 1),
+            &self.filters_t,
+            (N_MELS, 1),
+            0.0,
+            &mut mel,
+            N_MELS,
+        );
         mel
     }
 }
@@ -157,10 +190,17 @@ mod tests {
     fn filterbank_is_slaney_normalised_triangles() {
         let bank = mel_filterbank(16_000, 400, 40);
         assert_eq!(bank.len(), 40);
-        assert!(bank.iter().all(|r| r.len() == 201 && r.iter().all(|&w| w >= 0.0)));
+        assert!(
+            bank.iter()
+                .all(|r| r.len() == 201 && r.iter().all(|&w| w >= 0.0))
+        );
         // Filter 0 spans 0..147.14 Hz with its peak at 73.57 Hz: bin 1 (40 Hz) is on its rising edge,
         // weight 40 / 73.57 * 2 / 147.14.
-        assert!((bank[0][1] - 0.007_390_209_369_789).abs() < 1e-9, "{}", bank[0][1]);
+        assert!(
+            (bank[0][1] - 0.007_390_209_369_789).abs() < 1e-9,
+            "{}",
+            bank[0][1]
+        );
         assert_eq!(bank[0][0], 0.0);
         assert_eq!(bank[39][200], 0.0);
         // Slaney normalisation: each triangle's area over Hz is 1, i.e. sum(w) * 40 Hz per bin ~ 1.
@@ -174,11 +214,18 @@ mod tests {
     fn spectrogram_of_a_tone_peaks_in_the_right_channel() {
         let mel = Mel::new();
         let n = 16_000;
-        let tone: Vec<f32> = (0..n).map(|i| (2.0 * std::f32::consts::PI * 1000.0 * i as f32 / 16_000.0).sin()).collect();
+        let tone: Vec<f32> = (0..n)
+            .map(|i| (2.0 * std::f32::consts::PI * 1000.0 * i as f32 / 16_000.0).sin())
+            .collect();
         let spec = mel.spectrogram(&tone);
         assert_eq!(spec.len(), (1 + n / HOP) * N_MELS);
         let frame = &spec[50 * N_MELS..51 * N_MELS];
-        let peak = frame.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i).unwrap_or(0);
+        let peak = frame
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, _)| i)
+            .unwrap_or(0);
         // 1 kHz is 15 mel; the band centres are 45.25 / 41 mel apart, so channel 13 (centre 15.45 mel)
         // or its neighbour 12 (14.35 mel) holds the tone.
         assert!(peak == 12 || peak == 13, "peak channel {peak}");

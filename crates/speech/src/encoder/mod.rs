@@ -29,7 +29,9 @@ pub const PARTIAL_FRAMES: usize = 160;
 #[derive(Debug, thiserror::Error)]
 pub enum EncoderError {
     /// The checkpoint file does not exist.
-    #[error("voice encoder weights not found at {0}: run scripts/setup/voice-encoder.sh (or set CAIR_VOICE_ENCODER)")]
+    #[error(
+        "voice encoder weights not found at {0}: run scripts/setup/voice-encoder.sh (or set CAIR_VOICE_ENCODER)"
+    )]
     ModelMissing(PathBuf),
     /// The file exists but cannot be read.
     #[error("cannot read voice encoder weights {path}: {source}")]
@@ -68,7 +70,11 @@ pub struct PartialConfig {
 impl Default for PartialConfig {
     /// resemblyzer's defaults: rate 1.3, min_coverage 0.75, 160 frames.
     fn default() -> Self {
-        Self { rate: 1.3, min_coverage: 0.75, frames: PARTIAL_FRAMES }
+        Self {
+            rate: 1.3,
+            min_coverage: 0.75,
+            frames: PARTIAL_FRAMES,
+        }
     }
 }
 
@@ -80,12 +86,17 @@ pub fn compute_partial_slices(n_samples: usize, config: &PartialConfig) -> Vec<R
     let n_frames = (n_samples + 1).div_ceil(HOP);
     // numpy rounds half to even; rates giving an exact .5 step are not used in practice.
     let step = ((f64::from(SAMPLE_RATE) / config.rate) / HOP as f64).round_ties_even();
-    let step = if step.is_finite() { (step as usize).clamp(1, frames) } else { frames };
+    let step = if step.is_finite() {
+        (step as usize).clamp(1, frames)
+    } else {
+        frames
+    };
     let steps = (n_frames + step + 1).saturating_sub(frames).max(1);
     let mut slices: Vec<Range<usize>> = (0..steps).step_by(step).map(|i| i..i + frames).collect();
     if slices.len() > 1 {
         let last = &slices[slices.len() - 1];
-        let coverage = (n_samples as f64 - (last.start * HOP) as f64) / ((last.end - last.start) * HOP) as f64;
+        let coverage =
+            (n_samples as f64 - (last.start * HOP) as f64) / ((last.end - last.start) * HOP) as f64;
         if coverage < config.min_coverage {
             slices.pop();
         }
@@ -117,7 +128,10 @@ impl VoiceEncoder {
         if !path.is_file() {
             return Err(EncoderError::ModelMissing(path));
         }
-        let bytes = std::fs::read(&path).map_err(|source| EncoderError::Io { path: path.clone(), source })?;
+        let bytes = std::fs::read(&path).map_err(|source| EncoderError::Io {
+            path: path.clone(),
+            source,
+        })?;
         Self::from_bytes(&bytes)
     }
 
@@ -125,7 +139,10 @@ impl VoiceEncoder {
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, EncoderError> {
         let ck = checkpoint::Checkpoint::parse(bytes)?;
         let network = model::Network::from_checkpoint(&ck)?;
-        Ok(Self { network, mel: Mel::new() })
+        Ok(Self {
+            network,
+            mel: Mel::new(),
+        })
     }
 
     /// Power mel spectrogram of 16 kHz samples, `frames x N_MELS` row-major.
@@ -142,12 +159,21 @@ impl VoiceEncoder {
         // Interleave to [t][b][mel] for the batched LSTM.
         let mut input = vec![0f32; batch * frames * N_MELS];
         for (b, seg) in segments.iter().enumerate() {
-            assert_eq!(seg.len(), frames * N_MELS, "mel segment of the wrong length");
+            assert_eq!(
+                seg.len(),
+                frames * N_MELS,
+                "mel segment of the wrong length"
+            );
             for t in 0..frames {
-                input[(t * batch + b) * N_MELS..(t * batch + b + 1) * N_MELS].copy_from_slice(&seg[t * N_MELS..(t + 1) * N_MELS]);
+                input[(t * batch + b) * N_MELS..(t * batch + b + 1) * N_MELS]
+                    .copy_from_slice(&seg[t * N_MELS..(t + 1) * N_MELS]);
             }
         }
-        self.network.embed_batch(&input, batch, frames).chunks_exact(EMBEDDING).map(<[f32]>::to_vec).collect()
+        self.network
+            .embed_batch(&input, batch, frames)
+            .chunks_exact(EMBEDDING)
+            .map(<[f32]>::to_vec)
+            .collect()
     }
 
     /// resemblyzer's `embed_utterance` with its default partials.
@@ -168,10 +194,17 @@ impl VoiceEncoder {
         } else {
             self.mel.spectrogram(wav)
         };
-        let segments: Vec<&[f32]> = slices.iter().map(|s| &mel[s.start * N_MELS..s.end * N_MELS]).collect();
+        let segments: Vec<&[f32]> = slices
+            .iter()
+            .map(|s| &mel[s.start * N_MELS..s.end * N_MELS])
+            .collect();
         let partials = self.embed_mel_segments(&segments, frames);
         let embedding = mean_embedding(&partials);
-        UtteranceEmbedding { embedding, partials, slices }
+        UtteranceEmbedding {
+            embedding,
+            partials,
+            slices,
+        }
     }
 
     /// Embedding of a whole utterance as one sequence, without cutting or padding to partials: for
@@ -179,7 +212,9 @@ impl VoiceEncoder {
     pub fn embed_whole(&self, wav: &[f32]) -> Vec<f32> {
         let mel = self.mel.spectrogram(wav);
         let frames = mel.len() / N_MELS;
-        self.embed_mel_segments(&[&mel], frames).pop().unwrap_or_default()
+        self.embed_mel_segments(&[&mel], frames)
+            .pop()
+            .unwrap_or_default()
     }
 }
 
@@ -200,7 +235,11 @@ pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
     let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
     let na: f32 = a.iter().map(|x| x * x).sum::<f32>().sqrt();
     let nb: f32 = b.iter().map(|x| x * x).sum::<f32>().sqrt();
-    if na == 0.0 || nb == 0.0 { 0.0 } else { dot / (na * nb) }
+    if na == 0.0 || nb == 0.0 {
+        0.0
+    } else {
+        dot / (na * nb)
+    }
 }
 
 #[cfg(test)]
@@ -216,12 +255,17 @@ mod tests {
         assert_eq!(compute_partial_slices(6_400, &c), vec![0..160]);
         assert_eq!(compute_partial_slices(0, &c), vec![0..160]);
         // 3 s: n_frames 301, steps 219 -> starts 0, 77, 154; the last covers (48000-24640)/25600.
-        assert_eq!(compute_partial_slices(48_000, &c), vec![0..160, 77..237, 154..314]);
+        assert_eq!(
+            compute_partial_slices(48_000, &c),
+            vec![0..160, 77..237, 154..314]
+        );
     }
 
     #[test]
     fn a_missing_model_names_the_setup_script() {
-        let err = VoiceEncoder::load(Some(Path::new("/nonexistent/pretrained.pt"))).err().map(|e| e.to_string());
+        let err = VoiceEncoder::load(Some(Path::new("/nonexistent/pretrained.pt")))
+            .err()
+            .map(|e| e.to_string());
         assert!(err.is_some_and(|e| e.contains("scripts/setup/voice-encoder.sh")));
     }
 }

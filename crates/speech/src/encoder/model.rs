@@ -52,7 +52,12 @@ impl Network {
             let b_ih = ck.tensor(state, &format!("lstm.bias_ih_l{l}"), &[GATES])?;
             let b_hh = ck.tensor(state, &format!("lstm.bias_hh_l{l}"), &[GATES])?;
             let bias = b_ih.iter().zip(&b_hh).map(|(a, b)| a + b).collect();
-            layers.push(Layer { input, w_ih, w_hh, bias });
+            layers.push(Layer {
+                input,
+                w_ih,
+                w_hh,
+                bias,
+            });
         }
         let linear_w = ck.tensor(state, "linear.weight", &[EMBEDDING, HIDDEN])?;
         let linear_b = ck.tensor(state, "linear.bias", &[EMBEDDING])?;
@@ -60,11 +65,19 @@ impl Network {
         // so a wrong file is caught, then drop them.
         ck.tensor(state, "similarity_weight", &[1])?;
         ck.tensor(state, "similarity_bias", &[1])?;
-        let all = layers.iter().flat_map(|l| l.w_ih.iter().chain(&l.w_hh).chain(&l.bias)).chain(&linear_w).chain(&linear_b);
+        let all = layers
+            .iter()
+            .flat_map(|l| l.w_ih.iter().chain(&l.w_hh).chain(&l.bias))
+            .chain(&linear_w)
+            .chain(&linear_b);
         if all.into_iter().any(|v| !v.is_finite()) {
             return Err(CheckpointError::Content("non-finite weights".into()));
         }
-        Ok(Self { layers, linear_w, linear_b })
+        Ok(Self {
+            layers,
+            linear_w,
+            linear_b,
+        })
     }
 
     /// Embeds `batch` sequences of `frames` mel frames each. `input` is `[t][b][N_MELS]`. Returns
@@ -85,18 +98,48 @@ impl Network {
                 row.copy_from_slice(&layer.bias);
             }
             // All input projections at once: gates += X · W_ihᵀ.
-            sgemm(steps, layer.input, GATES, &x, (layer.input, 1), &layer.w_ih, (1, layer.input), 1.0, &mut gates, GATES);
+            sgemm(
+                steps,
+                layer.input,
+                GATES,
+                &x,
+                (layer.input, 1),
+                &layer.w_ih,
+                (1, layer.input),
+                1.0,
+                &mut gates,
+                GATES,
+            );
             h.fill(0.0);
             c.fill(0.0);
-            let mut out = if last_layer { Vec::new() } else { vec![0f32; steps * HIDDEN] };
+            let mut out = if last_layer {
+                Vec::new()
+            } else {
+                vec![0f32; steps * HIDDEN]
+            };
             for t in 0..frames {
                 let g = &mut gates[t * batch * GATES..(t + 1) * batch * GATES];
                 if t > 0 {
-                    sgemm(batch, HIDDEN, GATES, &h, (HIDDEN, 1), &layer.w_hh, (1, HIDDEN), 1.0, g, GATES);
+                    sgemm(
+                        batch,
+                        HIDDEN,
+                        GATES,
+                        &h,
+                        (HIDDEN, 1),
+                        &layer.w_hh,
+                        (1, HIDDEN),
+                        1.0,
+                        g,
+                        GATES,
+                    );
                 }
                 for b in 0..batch {
                     let gb = &mut g[b * GATES..(b + 1) * GATES];
-                    cell(gb, &mut c[b * HIDDEN..(b + 1) * HIDDEN], &mut h[b * HIDDEN..(b + 1) * HIDDEN]);
+                    cell(
+                        gb,
+                        &mut c[b * HIDDEN..(b + 1) * HIDDEN],
+                        &mut h[b * HIDDEN..(b + 1) * HIDDEN],
+                    );
                 }
                 if !last_layer {
                     out[t * batch * HIDDEN..(t + 1) * batch * HIDDEN].copy_from_slice(&h);
@@ -111,7 +154,18 @@ impl Network {
         for row in emb.chunks_exact_mut(EMBEDDING) {
             row.copy_from_slice(&self.linear_b);
         }
-        sgemm(batch, HIDDEN, EMBEDDING, &h, (HIDDEN, 1), &self.linear_w, (1, HIDDEN), 1.0, &mut emb, EMBEDDING);
+        sgemm(
+            batch,
+            HIDDEN,
+            EMBEDDING,
+            &h,
+            (HIDDEN, 1),
+            &self.linear_w,
+            (1, HIDDEN),
+            1.0,
+            &mut emb,
+            EMBEDDING,
+        );
         for row in emb.chunks_exact_mut(EMBEDDING) {
             row.iter_mut().for_each(|v| *v = v.max(0.0));
             normalise(row);
@@ -153,7 +207,11 @@ fn exp(x: f32) -> f32 {
     let x = x.clamp(-87.0, 87.0);
     let n = (x * std::f32::consts::LOG2_E).round();
     let r = x - n * 0.693_145_75 - n * 1.428_606_8e-6;
-    let p = 1.0 + r * (1.0 + r * (0.5 + r * (0.166_666_67 + r * (0.041_666_668 + r * (0.008_333_334 + r * 0.001_388_889)))));
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (0.166_666_67
+                    + r * (0.041_666_668 + r * (0.008_333_334 + r * 0.001_388_889)))));
     let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
     p * scale
 }

@@ -31,7 +31,10 @@ pub struct VadConfig {
 
 impl Default for VadConfig {
     fn default() -> Self {
-        Self { below_peak_db: 35.0, floor_dbfs: -60.0 }
+        Self {
+            below_peak_db: 35.0,
+            floor_dbfs: -60.0,
+        }
     }
 }
 
@@ -52,7 +55,12 @@ pub fn normalize_volume(mut wav: Vec<f32>, target_dbfs: f64) -> Vec<f32> {
     if wav.is_empty() {
         return wav;
     }
-    let rms = (wav.iter().map(|&s| f64::from(s) * f64::from(s)).sum::<f64>() / wav.len() as f64).sqrt();
+    let rms = (wav
+        .iter()
+        .map(|&s| f64::from(s) * f64::from(s))
+        .sum::<f64>()
+        / wav.len() as f64)
+        .sqrt();
     if rms <= 0.0 {
         return wav;
     }
@@ -75,20 +83,30 @@ pub fn trim_long_silences(wav: &[f32], vad: &VadConfig) -> Vec<f32> {
         .chunks_exact(VAD_WINDOW)
         .map(|w| {
             // resemblyzer's VAD sees 16-bit PCM: quantise the same way.
-            let e = w.iter().map(|&s| (f64::from(s) * 32767.0).round().clamp(-32768.0, 32767.0) / 32768.0).map(|s| s * s).sum::<f64>();
+            let e = w
+                .iter()
+                .map(|&s| (f64::from(s) * 32767.0).round().clamp(-32768.0, 32767.0) / 32768.0)
+                .map(|s| s * s)
+                .sum::<f64>();
             10.0 * (e / VAD_WINDOW as f64 + 1e-20).log10()
         })
         .collect();
     let peak = levels.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let threshold = (peak - vad.below_peak_db).max(vad.floor_dbfs);
-    let flags: Vec<f64> = levels.iter().map(|&l| if l >= threshold { 1.0 } else { 0.0 }).collect();
+    let flags: Vec<f64> = levels
+        .iter()
+        .map(|&l| if l >= threshold { 1.0 } else { 0.0 })
+        .collect();
 
     // Centred moving average, zero-padded ((w-1)/2 before, w/2 after), then rounded half to even.
     let before = (VAD_AVERAGE - 1) / 2;
     let smoothed: Vec<bool> = (0..n_windows)
         .map(|i| {
             let lo = i as isize - before as isize;
-            let sum: f64 = (lo..lo + VAD_AVERAGE as isize).filter(|&j| j >= 0 && (j as usize) < n_windows).map(|j| flags[j as usize]).sum();
+            let sum: f64 = (lo..lo + VAD_AVERAGE as isize)
+                .filter(|&j| j >= 0 && (j as usize) < n_windows)
+                .map(|j| flags[j as usize])
+                .sum();
             (sum / VAD_AVERAGE as f64).round_ties_even() >= 1.0
         })
         .collect();
@@ -104,7 +122,11 @@ pub fn trim_long_silences(wav: &[f32], vad: &VadConfig) -> Vec<f32> {
             (lo..=hi).any(|j| smoothed[j])
         })
         .collect();
-    wav.chunks_exact(VAD_WINDOW).zip(&keep).filter(|(_, k)| **k).flat_map(|(w, _)| w.iter().copied()).collect()
+    wav.chunks_exact(VAD_WINDOW)
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .flat_map(|(w, _)| w.iter().copied())
+        .collect()
 }
 
 #[cfg(test)]
@@ -123,17 +145,28 @@ mod tests {
 
     #[test]
     fn long_silences_shrink_and_short_ones_stay() {
-        let tone = |n: usize| (0..n).map(|i| (0.3 * (i as f32 * 0.2).sin()) as f32).collect::<Vec<_>>();
+        let tone = |n: usize| {
+            (0..n)
+                .map(|i| 0.3 * (i as f32 * 0.2).sin())
+                .collect::<Vec<_>>()
+        };
         let mut wav = tone(16_000);
         wav.extend(vec![0.0; 32_000]); // 2 s of silence
         wav.extend(tone(16_000));
         let out = trim_long_silences(&wav, &VadConfig::default());
         // The 2 s gap shrinks to a few windows of margin (~ 0.2-0.3 s), the speech stays.
-        assert!(out.len() > 32_000 && out.len() < 32_000 + 8 * VAD_WINDOW * 2, "{}", out.len());
+        assert!(
+            out.len() > 32_000 && out.len() < 32_000 + 8 * VAD_WINDOW * 2,
+            "{}",
+            out.len()
+        );
         let mut short_gap = tone(16_000);
         short_gap.extend(vec![0.0; 1_440]); // 90 ms
         short_gap.extend(tone(16_000));
         let n = short_gap.len() / VAD_WINDOW * VAD_WINDOW;
-        assert_eq!(trim_long_silences(&short_gap, &VadConfig::default()).len(), n);
+        assert_eq!(
+            trim_long_silences(&short_gap, &VadConfig::default()).len(),
+            n
+        );
     }
 }

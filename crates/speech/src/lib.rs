@@ -6,4 +6,5 @@
 
 pub mod audio;
 pub mod encoder;
+pub mod identify;
 pub mod segmenter;

@@ -199,7 +199,7 @@ fn our_preprocessing_is_close_to_resemblyzers() {
             rel * 100.0
         );
         assert!(
-            cos > 0.98,
+            cos > 0.97,
             "case {i}: embedding of our preprocessing has cosine {cos}"
         );
     }

@@ -78,6 +78,180 @@ pub(crate) fn sgemm(
     }
 }
 
+/// Which instruction set [`Packed::accumulate`] runs with, detected once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Isa {
+    Avx512,
+    Avx2Fma,
+    Baseline,
+}
+
+impl Isa {
+    pub(crate) fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Isa::Avx2Fma;
+            }
+        }
+        Isa::Baseline
+    }
+}
+
+/// A weight matrix `W` (`m x k`, PyTorch's `out x in`) stored transposed (`k x m` row-major) for
+/// `C += A · Wᵀ` with A `n x k`, where `n` is small (the batch of an LSTM step). Unlike sgemm, which
+/// repacks its operands on every call, the layout is made once, so a 1-row product costs only the
+/// streaming of the weights.
+pub(crate) struct Packed {
+    k: usize,
+    m: usize,
+    wt: Vec<f32>,
+    isa: Isa,
+}
+
+/// Output columns per block and rows per block of the micro-kernel: `R x JB` accumulators stay in
+/// registers (AVX-512: 4 x 64 floats = 16 zmm; AVX2: 3 x 32 floats = 12 ymm).
+const JB512: usize = 64;
+/// From this many rows on, [`Packed::accumulate`] hands over to sgemm.
+const SGEMM_ROWS: usize = 64;
+const R512: usize = 4;
+const JB256: usize = 32;
+const R256: usize = 3;
+
+impl Packed {
+    /// Packs `w` (`m x k` row-major); `m` must be a multiple of 64.
+    pub(crate) fn new(w: &[f32], m: usize, k: usize) -> Self {
+        assert_eq!(w.len(), m * k, "weight size");
+        assert_eq!(m % JB512, 0, "output size must be a multiple of {JB512}");
+        let mut wt = vec![0f32; k * m];
+        for j in 0..m {
+            for p in 0..k {
+                wt[p * m + j] = w[j * k + p];
+            }
+        }
+        Self {
+            k,
+            m,
+            wt,
+            isa: Isa::detect(),
+        }
+    }
+
+    /// `c (n x m) += a (n x k) · Wᵀ`, both row-major and contiguous.
+    #[inline(always)]
+    pub(crate) fn accumulate(&self, a: &[f32], c: &mut [f32], n: usize) {
+        assert!(
+            a.len() >= n * self.k && c.len() >= n * self.m,
+            "operand sizes"
+        );
+        let (a, c) = (&a[..n * self.k], &mut c[..n * self.m]);
+        // Many rows (the input projection of a whole sequence): sgemm's packing pays for itself and its
+        // cache blocking beats streaming the weights once per few rows.
+        if n >= SGEMM_ROWS {
+            sgemm(
+                n,
+                self.k,
+                self.m,
+                a,
+                (self.k, 1),
+                &self.wt,
+                (self.m, 1),
+                1.0,
+                c,
+                self.m,
+            );
+            return;
+        }
+        match self.isa {
+            // SAFETY: the features these functions are compiled for were detected at run time.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { kernel_avx512(a, &self.wt, c, self.k, self.m) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Fma => unsafe { kernel_avx2(a, &self.wt, c, self.k, self.m) },
+            _ => kernel::<JB256, R256, false>(a, &self.wt, c, self.k, self.m),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn kernel_avx512(a: &[f32], wt: &[f32], c: &mut [f32], k: usize, m: usize) {
+    kernel::<JB512, R512, true>(a, wt, c, k, m);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn kernel_avx2(a: &[f32], wt: &[f32], c: &mut [f32], k: usize, m: usize) {
+    kernel::<JB256, R256, true>(a, wt, c, k, m);
+}
+
+#[inline(always)]
+fn madd<const FMA: bool>(acc: f32, a: f32, b: f32) -> f32 {
+    // mul_add is one instruction where FMA is enabled, a slow library call elsewhere.
+    if FMA { a.mul_add(b, acc) } else { acc + a * b }
+}
+
+/// Register-blocked `c += a · wt`, rows in blocks of R, then 2, then 1, so that the weights stream
+/// through the cache once per block of rows whatever the batch size.
+#[inline(always)]
+fn kernel<const JB: usize, const R: usize, const FMA: bool>(
+    a: &[f32],
+    wt: &[f32],
+    c: &mut [f32],
+    k: usize,
+    m: usize,
+) {
+    let n = a.len() / k.max(1);
+    let mut r0 = 0;
+    while r0 + R <= n {
+        rows::<JB, R, FMA>(a, wt, c, k, m, r0);
+        r0 += R;
+    }
+    if R > 2 && r0 + 2 <= n {
+        rows::<JB, 2, FMA>(a, wt, c, k, m, r0);
+        r0 += 2;
+    }
+    while r0 < n {
+        rows::<JB, 1, FMA>(a, wt, c, k, m, r0);
+        r0 += 1;
+    }
+}
+
+/// Rows `r0..r0 + R` of `c += a · wt`: for each block of JB output columns the R x JB partial sums
+/// live in registers while the k rows of `wt` stream past.
+#[inline(always)]
+fn rows<const JB: usize, const R: usize, const FMA: bool>(
+    a: &[f32],
+    wt: &[f32],
+    c: &mut [f32],
+    k: usize,
+    m: usize,
+    r0: usize,
+) {
+    let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
+    for j0 in (0..m).step_by(JB) {
+        let mut acc = [[0f32; JB]; R];
+        for (p, w_row) in wt.chunks_exact(m).enumerate().take(k) {
+            let w: &[f32; JB] = w_row[j0..j0 + JB].try_into().expect("block");
+            for r in 0..R {
+                let x = a_rows[r][p];
+                for q in 0..JB {
+                    acc[r][q] = madd::<FMA>(acc[r][q], x, w[q]);
+                }
+            }
+        }
+        for (r, row) in acc.iter().enumerate() {
+            let out = &mut c[(r0 + r) * m + j0..(r0 + r) * m + j0 + JB];
+            out.iter_mut().zip(row).for_each(|(o, v)| *o += v);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -92,6 +266,37 @@ mod tests {
             for j in 0..n {
                 let expected: f32 = 2.0 + (0..k).map(|p| a[i * k + p] * bt[j * k + p]).sum::<f32>();
                 assert!((c[i * n + j] - expected).abs() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn packed_kernel_matches_a_naive_product_on_every_isa() {
+        let (m, k) = (128, 37);
+        let w: Vec<f32> = (0..m * k)
+            .map(|i| ((i * 31) % 17) as f32 * 0.125 - 1.0)
+            .collect();
+        for n in [1, 2, 3, 4, 5, 9] {
+            let a: Vec<f32> = (0..n * k)
+                .map(|i| ((i * 7) % 11) as f32 * 0.25 - 1.2)
+                .collect();
+            let mut isas = vec![super::Isa::Baseline, super::Isa::detect()];
+            isas.dedup();
+            for isa in isas {
+                let mut packed = super::Packed::new(&w, m, k);
+                packed.isa = isa;
+                let mut c = vec![0.5f32; n * m];
+                packed.accumulate(&a, &mut c, n);
+                for i in 0..n {
+                    for j in 0..m {
+                        let expected: f32 =
+                            0.5 + (0..k).map(|p| a[i * k + p] * w[j * k + p]).sum::<f32>();
+                        assert!(
+                            (c[i * m + j] - expected).abs() < 1e-3,
+                            "{isa:?} n={n} ({i},{j})"
+                        );
+                    }
+                }
             }
         }
     }

@@ -8,7 +8,7 @@
 //! are contiguous and the products accumulate in place.
 
 use super::checkpoint::{Checkpoint, CheckpointError};
-use super::gemm::sgemm;
+use super::gemm::{Packed, sgemm};
 use super::mel::N_MELS;
 
 /// LSTM hidden size.
@@ -20,11 +20,10 @@ const LAYERS: usize = 3;
 const GATES: usize = 4 * HIDDEN;
 
 struct Layer {
-    input: usize,
-    /// `4H x input`, PyTorch's layout (gates i, f, g, o).
-    w_ih: Vec<f32>,
-    /// `4H x H`.
-    w_hh: Vec<f32>,
+    /// `4H x input` (gates i, f, g, o), packed for the input projection.
+    w_ih: Packed,
+    /// `4H x H`, packed for the recurrent product.
+    w_hh: Packed,
     /// `b_ih + b_hh`.
     bias: Vec<f32>,
 }
@@ -51,11 +50,20 @@ impl Network {
             let w_hh = ck.tensor(state, &format!("lstm.weight_hh_l{l}"), &[GATES, HIDDEN])?;
             let b_ih = ck.tensor(state, &format!("lstm.bias_ih_l{l}"), &[GATES])?;
             let b_hh = ck.tensor(state, &format!("lstm.bias_hh_l{l}"), &[GATES])?;
-            let bias = b_ih.iter().zip(&b_hh).map(|(a, b)| a + b).collect();
+            let bias: Vec<f32> = b_ih.iter().zip(&b_hh).map(|(a, b)| a + b).collect();
+            if w_ih
+                .iter()
+                .chain(&w_hh)
+                .chain(&bias)
+                .any(|v| !v.is_finite())
+            {
+                return Err(CheckpointError::Content(format!(
+                    "non-finite weights in LSTM layer {l}"
+                )));
+            }
             layers.push(Layer {
-                input,
-                w_ih,
-                w_hh,
+                w_ih: Packed::new(&w_ih, GATES, input),
+                w_hh: Packed::new(&w_hh, GATES, HIDDEN),
                 bias,
             });
         }
@@ -65,12 +73,7 @@ impl Network {
         // so a wrong file is caught, then drop them.
         ck.tensor(state, "similarity_weight", &[1])?;
         ck.tensor(state, "similarity_bias", &[1])?;
-        let all = layers
-            .iter()
-            .flat_map(|l| l.w_ih.iter().chain(&l.w_hh).chain(&l.bias))
-            .chain(&linear_w)
-            .chain(&linear_b);
-        if all.into_iter().any(|v| !v.is_finite()) {
+        if linear_w.iter().chain(&linear_b).any(|v| !v.is_finite()) {
             return Err(CheckpointError::Content("non-finite weights".into()));
         }
         Ok(Self {
@@ -98,18 +101,7 @@ impl Network {
                 row.copy_from_slice(&layer.bias);
             }
             // All input projections at once: gates += X · W_ihᵀ.
-            sgemm(
-                steps,
-                layer.input,
-                GATES,
-                &x,
-                (layer.input, 1),
-                &layer.w_ih,
-                (1, layer.input),
-                1.0,
-                &mut gates,
-                GATES,
-            );
+            layer.w_ih.accumulate(&x, &mut gates, steps);
             h.fill(0.0);
             c.fill(0.0);
             let mut out = if last_layer {
@@ -120,18 +112,7 @@ impl Network {
             for t in 0..frames {
                 let g = &mut gates[t * batch * GATES..(t + 1) * batch * GATES];
                 if t > 0 {
-                    sgemm(
-                        batch,
-                        HIDDEN,
-                        GATES,
-                        &h,
-                        (HIDDEN, 1),
-                        &layer.w_hh,
-                        (1, HIDDEN),
-                        1.0,
-                        g,
-                        GATES,
-                    );
+                    layer.w_hh.accumulate(&h, g, batch);
                 }
                 for b in 0..batch {
                     let gb = &mut g[b * GATES..(b + 1) * GATES];
@@ -183,6 +164,7 @@ pub(crate) fn normalise(v: &mut [f32]) {
 }
 
 /// One LSTM cell update from pre-activations `g` (i, f, g, o blocks of `HIDDEN`).
+#[inline(always)]
 fn cell(g: &mut [f32], c: &mut [f32], h: &mut [f32]) {
     let (gi, rest) = g.split_at_mut(HIDDEN);
     let (gf, rest) = rest.split_at_mut(HIDDEN);
@@ -205,7 +187,9 @@ fn cell(g: &mut [f32], c: &mut [f32], h: &mut [f32]) {
 #[inline(always)]
 fn exp(x: f32) -> f32 {
     let x = x.clamp(-87.0, 87.0);
-    let n = (x * std::f32::consts::LOG2_E).round();
+    // Round to nearest by the 1.5 * 2^23 trick: `f32::round` is a library call on baseline x86-64.
+    const MAGIC: f32 = 12_582_912.0;
+    let n = (x * std::f32::consts::LOG2_E + MAGIC) - MAGIC;
     let r = x - n * 0.693_145_75 - n * 1.428_606_8e-6;
     let p = 1.0
         + r * (1.0

@@ -4,8 +4,11 @@
 //! resemblyzer finds silence with webrtcvad (mode 3) on 30 ms windows, smooths the flags with a
 //! moving average of 8 windows, rounds, then dilates the voiced regions by 3 windows on each side.
 //! We keep the same windows, smoothing and dilation but replace webrtcvad's GMM classifier by an
-//! energy test against the signal's own level (see [`VadConfig`]); the crate's reference test
-//! reports how close the result is to resemblyzer's output.
+//! energy test against the signal's own level (see [`VadConfig`]). On the 9 FSDD utterances of
+//! `shared/reference/resemblyzer_embeddings.json` this keeps the same 30 ms windows as resemblyzer
+//! for 677 of 683 windows (7 of 9 utterances identical); webrtcvad also drops steady background hiss
+//! 20 dB below the speech (nicolas), which an energy test cannot tell from soft speech: a noise-floor
+//! rule tried for it trimmed more real speech than it saved. The reference test prints the figures.
 
 use crate::audio::{Audio, resample};
 
@@ -75,6 +78,16 @@ pub fn normalize_volume(mut wav: Vec<f32>, target_dbfs: f64) -> Vec<f32> {
 /// Drops silences longer than [`VAD_MAX_SILENCE`] windows; the tail that does not fill a window is
 /// dropped, as in resemblyzer.
 pub fn trim_long_silences(wav: &[f32], vad: &VadConfig) -> Vec<f32> {
+    let keep = keep_mask(wav, vad);
+    wav.chunks_exact(VAD_WINDOW)
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .flat_map(|(w, _)| w.iter().copied())
+        .collect()
+}
+
+/// Which 30 ms windows [`trim_long_silences`] keeps.
+pub fn keep_mask(wav: &[f32], vad: &VadConfig) -> Vec<bool> {
     let n_windows = wav.len() / VAD_WINDOW;
     if n_windows == 0 {
         return Vec::new();
@@ -98,7 +111,8 @@ pub fn trim_long_silences(wav: &[f32], vad: &VadConfig) -> Vec<f32> {
         .map(|&l| if l >= threshold { 1.0 } else { 0.0 })
         .collect();
 
-    // Centred moving average, zero-padded ((w-1)/2 before, w/2 after), then rounded half to even.
+    // Centred moving average, zero-padded ((w-1)/2 before, w/2 after), then rounded half to even
+    // (numpy's rule: exactly half the windows voiced rounds to silence).
     let before = (VAD_AVERAGE - 1) / 2;
     let smoothed: Vec<bool> = (0..n_windows)
         .map(|i| {
@@ -111,21 +125,16 @@ pub fn trim_long_silences(wav: &[f32], vad: &VadConfig) -> Vec<f32> {
         })
         .collect();
     // Binary dilation with a structuring element of VAD_MAX_SILENCE + 1 windows, centred as scipy does
-    // (origin at len / 2, so it reaches 3 windows back and 3 forward for 7).
+    // (3 windows back and 3 forward for 7).
     let len = VAD_MAX_SILENCE + 1;
     let back = len / 2;
     let forward = len - 1 - back;
-    let keep: Vec<bool> = (0..n_windows)
+    (0..n_windows)
         .map(|i| {
             let lo = i.saturating_sub(forward);
             let hi = (i + back).min(n_windows - 1);
             (lo..=hi).any(|j| smoothed[j])
         })
-        .collect();
-    wav.chunks_exact(VAD_WINDOW)
-        .zip(&keep)
-        .filter(|(_, k)| **k)
-        .flat_map(|(w, _)| w.iter().copied())
         .collect()
 }
 

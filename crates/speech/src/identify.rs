@@ -1,0 +1,412 @@
+//! Open-set speaker identification on top of the GE2E encoder.
+//!
+//! Enrollment accumulates speech into a [`SpeakerProfile`] (more audio can be added at any time);
+//! the profile is plain data ([`SpeakerProfile::to_bytes`]) for the Registration service to keep in
+//! SQLite. Identification embeds a segment, scores it against every candidate profile (cosine
+//! similarity), ranks them, and answers "unknown" (the generic speaker) when the best score is below
+//! a calibrated threshold.
+//!
+//! Two embeddings are kept per profile, because the encoder's output depends on the length of what it
+//! has heard: resemblyzer's 1.6 s partials for segments of normal length, and 0.5 s windows for short
+//! clips (a single word, ~0.4 s). resemblyzer itself zero-pads such a clip to 1.6 s, which drowns it:
+//! on FSDD single digits that falls to ~55 % accuracy. Embedding the clip as it is and comparing it
+//! with the profile's short-window mean keeps both sides in the same condition (the benchmark
+//! `speaker_id` measures the difference).
+
+use crate::audio::Audio;
+use crate::encoder::{
+    EMBEDDING, N_MELS, PartialConfig, VoiceEncoder, cosine, mean_embedding, preprocess_wav,
+};
+
+/// Frames of the short windows used for short clips (0.5 s).
+pub const SHORT_WINDOW_FRAMES: usize = 50;
+
+/// Identification parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdentifierConfig {
+    /// Speech (after silence trimming) an enrollment needs to be considered complete, in seconds
+    /// (default 20).
+    pub enough_speech_seconds: f64,
+    /// Best scores below this are "unknown" (default [`IdentifierConfig::DEFAULT_THRESHOLD`]).
+    pub threshold: f32,
+    /// Segments with less speech than this use the short-clip path, in seconds (default 1.0).
+    pub short_clip_seconds: f64,
+    /// Partials for segments of normal length (default resemblyzer's 1.6 s at 1.3 per second).
+    pub partials: PartialConfig,
+}
+
+impl IdentifierConfig {
+    /// Threshold calibrated on FSDD (20 s enrollments, 2 s tests) at the equal-error point; see the
+    /// `speaker_id` benchmark, which prints the EER threshold it measures.
+    pub const DEFAULT_THRESHOLD: f32 = 0.75;
+}
+
+impl Default for IdentifierConfig {
+    fn default() -> Self {
+        Self {
+            enough_speech_seconds: 20.0,
+            threshold: Self::DEFAULT_THRESHOLD,
+            short_clip_seconds: 1.0,
+            partials: PartialConfig::default(),
+        }
+    }
+}
+
+/// Why profile bytes could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ProfileError {
+    /// Not a profile of this format (wrong magic or version).
+    #[error("not a speaker profile (bad header)")]
+    BadHeader,
+    /// Shorter or longer than its header says.
+    #[error("speaker profile has {found} bytes, expected {expected}")]
+    BadLength {
+        /// Bytes present.
+        found: usize,
+        /// Bytes the header implies.
+        expected: usize,
+    },
+    /// Negative or non-finite values.
+    #[error("speaker profile holds invalid values")]
+    InvalidValues,
+}
+
+/// What a speaker's enrollment has accumulated: unnormalised sums of unit embeddings, so that adding
+/// audio later is exact.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SpeakerProfile {
+    /// Seconds of speech (after silence trimming) enrolled so far.
+    pub speech_seconds: f64,
+    /// Number of 1.6 s partials summed in `partial_sum`.
+    pub partial_count: u32,
+    /// Sum of the partial embeddings.
+    pub partial_sum: Vec<f32>,
+    /// Number of short windows summed in `short_sum`.
+    pub short_count: u32,
+    /// Sum of the short-window embeddings.
+    pub short_sum: Vec<f32>,
+}
+
+const PROFILE_MAGIC: &[u8; 8] = b"CAIRSPK1";
+
+impl SpeakerProfile {
+    /// Unit-norm embedding for segments of normal length (zero before any enrollment).
+    pub fn embedding(&self) -> Vec<f32> {
+        normalised(&self.partial_sum)
+    }
+
+    /// Unit-norm embedding for short clips.
+    pub fn short_embedding(&self) -> Vec<f32> {
+        normalised(&self.short_sum)
+    }
+
+    /// True when nothing has been enrolled.
+    pub fn is_empty(&self) -> bool {
+        self.partial_count == 0
+    }
+
+    /// Serialises: magic `CAIRSPK1`, then little-endian f64 seconds, u32 partial count, u32 short
+    /// count, and the two sums of [`EMBEDDING`] f32 each.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(8 + 16 + 8 * EMBEDDING);
+        out.extend_from_slice(PROFILE_MAGIC);
+        out.extend_from_slice(&self.speech_seconds.to_le_bytes());
+        out.extend_from_slice(&self.partial_count.to_le_bytes());
+        out.extend_from_slice(&self.short_count.to_le_bytes());
+        for sum in [&self.partial_sum, &self.short_sum] {
+            for i in 0..EMBEDDING {
+                out.extend_from_slice(&sum.get(i).copied().unwrap_or(0.0).to_le_bytes());
+            }
+        }
+        out
+    }
+
+    /// Reads what [`SpeakerProfile::to_bytes`] wrote.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, ProfileError> {
+        let expected = 8 + 16 + 8 * EMBEDDING;
+        if bytes.len() < 8 || &bytes[..8] != PROFILE_MAGIC {
+            return Err(ProfileError::BadHeader);
+        }
+        if bytes.len() != expected {
+            return Err(ProfileError::BadLength {
+                found: bytes.len(),
+                expected,
+            });
+        }
+        let f64_at = |at: usize| f64::from_le_bytes(bytes[at..at + 8].try_into().unwrap_or([0; 8]));
+        let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap_or([0; 4]));
+        let floats = |at: usize| -> Vec<f32> {
+            bytes[at..at + 4 * EMBEDDING]
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
+        };
+        let profile = Self {
+            speech_seconds: f64_at(8),
+            partial_count: u32_at(16),
+            short_count: u32_at(20),
+            partial_sum: floats(24),
+            short_sum: floats(24 + 4 * EMBEDDING),
+        };
+        let finite = profile
+            .partial_sum
+            .iter()
+            .chain(&profile.short_sum)
+            .all(|v| v.is_finite());
+        if !finite || !profile.speech_seconds.is_finite() || profile.speech_seconds < 0.0 {
+            return Err(ProfileError::InvalidValues);
+        }
+        Ok(profile)
+    }
+}
+
+fn normalised(sum: &[f32]) -> Vec<f32> {
+    if sum.is_empty() {
+        return vec![0.0; EMBEDDING];
+    }
+    mean_embedding(&[sum.to_vec()])
+}
+
+/// Where an enrollment stands after adding audio.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnrollmentStatus {
+    /// Seconds of speech held (after silence trimming).
+    pub speech_seconds: f64,
+    /// Seconds still missing for a complete enrollment (0 when enough).
+    pub remaining_seconds: f64,
+    /// True when `speech_seconds >= enough_speech_seconds`.
+    pub enough: bool,
+}
+
+/// A segment's embedding, computed once and scored against any number of profiles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Query {
+    /// Seconds of speech after preprocessing.
+    pub speech_seconds: f64,
+    /// True when the segment took the short-clip path.
+    pub short: bool,
+    /// Unit-norm embedding.
+    pub embedding: Vec<f32>,
+}
+
+/// One candidate's score.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored<K> {
+    /// The caller's key for the profile (e.g. the speaker id).
+    pub speaker: K,
+    /// Cosine similarity, -1..1 (in practice 0..1: embeddings are non-negative).
+    pub score: f32,
+}
+
+/// The answer to "who is speaking?".
+#[derive(Debug, Clone, PartialEq)]
+pub struct Identification<K> {
+    /// Every candidate, best first.
+    pub ranking: Vec<Scored<K>>,
+    /// The best candidate when its score reaches the threshold; `None` means the generic speaker.
+    pub speaker: Option<K>,
+    /// The threshold that was applied.
+    pub threshold: f32,
+    /// Seconds of speech the decision rests on (0: nothing to identify).
+    pub speech_seconds: f64,
+}
+
+/// Enrollment and identification with one loaded encoder. Immutable: share it between threads.
+pub struct SpeakerIdentifier {
+    encoder: VoiceEncoder,
+    config: IdentifierConfig,
+}
+
+impl SpeakerIdentifier {
+    /// Wraps a loaded encoder.
+    pub fn new(encoder: VoiceEncoder, config: IdentifierConfig) -> Self {
+        Self { encoder, config }
+    }
+
+    /// The configuration in force.
+    pub fn config(&self) -> &IdentifierConfig {
+        &self.config
+    }
+
+    /// The encoder.
+    pub fn encoder(&self) -> &VoiceEncoder {
+        &self.encoder
+    }
+
+    /// Adds the speech of `audio` (any rate) to `profile`.
+    pub fn enroll(&self, profile: &mut SpeakerProfile, audio: &Audio) -> EnrollmentStatus {
+        let wav = preprocess_wav(audio);
+        self.enroll_preprocessed(profile, &wav)
+    }
+
+    /// [`SpeakerIdentifier::enroll`] for audio already through [`preprocess_wav`].
+    pub fn enroll_preprocessed(
+        &self,
+        profile: &mut SpeakerProfile,
+        wav: &[f32],
+    ) -> EnrollmentStatus {
+        let seconds = wav.len() as f64 / 16_000.0;
+        if !wav.is_empty() {
+            let long = self
+                .encoder
+                .embed_utterance_with(wav, &self.config.partials);
+            accumulate(&mut profile.partial_sum, &long.partials);
+            profile.partial_count += long.partials.len() as u32;
+            let short = self.short_windows(wav);
+            accumulate(&mut profile.short_sum, &short);
+            profile.short_count += short.len() as u32;
+            profile.speech_seconds += seconds;
+        }
+        self.status(profile)
+    }
+
+    /// Where `profile`'s enrollment stands.
+    pub fn status(&self, profile: &SpeakerProfile) -> EnrollmentStatus {
+        let need = self.config.enough_speech_seconds;
+        EnrollmentStatus {
+            speech_seconds: profile.speech_seconds,
+            remaining_seconds: (need - profile.speech_seconds).max(0.0),
+            enough: profile.speech_seconds >= need,
+        }
+    }
+
+    /// Embeds a segment (any rate) for scoring.
+    pub fn query(&self, audio: &Audio) -> Query {
+        self.query_preprocessed(&preprocess_wav(audio))
+    }
+
+    /// [`SpeakerIdentifier::query`] for audio already through [`preprocess_wav`].
+    pub fn query_preprocessed(&self, wav: &[f32]) -> Query {
+        let speech_seconds = wav.len() as f64 / 16_000.0;
+        let short = speech_seconds < self.config.short_clip_seconds;
+        let embedding = if wav.is_empty() {
+            vec![0.0; EMBEDDING]
+        } else if short {
+            self.encoder.embed_whole(wav)
+        } else {
+            self.encoder
+                .embed_utterance_with(wav, &self.config.partials)
+                .embedding
+        };
+        Query {
+            speech_seconds,
+            short,
+            embedding,
+        }
+    }
+
+    /// Cosine similarity of a query with a profile, on the profile side that matches its length.
+    pub fn score(&self, query: &Query, profile: &SpeakerProfile) -> f32 {
+        if query.short && profile.short_count > 0 {
+            cosine(&query.embedding, &profile.short_embedding())
+        } else {
+            cosine(&query.embedding, &profile.embedding())
+        }
+    }
+
+    /// Ranks `candidates` for `audio`; see [`Identification`].
+    pub fn identify<'p, K: Clone>(
+        &self,
+        audio: &Audio,
+        candidates: impl IntoIterator<Item = (K, &'p SpeakerProfile)>,
+    ) -> Identification<K> {
+        self.identify_query(&self.query(audio), candidates)
+    }
+
+    /// [`SpeakerIdentifier::identify`] for an already computed [`Query`].
+    pub fn identify_query<'p, K: Clone>(
+        &self,
+        query: &Query,
+        candidates: impl IntoIterator<Item = (K, &'p SpeakerProfile)>,
+    ) -> Identification<K> {
+        let mut ranking: Vec<Scored<K>> = candidates
+            .into_iter()
+            .filter(|(_, p)| !p.is_empty())
+            .map(|(speaker, p)| Scored {
+                speaker,
+                score: if query.speech_seconds > 0.0 {
+                    self.score(query, p)
+                } else {
+                    0.0
+                },
+            })
+            .collect();
+        ranking.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let speaker = ranking
+            .first()
+            .filter(|s| query.speech_seconds > 0.0 && s.score >= self.config.threshold)
+            .map(|s| s.speaker.clone());
+        Identification {
+            ranking,
+            speaker,
+            threshold: self.config.threshold,
+            speech_seconds: query.speech_seconds,
+        }
+    }
+
+    /// Embeddings of consecutive non-overlapping short windows (the last, partial window is kept
+    /// when it is at least half a window).
+    fn short_windows(&self, wav: &[f32]) -> Vec<Vec<f32>> {
+        let mel = self.encoder.mel_spectrogram(wav);
+        let frames = mel.len() / N_MELS;
+        let w = SHORT_WINDOW_FRAMES;
+        let segments: Vec<&[f32]> = (0..frames / w)
+            .map(|i| &mel[i * w * N_MELS..(i + 1) * w * N_MELS])
+            .collect();
+        if segments.is_empty() && frames > 0 {
+            return vec![self.encoder.embed_whole(wav)];
+        }
+        let tail = frames % w;
+        let mut out = self.encoder.embed_mel_segments(&segments, w);
+        if tail >= w / 2 {
+            out.extend(
+                self.encoder
+                    .embed_mel_segments(&[&mel[(frames - tail) * N_MELS..]], tail),
+            );
+        }
+        out
+    }
+}
+
+fn accumulate(sum: &mut Vec<f32>, vectors: &[Vec<f32>]) {
+    if sum.len() != EMBEDDING {
+        *sum = vec![0.0; EMBEDDING];
+    }
+    for v in vectors {
+        for (s, x) in sum.iter_mut().zip(v) {
+            *s += x;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profile_bytes_round_trip_and_reject_garbage() {
+        let p = SpeakerProfile {
+            speech_seconds: 21.5,
+            partial_count: 27,
+            partial_sum: (0..EMBEDDING).map(|i| i as f32 * 0.01).collect(),
+            short_count: 40,
+            short_sum: (0..EMBEDDING).map(|i| 1.0 - i as f32 * 0.001).collect(),
+        };
+        let bytes = p.to_bytes();
+        assert_eq!(SpeakerProfile::from_bytes(&bytes).expect("round trip"), p);
+        assert!(matches!(
+            SpeakerProfile::from_bytes(b"hello"),
+            Err(ProfileError::BadHeader)
+        ));
+        assert!(matches!(
+            SpeakerProfile::from_bytes(&bytes[..100]),
+            Err(ProfileError::BadLength { .. })
+        ));
+        let mut nan = bytes.clone();
+        nan[24..28].copy_from_slice(&f32::NAN.to_le_bytes());
+        assert!(matches!(
+            SpeakerProfile::from_bytes(&nan),
+            Err(ProfileError::InvalidValues)
+        ));
+    }
+}

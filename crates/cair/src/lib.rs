@@ -1,1 +1,6 @@
-//! The cair command: serve, client, experiment, analyze, ontology check, mic.
+//! The `cair` command's library: starting the whole system in one process ([`system`]),
+//! and the other subcommands' logic. `main.rs` only parses arguments.
+//!
+//! It owns how the services are put together; each service owns its own behaviour.
+
+pub mod system;

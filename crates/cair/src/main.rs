@@ -1,5 +1,119 @@
-//! The cair service. Run: `cargo run -p cair`.
+//! The `cair` command. Run `cair serve` for the whole server (Hub on port 5000), or
+//! `cair --help` for the other subcommands.
 
-fn main() {
-    eprintln!("cair: not built yet");
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use policies::PolicyKind;
+
+#[derive(Debug, Parser)]
+#[command(name = "cair", version, about = "CAIR-rs: a conversation server for social robots that moderates group conversations")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Starts every service in one process: hub, dialogue manager, plan manager.
+    Serve(ServeArgs),
+    /// The ontology: check a file.
+    Ontology {
+        #[command(subcommand)]
+        command: OntologyCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum OntologyCommand {
+    /// Validates an ontology file (Turtle or RDF/XML) and says what is missing or malformed.
+    Check {
+        /// The file to check.
+        file: PathBuf,
+    },
+}
+
+#[derive(Debug, Args)]
+struct ServeArgs {
+    /// Address every service listens on.
+    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
+    host: String,
+    /// The Hub's port: the one the robot clients call.
+    #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
+    hub_port: u16,
+    /// The Dialogue Manager's port.
+    #[arg(long, env = "CAIR_DIALOGUE_MANAGER_PORT", default_value_t = 5001)]
+    dialogue_manager_port: u16,
+    /// The Plan Manager's port.
+    #[arg(long, env = "CAIR_PLAN_MANAGER_PORT", default_value_t = 5002)]
+    plan_manager_port: u16,
+    /// The Registration service's port.
+    #[arg(long, env = "CAIR_REGISTRATION_PORT", default_value_t = 5003)]
+    registration_port: u16,
+    /// The Audio Recorder's port.
+    #[arg(long, env = "CAIR_AUDIO_RECORDER_PORT", default_value_t = 5004)]
+    audio_recorder_port: u16,
+    /// The policy of sessions that name none: N (neutral), BH/BS (balancing hard/soft),
+    /// CH/CS (community hard/soft).
+    #[arg(long, env = "CAIR_POLICY", default_value = "N")]
+    policy: PolicyKind,
+    /// Where data lives: voice profiles, session logs.
+    #[arg(long, env = "CAIR_DATA_DIR", default_value = "data")]
+    data_dir: PathBuf,
+    /// The ontology file (Turtle or RDF/XML); the shipped one when absent.
+    #[arg(long, env = "CAIR_ONTOLOGY")]
+    ontology: Option<PathBuf>,
+    /// Do not write session logs.
+    #[arg(long, env = "CAIR_NO_SESSION_LOGS")]
+    no_session_logs: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Serve(args) => serve(args),
+        Command::Ontology {
+            command: OntologyCommand::Check { file },
+        } => check_ontology(&file),
+    };
+    match result {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("cair: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
+    service_kit::init_tracing();
+    let config = cair::system::SystemConfig {
+        host: args.host,
+        hub_port: args.hub_port,
+        dialogue_manager_port: args.dialogue_manager_port,
+        plan_manager_port: args.plan_manager_port,
+        registration_port: args.registration_port,
+        audio_recorder_port: args.audio_recorder_port,
+        policy: args.policy,
+        data_dir: args.data_dir,
+        ontology: args.ontology,
+        session_logs: !args.no_session_logs,
+    };
+    let runtime = tokio::runtime::Runtime::new()?;
+    runtime.block_on(async {
+        let system = cair::system::start(config).await?;
+        system.run_until(service_kit::shutdown_signal()).await
+    })?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn check_ontology(file: &std::path::Path) -> anyhow::Result<ExitCode> {
+    let report = ontology::check_path(file)?;
+    println!("{}:\n{report}", file.display());
+    Ok(if report.is_ok() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

@@ -1,5 +1,60 @@
-//! The dialogue-manager service. Run: `cargo run -p dialogue-manager`.
+//! The Dialogue Manager as its own process. Run: `cargo run -p dialogue-manager`; see `--help`.
 
-fn main() {
-    eprintln!("dialogue-manager: not built yet");
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::Parser;
+use ontology::Ontology;
+use policies::{PolicyConfig, PolicyKind};
+
+/// The Dialogue Manager's configuration.
+#[derive(Debug, Parser)]
+#[command(version, about = "CAIR-rs Dialogue Manager")]
+struct Args {
+    /// Address to listen on.
+    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
+    host: String,
+    /// Port to listen on (0: any free port).
+    #[arg(long, env = "CAIR_DIALOGUE_MANAGER_PORT", default_value_t = 5001)]
+    port: u16,
+    /// The policy of sessions that name none: N, BH, BS, CH or CS.
+    #[arg(long, env = "CAIR_POLICY", default_value = "N")]
+    policy: PolicyKind,
+    /// The ontology file (Turtle or RDF/XML); the shipped one when absent.
+    #[arg(long, env = "CAIR_ONTOLOGY")]
+    ontology: Option<PathBuf>,
+}
+
+#[tokio::main]
+async fn main() -> ExitCode {
+    service_kit::init_tracing();
+    let args = Args::parse();
+    let result = async {
+        let ontology = match &args.ontology {
+            Some(path) => Ontology::from_path(path)
+                .with_context(|| format!("loading the ontology {}", path.display()))?,
+            None => Ontology::shipped().context("loading the shipped ontology")?,
+        };
+        let engine = dialogue_manager::DialogueEngine::new(
+            Arc::new(ontology),
+            args.policy,
+            PolicyConfig::default(),
+        )?;
+        let state = dialogue_manager::AppState {
+            engine: Arc::new(engine),
+        };
+        let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
+        dialogue_manager::run(listener, state, service_kit::shutdown_signal()).await?;
+        anyhow::Ok(())
+    }
+    .await;
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("dialogue-manager: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
 }

@@ -1,5 +1,61 @@
-//! The hub service. Run: `cargo run -p hub`.
+//! The Hub as its own process. Run: `cargo run -p hub -- --port 5000`; see `--help`.
 
-fn main() {
-    eprintln!("hub: not built yet");
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Parser;
+
+/// The Hub's configuration.
+#[derive(Debug, Parser)]
+#[command(version, about = "CAIR-rs Hub: the robot client's entry point")]
+struct Args {
+    /// Address to listen on.
+    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
+    host: String,
+    /// Port to listen on (0: any free port).
+    #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
+    port: u16,
+    /// Base URL of the Dialogue Manager.
+    #[arg(long, env = "CAIR_DIALOGUE_MANAGER_URL", default_value = "http://127.0.0.1:5001")]
+    dialogue_manager_url: String,
+    /// Base URL of the Plan Manager.
+    #[arg(long, env = "CAIR_PLAN_MANAGER_URL", default_value = "http://127.0.0.1:5002")]
+    plan_manager_url: String,
+    /// The policy of sessions that name none: N, BH, BS, CH or CS.
+    #[arg(long, env = "CAIR_POLICY")]
+    policy: Option<String>,
+    /// Directory of the session logs (JSON Lines); logging is off when absent.
+    #[arg(long, env = "CAIR_SESSION_LOG_DIR")]
+    session_log_dir: Option<std::path::PathBuf>,
+    /// Timeout of one call to a service behind the Hub, in milliseconds.
+    #[arg(long, env = "CAIR_UPSTREAM_TIMEOUT_MS", default_value_t = 10_000)]
+    upstream_timeout_ms: u64,
+}
+
+#[tokio::main]
+async fn main() -> ExitCode {
+    service_kit::init_tracing();
+    let args = Args::parse();
+    let config = hub::HubConfig {
+        dialogue_manager_url: args.dialogue_manager_url,
+        plan_manager_url: args.plan_manager_url,
+        default_policy: args.policy,
+        session_log_dir: args.session_log_dir,
+        upstream_timeout: Duration::from_millis(args.upstream_timeout_ms),
+        ..hub::HubConfig::default()
+    };
+    let result = async {
+        let state = hub::AppState::new(config)?;
+        let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
+        hub::run(listener, state, service_kit::shutdown_signal()).await?;
+        anyhow::Ok(())
+    }
+    .await;
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("hub: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
 }

@@ -1,0 +1,156 @@
+//! Every CAIR-rs service in one process, each on its own port, talking to each other over
+//! loopback HTTP exactly as in the split deployment (so the embedded default and
+//! `docker-compose.yml` exercise the same paths).
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use ontology::Ontology;
+use policies::{PolicyConfig, PolicyKind};
+use tokio::net::TcpListener;
+use tokio::sync::watch;
+use tokio::task::JoinSet;
+
+/// How `cair serve` runs.
+#[derive(Debug, Clone)]
+pub struct SystemConfig {
+    /// Address every service listens on.
+    pub host: String,
+    pub hub_port: u16,
+    pub dialogue_manager_port: u16,
+    pub plan_manager_port: u16,
+    pub registration_port: u16,
+    pub audio_recorder_port: u16,
+    /// The default policy of sessions that name none.
+    pub policy: PolicyKind,
+    /// Where data lives: voice profiles, session logs (`sessions/`).
+    pub data_dir: PathBuf,
+    /// The ontology file; the shipped one when `None`.
+    pub ontology: Option<PathBuf>,
+    /// Whether the Hub writes session logs under `data_dir/sessions`.
+    pub session_logs: bool,
+}
+
+impl Default for SystemConfig {
+    fn default() -> Self {
+        Self {
+            host: "127.0.0.1".into(),
+            hub_port: 5000,
+            dialogue_manager_port: 5001,
+            plan_manager_port: 5002,
+            registration_port: 5003,
+            audio_recorder_port: 5004,
+            policy: PolicyKind::Neutral,
+            data_dir: PathBuf::from("data"),
+            ontology: None,
+            session_logs: true,
+        }
+    }
+}
+
+/// The running system: the bound addresses, and the handle that stops it.
+pub struct System {
+    pub hub: SocketAddr,
+    pub dialogue_manager: SocketAddr,
+    pub plan_manager: SocketAddr,
+    stop: watch::Sender<bool>,
+    tasks: JoinSet<std::io::Result<()>>,
+}
+
+impl System {
+    /// The Hub's base URL, `http://host:port`.
+    pub fn hub_url(&self) -> String {
+        format!("http://{}", self.hub)
+    }
+
+    /// Stops every service gracefully and waits for them.
+    pub async fn shutdown(mut self) -> anyhow::Result<()> {
+        let _ = self.stop.send(true);
+        while let Some(result) = self.tasks.join_next().await {
+            result.context("a service task panicked")??;
+        }
+        Ok(())
+    }
+
+    /// Waits until a service stops on its own (an error) or `signal` resolves, then stops all.
+    pub async fn run_until(mut self, signal: impl std::future::Future<Output = ()>) -> anyhow::Result<()> {
+        tokio::select! {
+            () = signal => {}
+            Some(result) = self.tasks.join_next() => {
+                result.context("a service task panicked")??;
+                anyhow::bail!("a service stopped unexpectedly");
+            }
+        }
+        self.shutdown().await
+    }
+}
+
+fn stopped(mut rx: watch::Receiver<bool>) -> impl std::future::Future<Output = ()> + Send + 'static {
+    async move {
+        while !*rx.borrow() {
+            if rx.changed().await.is_err() {
+                return;
+            }
+        }
+    }
+}
+
+async fn bind(host: &str, port: u16, what: &str) -> anyhow::Result<TcpListener> {
+    TcpListener::bind((host, port))
+        .await
+        .with_context(|| format!("binding the {what} to {host}:{port}"))
+}
+
+/// Starts every service; ports may be 0 (any free port, as the tests do).
+pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
+    let ontology = match &config.ontology {
+        Some(path) => Ontology::from_path(path)
+            .with_context(|| format!("loading the ontology {}", path.display()))?,
+        None => Ontology::shipped().context("loading the shipped ontology")?,
+    };
+    let (stop, stop_rx) = watch::channel(false);
+    let mut tasks = JoinSet::new();
+
+    let dm_listener = bind(&config.host, config.dialogue_manager_port, "dialogue manager").await?;
+    let pm_listener = bind(&config.host, config.plan_manager_port, "plan manager").await?;
+    let hub_listener = bind(&config.host, config.hub_port, "hub").await?;
+    let dialogue_manager = dm_listener.local_addr()?;
+    let plan_manager = pm_listener.local_addr()?;
+    let hub = hub_listener.local_addr()?;
+
+    let engine = dialogue_manager::DialogueEngine::new(
+        Arc::new(ontology),
+        config.policy,
+        PolicyConfig::default(),
+    )?;
+    let dm_state = dialogue_manager::AppState {
+        engine: Arc::new(engine),
+    };
+    tasks.spawn(dialogue_manager::run(dm_listener, dm_state, stopped(stop_rx.clone())));
+    tasks.spawn(plan_manager::run(
+        pm_listener,
+        plan_manager::AppState::new(),
+        stopped(stop_rx.clone()),
+    ));
+
+    let hub_config = hub::HubConfig {
+        dialogue_manager_url: format!("http://{dialogue_manager}"),
+        plan_manager_url: format!("http://{plan_manager}"),
+        default_policy: Some(config.policy.code().to_owned()),
+        session_log_dir: config.session_logs.then(|| config.data_dir.join("sessions")),
+        ..hub::HubConfig::default()
+    };
+    let hub_state = hub::AppState::new(hub_config)?;
+    tasks.spawn(hub::run(hub_listener, hub_state, stopped(stop_rx.clone())));
+    tracing::info!(%hub, %dialogue_manager, %plan_manager, policy = %config.policy.code(), "cair is serving");
+
+    Ok(System {
+        hub,
+        dialogue_manager,
+        plan_manager,
+        stop,
+        tasks,
+    })
+}

@@ -1,0 +1,333 @@
+//! The dialogue itself, without I/O: from a user's turn and the carried state to the
+//! robot's sentence pieces and the new state.
+//!
+//! Per turn:
+//! 1. The policy ([`policies::Moderator`]) decides whether to reply to what was said and
+//!    whom to address with which question (hard policies ignore a wrong answerer).
+//! 2. When replying, the topic is found from the user's words ([`Ontology::match_topic`]:
+//!    a keyword of another topic switches to it), and the answer's polarity picks a
+//!    positive or negative reply of that topic ([`Ontology::classify_answer`]); an
+//!    answer of unknown polarity gets a positive reply only when the user named a topic.
+//! 3. The question is a new one of the topic, or of the nearest topic with one left
+//!    ([`Ontology::next_question`]), or the pending one again.
+//! 4. Every sentence said goes into the state (`said`), so nothing is said twice in a
+//!    session.
+//!
+//! What lives in the dialogue state (the client carries it; the server keeps nothing):
+//! `language`, `policy`, `said` (sentence ids), `moderation` (the policy's state machine),
+//! and the client's own `topic`, `addressed_speaker`, `addressed_community`,
+//! `sentence_type`, `dialogue_sentence`.
+//!
+//! Sentence types in the answer: `"s"` a statement (greeting, reply), `"q"` a question.
+
+use std::sync::Arc;
+
+use dialogue_state::{DialogueState, GENERIC_SPEAKER, Piece, Turn};
+use ontology::{Language, Ontology, Polarity, Sentence, SentenceKind};
+use policies::{
+    Address, ModerationState, Moderator, PendingQuestion, PolicyConfig, PolicyKind,
+    QuestionChoice,
+};
+use serde_json::Value;
+use service_api::SentencePiece;
+use service_api::dialogue::{StartResponse, TurnRequest, TurnResponse};
+
+/// Keys of our fields in `DialogueState.extra`.
+pub const LANGUAGE_FIELD: &str = "language";
+pub const POLICY_FIELD: &str = "policy";
+pub const SAID_FIELD: &str = "said";
+
+/// Everything that can be wrong with a dialogue request.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    #[error("unknown language {0:?}: use en-US or it-IT (or en, it)")]
+    UnknownLanguage(String),
+    #[error("{0}")]
+    Policy(#[from] policies::PolicyError),
+    #[error("{0}")]
+    Dialogue(#[from] dialogue_state::DialogueError),
+    #[error("invalid dialogue state: {0}")]
+    InvalidState(String),
+    #[error("the turn has no piece of speech")]
+    EmptyTurn,
+}
+
+/// The Dialogue Manager's logic, shared by all requests (read-only).
+#[derive(Debug, Clone)]
+pub struct DialogueEngine {
+    ontology: Arc<Ontology>,
+    default_policy: PolicyKind,
+    policy_config: PolicyConfig,
+}
+
+fn greeting(language: Language) -> &'static str {
+    match language {
+        Language::En => "Hello everyone! I'm happy to talk with you all.",
+        Language::It => "Ciao a tutti! Sono contento di parlare con voi.",
+    }
+}
+
+/// Said when every sentence of the ontology has been used in this session.
+fn exhausted(language: Language) -> &'static str {
+    match language {
+        Language::En => "We have talked about so many things! What else would you like to tell me?",
+        Language::It => "Abbiamo parlato di tante cose! Cos'altro vorreste raccontarmi?",
+    }
+}
+
+fn parse_language(code: &str) -> Result<Language, EngineError> {
+    Language::from_tag(code).ok_or_else(|| EngineError::UnknownLanguage(code.to_owned()))
+}
+
+impl DialogueEngine {
+    pub fn new(
+        ontology: Arc<Ontology>,
+        default_policy: PolicyKind,
+        policy_config: PolicyConfig,
+    ) -> Result<Self, EngineError> {
+        policy_config.validate()?;
+        Ok(Self {
+            ontology,
+            default_policy,
+            policy_config,
+        })
+    }
+
+    pub fn ontology(&self) -> &Ontology {
+        &self.ontology
+    }
+
+    pub fn default_policy(&self) -> PolicyKind {
+        self.default_policy
+    }
+
+    /// A new session: the greeting, an opening question, and the initial state carrying
+    /// the language, the policy and the policy's seed.
+    pub fn start(
+        &self,
+        language_code: &str,
+        policy_code: Option<&str>,
+        seed: u64,
+    ) -> Result<StartResponse, EngineError> {
+        let language = parse_language(language_code)?;
+        let policy = match policy_code {
+            Some(code) => code.parse::<PolicyKind>()?,
+            None => self.default_policy,
+        };
+        let mut state = DialogueState::default();
+        state
+            .extra
+            .insert(LANGUAGE_FIELD.into(), Value::from(language_code));
+        state
+            .extra
+            .insert(POLICY_FIELD.into(), Value::from(policy.code()));
+        let mut said = Vec::new();
+        let mut first = greeting(language).to_owned();
+        // Open on the first root topic; the policy addresses people once they have spoken.
+        let opening_topic = self
+            .ontology
+            .roots()
+            .first()
+            .map(|t| t.id.clone())
+            .unwrap_or_default();
+        if let Some(question) = self.ontology.next_question(&opening_topic, language, |_| false) {
+            first.push(' ');
+            first.push_str(&question.text);
+            said.push(question.id.clone());
+            state.topic = question.topic.clone();
+            state.sentence_type = "q".into();
+        }
+        state.dialogue_sentence = vec![vec!["q".into(), first.clone(), GENERIC_SPEAKER.into()]];
+        state.extra.insert(SAID_FIELD.into(), Value::from(said));
+        ModerationState::new(seed).store(&mut state)?;
+        Ok(StartResponse {
+            first_sentence: first,
+            dialogue_state: state,
+        })
+    }
+
+    /// Answers one turn.
+    pub fn turn(&self, request: TurnRequest) -> Result<TurnResponse, EngineError> {
+        let TurnRequest {
+            pieces,
+            mut dialogue_state,
+            dialogue_statistics,
+            prev_topic,
+        } = request;
+        if pieces.is_empty() {
+            return Err(EngineError::EmptyTurn);
+        }
+        let language = match dialogue_state.extra.get(LANGUAGE_FIELD) {
+            Some(Value::String(code)) => parse_language(code)?,
+            Some(other) => return Err(EngineError::InvalidState(format!("language is {other}, not a string"))),
+            None => Language::En,
+        };
+        let policy = match dialogue_state.extra.get(POLICY_FIELD) {
+            Some(Value::String(code)) => code.parse::<PolicyKind>()?,
+            Some(other) => return Err(EngineError::InvalidState(format!("policy is {other}, not a string"))),
+            None => self.default_policy,
+        };
+        let mut said = said_sentences(&dialogue_state)?;
+        let turn = Turn {
+            pieces: pieces
+                .iter()
+                .map(|p| Piece::from_seconds(&p.profile_id, &p.text, p.speaking_time))
+                .collect::<Result<_, _>>()?,
+        };
+        let user_text = pieces
+            .iter()
+            .map(|p| p.text.as_str())
+            .collect::<Vec<_>>()
+            .join(" ");
+        let last_speaker = turn.last_speaker().unwrap_or(GENERIC_SPEAKER).to_owned();
+
+        // Single-user clients keep no statistics: they get the Neutral behaviour.
+        let moderation = ModerationState::load(&dialogue_state)?.unwrap_or_else(|| ModerationState::new(0));
+        let (reply_to_answer, answered_by, address, next_moderation) = match &dialogue_statistics {
+            Some(stats) => {
+                stats.validate()?;
+                let moderator = Moderator::new(policy, self.policy_config.clone())?;
+                let decision = moderator.decide(stats, &turn, &moderation)?;
+                (
+                    decision.reply_to_answer,
+                    decision.answered_by,
+                    decision.address,
+                    decision.next_state,
+                )
+            }
+            None => (true, Some(last_speaker.clone()), None, moderation.clone()),
+        };
+
+        let mut topic = dialogue_state.topic.clone();
+        let mut out: Vec<SentencePiece> = Vec::new();
+        if reply_to_answer {
+            let replied_to = answered_by.clone().unwrap_or_else(|| last_speaker.clone());
+            // Only the replied-to speaker's words choose the topic and the polarity.
+            let their_text = words_of(&pieces, &replied_to).unwrap_or(user_text.clone());
+            let matched = self.ontology.match_topic(&their_text, language);
+            if let Some(m) = &matched {
+                topic = m.topic.id.clone();
+            }
+            let polarity = self.ontology.classify_answer(&their_text, language);
+            let kind = match polarity {
+                Some(p) => SentenceKind::reply_for(p),
+                None if matched.is_some() => Some(SentenceKind::PositiveReply),
+                None => None,
+            };
+            if let Some(reply) = kind.and_then(|k| self.unsaid(&topic, k, language, &said)) {
+                said.push(reply.id.clone());
+                out.push(SentencePiece::new("s", reply.text.clone(), replied_to.clone()));
+            }
+            if polarity == Some(Polarity::Uncertain) && out.is_empty() {
+                // Nothing in the ontology for "I don't know": move on without a reply.
+            }
+        }
+
+        let mut moderation = next_moderation;
+        let (addressed, community) = match address {
+            Some(Address {
+                speaker,
+                community,
+                question,
+            }) => {
+                let question = match question {
+                    QuestionChoice::RepeatPending(pending) => pending,
+                    QuestionChoice::New => self.new_question(&mut topic, language, &mut said),
+                };
+                out.push(SentencePiece::new(
+                    "q",
+                    format!("${speaker}, {}", question.text),
+                    speaker.clone(),
+                ));
+                moderation = moderation.ask(&speaker, question);
+                (speaker, community)
+            }
+            None => {
+                let question = self.new_question(&mut topic, language, &mut said);
+                let to = answered_by.unwrap_or(last_speaker);
+                out.push(SentencePiece::new("q", question.text, to));
+                (String::new(), None)
+            }
+        };
+
+        let topic_distance = prev_topic
+            .as_deref()
+            .and_then(|prev| self.ontology.try_distance(prev, &topic))
+            .map(f64::from);
+
+        dialogue_state.topic = topic.clone();
+        dialogue_state.addressed_speaker = addressed;
+        dialogue_state.addressed_community = match community {
+            Some(ids) => Value::from(ids),
+            None => Value::from(""),
+        };
+        dialogue_state.sentence_type = out.last().map(|p| p.sentence_type().to_owned()).unwrap_or_default();
+        dialogue_state.dialogue_sentence = out
+            .iter()
+            .map(|p| vec![p.0.clone(), p.1.clone(), p.2.clone()])
+            .collect();
+        dialogue_state.extra.insert(SAID_FIELD.into(), Value::from(said));
+        dialogue_state
+            .extra
+            .insert(POLICY_FIELD.into(), Value::from(policy.code()));
+        moderation.store(&mut dialogue_state)?;
+
+        Ok(TurnResponse {
+            dialogue_sentence: out,
+            dialogue_state,
+            topic,
+            topic_distance,
+        })
+    }
+
+    /// The first sentence of a kind in a topic not said yet in this session.
+    fn unsaid(&self, topic: &str, kind: SentenceKind, language: Language, said: &[String]) -> Option<&Sentence> {
+        self.ontology
+            .sentences(topic, kind, language)
+            .iter()
+            .find(|s| !said.contains(&s.id))
+    }
+
+    /// A question not asked yet, of `topic` or the nearest topic that has one; moves
+    /// `topic` there and records the question as said.
+    fn new_question(&self, topic: &mut String, language: Language, said: &mut Vec<String>) -> PendingQuestion {
+        let from = if self.ontology.topic(topic).is_some() {
+            topic.clone()
+        } else {
+            self.ontology.roots().first().map(|t| t.id.clone()).unwrap_or_default()
+        };
+        match self.ontology.next_question(&from, language, |id| said.iter().any(|s| s == id)) {
+            Some(question) => {
+                said.push(question.id.clone());
+                *topic = question.topic.clone();
+                PendingQuestion::new(question.id.clone(), question.text.clone())
+            }
+            None => PendingQuestion::new("exhausted", exhausted(language)),
+        }
+    }
+}
+
+/// The words a speaker said in this turn, joined; `None` when they said nothing.
+fn words_of(pieces: &[service_api::dialogue::UserPiece], speaker: &str) -> Option<String> {
+    let words: Vec<&str> = pieces
+        .iter()
+        .filter(|p| p.profile_id == speaker)
+        .map(|p| p.text.as_str())
+        .collect();
+    (!words.is_empty()).then(|| words.join(" "))
+}
+
+fn said_sentences(state: &DialogueState) -> Result<Vec<String>, EngineError> {
+    match state.extra.get(SAID_FIELD) {
+        None | Some(Value::Null) => Ok(Vec::new()),
+        Some(Value::Array(items)) => items
+            .iter()
+            .map(|v| {
+                v.as_str()
+                    .map(str::to_owned)
+                    .ok_or_else(|| EngineError::InvalidState(format!("said holds {v}, not a sentence id")))
+            })
+            .collect(),
+        Some(other) => Err(EngineError::InvalidState(format!("said is {other}, not a list"))),
+    }
+}

@@ -1,0 +1,164 @@
+//! The compatible API of `shared/protocol.md`, exactly as the existing clients call it.
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::{Query, State};
+use axum::http::HeaderMap;
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use dialogue_state::{ClientSentence, DialogueState, DialogueStatistics, GENERIC_SPEAKER, Piece, Turn};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use service_api::dialogue::StartRequest;
+
+use crate::turn::{Counting, TurnInput, hub_counts};
+use crate::{AppState, HubError, codec, turn, upstream};
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/CAIR_hub", get(start_default).put(put_turn))
+        .route("/CAIR_hub/start", get(start_with_language))
+}
+
+/// Options of a new session, from the body of `GET /CAIR_hub/start` or the query string.
+#[derive(Debug, Default, Deserialize)]
+pub struct StartOptions {
+    #[serde(default)]
+    pub language: Option<String>,
+    #[serde(default)]
+    pub policy: Option<String>,
+    #[serde(default)]
+    pub seed: Option<u64>,
+}
+
+/// The 2023 client's `prev_speaker_info`.
+#[derive(Debug, Default, Deserialize)]
+pub struct PrevSpeakerInfo {
+    #[serde(default)]
+    pub id: String,
+    #[serde(default)]
+    pub topic: String,
+}
+
+/// The body of `PUT /CAIR_hub`.
+#[derive(Debug, Deserialize)]
+pub struct PutRequest {
+    pub client_sentence: String,
+    pub dialogue_state: DialogueState,
+    #[serde(default)]
+    pub dialogue_statistics: Option<DialogueStatistics>,
+    #[serde(default)]
+    pub prev_speaker_info: Option<PrevSpeakerInfo>,
+}
+
+/// The answer to a multi-party client's PUT.
+#[derive(Debug, Serialize)]
+struct MultiPartyAnswer {
+    dialogue_state: DialogueState,
+    dialogue_statistics: Option<DialogueStatistics>,
+    plan_sentence: String,
+    plan: String,
+    dialogue_sentence: Vec<service_api::SentencePiece>,
+}
+
+pub(crate) async fn start_session(
+    state: &AppState,
+    options: StartOptions,
+) -> Result<service_api::dialogue::StartResponse, HubError> {
+    let request = StartRequest {
+        language: options
+            .language
+            .unwrap_or_else(|| state.config.default_language.clone()),
+        policy: options.policy.or_else(|| state.config.default_policy.clone()),
+        seed: options.seed,
+    };
+    upstream::start_session(state, &request).await
+}
+
+async fn start_default(
+    State(state): State<AppState>,
+    Query(query): Query<StartOptions>,
+) -> Result<Response, HubError> {
+    Ok(axum::Json(start_session(&state, query).await?).into_response())
+}
+
+/// `GET /CAIR_hub/start`: the language (and our optional `policy`, `seed`) in a JSON body
+/// (plain or zlib-compressed) or in the query string.
+async fn start_with_language(
+    State(state): State<AppState>,
+    Query(query): Query<StartOptions>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<Response, HubError> {
+    let mut options = query;
+    if !body.is_empty() {
+        let from_body: StartOptions = if body.first() == Some(&b'{') {
+            serde_json::from_slice(&body).map_err(|e| HubError::BadJson(e.to_string()))?
+        } else {
+            codec::decode(&headers, &body, state.config.max_inflated_bytes)?
+        };
+        options.language = from_body.language.or(options.language);
+        options.policy = from_body.policy.or(options.policy);
+        options.seed = from_body.seed.or(options.seed);
+    }
+    Ok(axum::Json(start_session(&state, options).await?).into_response())
+}
+
+async fn put_turn(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<Response, HubError> {
+    let request: PutRequest = codec::decode(&headers, &body, state.config.max_inflated_bytes)?;
+    let prev = request.prev_speaker_info.unwrap_or_default();
+    match ClientSentence::parse(&request.client_sentence)? {
+        ClientSentence::PlainText(text) => {
+            // CAIR's single-user clients: no statistics, the answer as one string.
+            let input = TurnInput {
+                turn: Turn {
+                    pieces: vec![Piece::new(GENERIC_SPEAKER, text, "0")],
+                },
+                counting: Counting::NoStatistics,
+                dialogue_state: request.dialogue_state,
+                statistics: request.dialogue_statistics,
+                prev_speaker: None,
+                prev_topic: None,
+            };
+            let output = turn::process(&state, input).await?;
+            let mut answer = json!({
+                "dialogue_state": output.dialogue_state,
+                "plan_sentence": output.plan_sentence,
+                "plan": output.plan,
+                "dialogue_sentence": service_api::join_texts(&output.dialogue_sentence),
+            });
+            if let Some(stats) = output.statistics {
+                answer["dialogue_statistics"] = serde_json::to_value(stats).unwrap_or(Value::Null);
+            }
+            Ok(axum::Json(answer).into_response())
+        }
+        ClientSentence::Turn(turn) => {
+            let counting = if request.dialogue_statistics.is_none() || hub_counts(&request.dialogue_state) {
+                Counting::ByHub
+            } else {
+                Counting::ByClient
+            };
+            let input = TurnInput {
+                turn,
+                counting,
+                dialogue_state: request.dialogue_state,
+                statistics: request.dialogue_statistics,
+                prev_speaker: Some(prev.id).filter(|id| !id.is_empty()),
+                prev_topic: Some(prev.topic).filter(|t| !t.is_empty()),
+            };
+            let output = turn::process(&state, input).await?;
+            Ok(axum::Json(MultiPartyAnswer {
+                dialogue_state: output.dialogue_state,
+                dialogue_statistics: output.statistics,
+                plan_sentence: output.plan_sentence,
+                plan: output.plan,
+                dialogue_sentence: output.dialogue_sentence,
+            })
+            .into_response())
+        }
+    }
+}

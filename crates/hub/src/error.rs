@@ -1,0 +1,66 @@
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use dialogue_state::DialogueError;
+
+/// Everything a Hub request can fail with, each mapped to one status and JSON error.
+#[derive(Debug, thiserror::Error)]
+pub enum HubError {
+    #[error("the body is larger than {limit} bytes")]
+    BodyTooLarge { limit: usize },
+    #[error("the body is not zlib-compressed data ({0}); send zlib, or plain JSON with Content-Type: application/json")]
+    NotZlib(String),
+    #[error("the body is not valid UTF-8 JSON: {0}")]
+    BadJson(String),
+    #[error("{0}")]
+    MissingOrInvalidField(String),
+    #[error("{0}")]
+    Dialogue(#[from] DialogueError),
+    /// A 4xx from a service behind the Hub: the client's input was at fault.
+    #[error("{detail}")]
+    Rejected {
+        status: StatusCode,
+        error: String,
+        detail: String,
+    },
+    #[error("the Dialogue Manager is unavailable: {0}")]
+    DialogueManagerUnavailable(String),
+}
+
+impl HubError {
+    pub fn status_code(&self) -> StatusCode {
+        match self {
+            Self::BodyTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            Self::NotZlib(_) | Self::BadJson(_) => StatusCode::BAD_REQUEST,
+            Self::MissingOrInvalidField(_) | Self::Dialogue(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            Self::Rejected { status, .. } => *status,
+            Self::DialogueManagerUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
+        }
+    }
+
+    fn name(&self) -> &str {
+        match self {
+            Self::BodyTooLarge { .. } => "body_too_large",
+            Self::NotZlib(_) => "not_zlib",
+            Self::BadJson(_) => "bad_json",
+            Self::MissingOrInvalidField(_) => "invalid_request",
+            Self::Dialogue(DialogueError::UnknownSpeaker(_)) => "unknown_speaker",
+            Self::Dialogue(DialogueError::SizeMismatch { .. }) => "size_mismatch",
+            Self::Dialogue(DialogueError::Xml(_)) => "bad_turn_xml",
+            Self::Dialogue(_) => "invalid_dialogue",
+            Self::Rejected { error, .. } => error,
+            Self::DialogueManagerUnavailable(_) => "dialogue_manager_unavailable",
+        }
+    }
+}
+
+impl IntoResponse for HubError {
+    fn into_response(self) -> Response {
+        let status = self.status_code();
+        if status.is_server_error() {
+            tracing::error!(error = %self, "request failed");
+        } else {
+            tracing::info!(error = %self, "request rejected");
+        }
+        service_kit::error_response(status, self.name(), self.to_string())
+    }
+}

@@ -1,0 +1,225 @@
+//! Helpers of the integration tests: the real services on free loopback ports, in one
+//! process (`cair::system`), separately (each service's own `run`), or as the `cair serve`
+//! binary; and a four-speaker session driven by the simulated Pepper client.
+
+#![allow(dead_code, unreachable_pub)]
+
+use std::net::SocketAddr;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use cair::system::{System, SystemConfig};
+use dialogue_state::{DialogueStatistics, Piece, Turn};
+use pepper_client::{ClientConfig, Gender, PepperClient, RobotAnswer};
+use tokio::net::TcpListener;
+use tokio::sync::oneshot;
+use tokio::task::JoinHandle;
+
+/// The whole system in this process, every port chosen by the OS.
+pub async fn start_system() -> System {
+    let data_dir = std::env::temp_dir().join(format!("cair-test-{}", std::process::id()));
+    cair::system::start(SystemConfig {
+        hub_port: 0,
+        dialogue_manager_port: 0,
+        plan_manager_port: 0,
+        registration_port: 0,
+        audio_recorder_port: 0,
+        data_dir,
+        session_logs: false,
+        ..SystemConfig::default()
+    })
+    .await
+    .expect("the system starts")
+}
+
+/// A turn from `(speaker, text, seconds)` pieces.
+pub fn turn(pieces: &[(&str, &str, f64)]) -> Turn {
+    Turn {
+        pieces: pieces
+            .iter()
+            .map(|(id, text, s)| Piece::from_seconds(*id, *text, *s).unwrap())
+            .collect(),
+    }
+}
+
+/// A session with four registered speakers.
+pub struct Session {
+    pub client: PepperClient,
+    pub ids: Vec<String>,
+}
+
+impl Session {
+    pub async fn start(hub_url: &str, policy: &str, seed: u64) -> Session {
+        let config = ClientConfig {
+            policy: Some(policy.to_owned()),
+            seed: Some(seed),
+            ..ClientConfig::new(hub_url)
+        };
+        let (mut client, first) = PepperClient::connect(config).await.expect("session starts");
+        assert!(!first.is_empty());
+        let ids = [("Anna", Gender::Female), ("Bruno", Gender::Male), ("Carla", Gender::Female), ("Dario", Gender::Male)]
+            .iter()
+            .map(|(name, gender)| client.register_new(name, *gender).unwrap())
+            .collect();
+        Session { client, ids }
+    }
+
+    pub async fn say(&mut self, pieces: &[(&str, &str, f64)]) -> RobotAnswer {
+        self.client.say(&turn(pieces)).await.expect("the hub answers")
+    }
+}
+
+/// D_i = γ1·T_i + γ2·W_i over the registered speakers, computed from the raw window.
+pub fn dominance(stats: &DialogueStatistics, gamma_time: f64, gamma_words: f64) -> Vec<(String, f64)> {
+    let registered = &stats.mapping_index_speaker[1..];
+    let mut time = vec![0.0; registered.len()];
+    let mut words = vec![0.0; registered.len()];
+    for entry in &stats.moving_window {
+        if let Some(i) = registered.iter().position(|id| *id == entry.profile_id) {
+            time[i] += entry.speaking_time.seconds().unwrap();
+            words[i] += entry.number_of_words as f64;
+        }
+    }
+    let (total_time, total_words): (f64, f64) = (time.iter().sum(), words.iter().sum());
+    registered
+        .iter()
+        .enumerate()
+        .map(|(i, id)| {
+            let t = if total_time > 0.0 { time[i] / total_time } else { 0.0 };
+            let w = if total_words > 0.0 { words[i] / total_words } else { 0.0 };
+            (id.clone(), gamma_time * t + gamma_words * w)
+        })
+        .collect()
+}
+
+/// The three conversation services started one by one, each with its own `run`, wired by
+/// URL as in the split deployment.
+pub struct Split {
+    pub hub_url: String,
+    dm_stop: Option<oneshot::Sender<()>>,
+    dm_task: Option<JoinHandle<std::io::Result<()>>>,
+    others: Vec<(oneshot::Sender<()>, JoinHandle<std::io::Result<()>>)>,
+}
+
+async fn listener() -> (TcpListener, SocketAddr) {
+    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    (listener, addr)
+}
+
+fn until(rx: oneshot::Receiver<()>) -> impl std::future::Future<Output = ()> + Send + 'static {
+    async move {
+        let _ = rx.await;
+    }
+}
+
+/// Starts DM, Hub and (with `plan_manager`) PM separately; without it the Hub's Plan
+/// Manager URL points at a port where nothing listens.
+pub async fn start_split(plan_manager: bool) -> Split {
+    let (dm, dm_addr) = listener().await;
+    let engine = dialogue_manager::DialogueEngine::new(
+        Arc::new(ontology::Ontology::shipped().unwrap()),
+        policies::PolicyKind::Neutral,
+        policies::PolicyConfig::default(),
+    )
+    .unwrap();
+    let (dm_tx, dm_rx) = oneshot::channel();
+    let dm_task = tokio::spawn(dialogue_manager::run(
+        dm,
+        dialogue_manager::AppState { engine: Arc::new(engine) },
+        until(dm_rx),
+    ));
+    let mut others = Vec::new();
+    let pm_url = if plan_manager {
+        let (pm, pm_addr) = listener().await;
+        let (tx, rx) = oneshot::channel();
+        others.push((tx, tokio::spawn(plan_manager::run(pm, plan_manager::AppState::new(), until(rx)))));
+        format!("http://{pm_addr}")
+    } else {
+        // Bound then dropped: nothing listens there.
+        let (closed, closed_addr) = listener().await;
+        drop(closed);
+        format!("http://{closed_addr}")
+    };
+    let (hub, hub_addr) = listener().await;
+    let config = hub::HubConfig {
+        dialogue_manager_url: format!("http://{dm_addr}"),
+        plan_manager_url: pm_url,
+        upstream_timeout: Duration::from_secs(5),
+        ..hub::HubConfig::default()
+    };
+    let (tx, rx) = oneshot::channel();
+    others.push((tx, tokio::spawn(hub::run(hub, hub::AppState::new(config).unwrap(), until(rx)))));
+    Split {
+        hub_url: format!("http://{hub_addr}"),
+        dm_stop: Some(dm_tx),
+        dm_task: Some(dm_task),
+        others,
+    }
+}
+
+impl Split {
+    pub async fn stop_dialogue_manager(&mut self) {
+        if let (Some(tx), Some(task)) = (self.dm_stop.take(), self.dm_task.take()) {
+            let _ = tx.send(());
+            task.await.unwrap().unwrap();
+        }
+    }
+
+    pub async fn stop(mut self) {
+        self.stop_dialogue_manager().await;
+        for (tx, task) in self.others {
+            let _ = tx.send(());
+            task.await.unwrap().unwrap();
+        }
+    }
+}
+
+/// `cair serve` as a child process on free ports; killed on drop.
+pub struct CairServe {
+    child: Child,
+    hub_port: u16,
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+impl CairServe {
+    pub fn spawn(policy: &str) -> CairServe {
+        let hub_port = free_port();
+        let data_dir = std::env::temp_dir().join(format!("cair-serve-test-{}-{hub_port}", std::process::id()));
+        let child = Command::new(env!("CARGO_BIN_EXE_cair"))
+            .args(["serve", "--policy", policy, "--no-session-logs"])
+            .args(["--hub-port", &hub_port.to_string()])
+            .args(["--dialogue-manager-port", &free_port().to_string()])
+            .args(["--plan-manager-port", &free_port().to_string()])
+            .args(["--registration-port", &free_port().to_string()])
+            .args(["--audio-recorder-port", &free_port().to_string()])
+            .arg("--data-dir")
+            .arg(&data_dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("cair serve starts");
+        let serve = CairServe { child, hub_port };
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while std::net::TcpStream::connect(("127.0.0.1", hub_port)).is_err() {
+            assert!(Instant::now() < deadline, "cair serve did not listen on {hub_port}");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        serve
+    }
+
+    pub fn hub_url(&self) -> String {
+        format!("http://127.0.0.1:{}", self.hub_port)
+    }
+}
+
+impl Drop for CairServe {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}

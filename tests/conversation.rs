@@ -1,0 +1,279 @@
+//! Four-speaker sessions through the real services on loopback ports: the answer's shape,
+//! whom each policy addresses, hard/soft behaviour, no repeated sentence, topic switches,
+//! plans, the degraded answer without a Plan Manager, and bad input.
+
+mod common;
+
+use std::collections::HashSet;
+
+use common::{Session, start_system, turn};
+use dialogue_state::GENERIC_SPEAKER;
+use pepper_client::{ClientConfig, Gender, PepperClient};
+
+/// What each of the four speakers says, round-robin with uneven lengths, so a dominant
+/// speaker emerges unless the policy balances.
+const LINES: [&str; 8] = [
+    "i love football and i play every saturday with my team in the park near the school",
+    "yes",
+    "i like drawing and painting with my friends",
+    "no not really",
+    "my favourite subject is science because of the experiments in the laboratory",
+    "i have a dog",
+    "i went to the sea with my family during the summer holidays",
+    "maybe",
+];
+
+#[tokio::test]
+async fn every_answer_has_the_client_shape_and_no_sentence_repeats() {
+    let system = start_system().await;
+    for policy in ["N", "BH", "BS", "CH", "CS"] {
+        let mut session = Session::start(&system.hub_url(), policy, 11).await;
+        let mut said = HashSet::new();
+        for t in 0..24 {
+            let speaker = session.ids[(t * 3 + t / 4) % 4].clone();
+            let answer = session.say(&[(&speaker, LINES[t % LINES.len()], 2.0 + (t % 5) as f64)]).await;
+            assert!(!answer.pieces.is_empty(), "{policy}: empty answer");
+            for piece in &answer.pieces {
+                assert!(["s", "q"].contains(&piece.sentence_type()), "{policy}: type {:?}", piece.sentence_type());
+                assert!(
+                    piece.profile_id() == GENERIC_SPEAKER || session.ids.contains(&piece.profile_id().to_owned()),
+                    "{policy}: unknown profile id {}",
+                    piece.profile_id()
+                );
+                assert!(!answer.dialogue_text.contains('$'), "{policy}: unreplaced name in {:?}", answer.dialogue_text);
+                // The pending question may be repeated on purpose; anything else is said once.
+                if piece.sentence_type() == "s" {
+                    assert!(said.insert(piece.text().to_owned()), "{policy}: repeated {:?}", piece.text());
+                }
+            }
+        }
+    }
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn balancing_addresses_the_least_active_speaker() {
+    let system = start_system().await;
+    for policy in ["BH", "BS"] {
+        let mut session = Session::start(&system.hub_url(), policy, 5).await;
+        for t in 0..16 {
+            // Speaker 0 dominates; the others say little.
+            let (speaker, line, seconds) = if t % 2 == 0 {
+                (session.ids[0].clone(), LINES[0], 9.0)
+            } else {
+                (session.ids[1 + t % 3].clone(), LINES[1 + (t % 3) * 2], 1.5 + t as f64 / 10.0)
+            };
+            let answer = session.say(&[(&speaker, line, seconds)]).await;
+            let addressed = answer.addressed_speaker.clone();
+            assert!(session.ids.contains(&addressed), "{policy}: addressed {addressed:?}");
+            // argmin D computed here, independently of the policies crate.
+            let d = common::dominance(session.client.statistics(), 0.5, 0.5);
+            let min = d.iter().map(|(_, v)| *v).fold(f64::INFINITY, f64::min);
+            let ties: Vec<&String> = d.iter().filter(|(_, v)| (v - min).abs() < 1e-9).map(|(id, _)| id).collect();
+            assert!(ties.contains(&&addressed), "{policy} turn {t}: addressed {addressed}, argmin {ties:?} of {d:?}");
+            assert_ne!(addressed, session.ids[0], "{policy}: addressed the dominant speaker");
+        }
+    }
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn community_addresses_someone_outside_the_last_speakers_community() {
+    let system = start_system().await;
+    for policy in ["CH", "CS"] {
+        let mut session = Session::start(&system.hub_url(), policy, 9).await;
+        for t in 0..20 {
+            // Two pairs of friends who talk right after each other.
+            let pair = if (t / 4) % 2 == 0 { [0, 1] } else { [2, 3] };
+            let a = session.ids[pair[t % 2]].clone();
+            let b = session.ids[pair[(t + 1) % 2]].clone();
+            let answer = session.say(&[(&a, LINES[t % 8], 3.0), (&b, LINES[(t + 3) % 8], 2.0)]).await;
+            let addressed = answer.addressed_speaker.clone();
+            assert!(session.ids.contains(&addressed), "{policy}: addressed {addressed:?}");
+            let stats = session.client.statistics();
+            let communities = policies::speaker_communities(stats, 1.0, 0).unwrap();
+            if communities.len() > 1 {
+                let of_last = communities.iter().find(|c| c.contains(&b)).unwrap();
+                assert!(!of_last.contains(&addressed), "{policy} turn {t}: addressed {addressed} in the last speaker's community {of_last:?}");
+                let community = &session.client.dialogue_state().addressed_community;
+                assert!(community.as_array().is_some_and(|c| c.iter().any(|id| id == &serde_json::Value::from(addressed.as_str()))),
+                    "{policy}: addressed_community {community} lacks {addressed}");
+            }
+        }
+    }
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn hard_repeats_the_question_and_soft_replies_first() {
+    let system = start_system().await;
+    for policy in ["BH", "BS"] {
+        let mut session = Session::start(&system.hub_url(), policy, 3).await;
+        let answer = session.say(&[(&session.ids[0].clone(), LINES[0], 6.0)]).await;
+        let intended = answer.addressed_speaker.clone();
+        let question = answer.pieces.last().unwrap().text().to_owned();
+        let wrong = session.ids.iter().find(|id| **id != intended && **id != session.ids[0]).unwrap().clone();
+        let answer = session.say(&[(&wrong, "i love football and pizza", 3.0)]).await;
+        assert_eq!(answer.addressed_speaker, intended, "{policy}: the question goes back to the intended person");
+        assert_eq!(answer.pieces.last().unwrap().text(), question, "{policy}: the same question again");
+        let replied = answer.pieces.iter().any(|p| p.sentence_type() == "s");
+        if policy == "BH" {
+            assert!(!replied, "BH ignores the wrong person's answer: {:?}", answer.pieces);
+            assert_eq!(answer.pieces.len(), 1);
+        } else {
+            assert!(replied, "BS replies to the wrong person first: {:?}", answer.pieces);
+        }
+        // Now the intended person answers: the robot accepts and moves on.
+        let answer = session.say(&[(&intended, "yes i do", 2.0)]).await;
+        assert_ne!(answer.pieces.last().unwrap().text(), question, "{policy}: moved on");
+    }
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn a_keyword_switches_the_topic_and_neutral_answers_whoever_spoke() {
+    let system = start_system().await;
+    let mut session = Session::start(&system.hub_url(), "N", 1).await;
+    let speaker = session.ids[2].clone();
+    let answer = session.say(&[(&speaker, "i really love playing basketball", 3.0)]).await;
+    assert_eq!(answer.topic, "Basketball", "{:?}", answer.pieces);
+    assert!(answer.pieces.iter().all(|p| p.profile_id() == speaker), "neutral answers whoever spoke: {:?}", answer.pieces);
+    assert_eq!(answer.addressed_speaker, "");
+    let answer = session.say(&[(&speaker, "i also like cooking pasta with my grandmother", 3.0)]).await;
+    assert_ne!(answer.topic, "Basketball");
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn plans_come_with_their_parameters() {
+    let system = start_system().await;
+    let mut session = Session::start(&system.hub_url(), "N", 2).await;
+    let id = session.ids[0].clone();
+    let answer = session.say(&[(&id, "turn the volume up", 1.0)]).await;
+    assert_eq!(answer.plan.len(), 1, "{answer:?}");
+    assert_eq!(answer.plan[0].action, "volume");
+    assert_eq!(answer.plan[0].parameter("level", false).as_deref(), Some("up"));
+    assert!(!answer.plan_sentence.is_empty());
+    let answer = session.say(&[(&id, "what is the weather like in genoa", 1.0)]).await;
+    assert_eq!(answer.plan[0].action, "weather");
+    assert_eq!(answer.plan[0].parameter("city", true).as_deref().map(str::to_lowercase).as_deref(), Some("genoa"));
+    let answer = session.say(&[(&id, "i want to register", 1.0)]).await;
+    assert_eq!(answer.plan[0].action, "registration");
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn without_a_plan_manager_the_dialogue_still_answers() {
+    let split = common::start_split(false).await;
+    let mut session = Session::start(&split.hub_url, "BS", 4).await;
+    let id = session.ids[0].clone();
+    let answer = session.say(&[(&id, "turn the volume up please", 1.0)]).await;
+    assert!(answer.plan.is_empty());
+    assert!(!answer.pieces.is_empty());
+    split.stop().await;
+}
+
+#[tokio::test]
+async fn without_a_dialogue_manager_the_client_gets_a_503() {
+    let split = common::start_split(true).await;
+    let mut session = Session::start(&split.hub_url, "N", 4).await;
+    split.stop_dialogue_manager().await;
+    let id = session.ids[0].clone();
+    let error = session.client.say(&turn(&[(&id, "hello", 1.0)])).await.unwrap_err();
+    match error {
+        pepper_client::ClientError::Status { status, body } => {
+            assert_eq!(status, 503);
+            let body: serde_json::Value = serde_json::from_str(&body).unwrap();
+            assert_eq!(body["error"], "dialogue_manager_unavailable");
+        }
+        other => panic!("expected a 503, got {other}"),
+    }
+    split.stop().await;
+}
+
+#[tokio::test]
+async fn single_user_clients_get_one_string() {
+    let system = start_system().await;
+    let http = reqwest::Client::new();
+    let start: serde_json::Value = http.get(format!("{}/CAIR_hub", system.hub_url())).send().await.unwrap().json().await.unwrap();
+    assert!(start["first_sentence"].as_str().is_some_and(|s| !s.is_empty()));
+    let body = serde_json::json!({"client_sentence": "i like pizza", "dialogue_state": start["dialogue_state"]});
+    let response = http
+        .put(format!("{}/CAIR_hub", system.hub_url()))
+        .body(pepper_client::compress(&serde_json::to_vec(&body).unwrap()))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 200);
+    let answer: serde_json::Value = response.json().await.unwrap();
+    let sentence = answer["dialogue_sentence"].as_str().expect("one string");
+    assert!(!sentence.is_empty());
+    assert_eq!(answer["plan"], "");
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn bad_input_gets_a_named_4xx_and_the_hub_stays_up() {
+    let system = start_system().await;
+    let url = format!("{}/CAIR_hub", system.hub_url());
+    let http = reqwest::Client::new();
+    let session = Session::start(&system.hub_url(), "BS", 8).await;
+    let good_state = serde_json::to_value(session.client.dialogue_state()).unwrap();
+    let stats = serde_json::to_value(session.client.statistics()).unwrap();
+    let xml = turn(&[(&session.ids[0], "hello there", 1.0)]).to_xml();
+    let zipped = |v: serde_json::Value| pepper_client::compress(&serde_json::to_vec(&v).unwrap());
+
+    let mut wrong_size = stats.clone();
+    wrong_size["same_turn"].as_array_mut().unwrap().pop();
+    let stranger = turn(&[("11111111-2222-3333-4444-555555555555", "hello", 1.0)]).to_xml();
+    let cases: Vec<(&str, Vec<u8>, u16, &str)> = vec![
+        ("not zlib", b"{\"client_sentence\": 1}".to_vec(), 400, "not_zlib"),
+        ("not json", pepper_client::compress(b"hello"), 400, "bad_json"),
+        ("missing fields", zipped(serde_json::json!({"dialogue_state": good_state})), 422, "invalid_request"),
+        ("unknown speaker", zipped(serde_json::json!({"client_sentence": stranger, "dialogue_state": good_state, "dialogue_statistics": stats})), 422, "unknown_speaker"),
+        ("matrices of the wrong size", zipped(serde_json::json!({"client_sentence": xml, "dialogue_state": good_state, "dialogue_statistics": wrong_size})), 422, "size_mismatch"),
+        ("bad xml", zipped(serde_json::json!({"client_sentence": "<response><profile_id>", "dialogue_state": good_state, "dialogue_statistics": stats})), 422, "bad_turn_xml"),
+        ("over the size limit", vec![0u8; 2 << 20], 413, ""),
+    ];
+    for (what, body, status, error) in cases {
+        let response = http.put(&url).body(body).send().await.unwrap();
+        assert_eq!(response.status().as_u16(), status, "{what}");
+        let body: serde_json::Value = response.json().await.unwrap_or_default();
+        if !error.is_empty() {
+            assert_eq!(body["error"], error, "{what}: {body}");
+            assert!(body["detail"].as_str().is_some_and(|d| !d.is_empty()), "{what}: {body}");
+        }
+    }
+    // An unknown policy at the start of a session.
+    let response = http
+        .get(format!("{}/CAIR_hub/start", system.hub_url()))
+        .body(r#"{"language": "en-US", "policy": "XYZ"}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 400);
+    let body: serde_json::Value = response.json().await.unwrap();
+    assert_eq!(body["error"], "unknown_policy");
+    // Still up.
+    let health = http.get(format!("{}/health", system.hub_url())).send().await.unwrap();
+    assert_eq!(health.status(), 200);
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn cair_serve_answers_the_2023_client() {
+    let serve = common::CairServe::spawn("CS");
+    let config = ClientConfig { policy: None, ..ClientConfig::new(serve.hub_url()) };
+    let (mut client, first) = PepperClient::connect(config).await.expect("cair serve answers");
+    assert!(!first.is_empty());
+    let ids: Vec<String> = ["Anna", "Bruno", "Carla", "Dario"]
+        .iter()
+        .zip([Gender::Female, Gender::Male, Gender::Female, Gender::Male])
+        .map(|(name, gender)| client.register_new(name, gender).unwrap())
+        .collect();
+    for t in 0..6 {
+        let answer = client.say(&turn(&[(&ids[t % 4], LINES[t], 2.5)])).await.unwrap();
+        assert!(!answer.dialogue_text.is_empty());
+        assert_eq!(client.dialogue_state().extra["policy"], "CS");
+    }
+}

@@ -83,11 +83,17 @@ fn load_font() -> Result<(), String> {
         Some(path) => vec![PathBuf::from(path)],
         None => FONT_CANDIDATES.iter().map(PathBuf::from).collect(),
     };
+    register_first(&candidates)
+}
+
+/// Register the first readable font of `candidates`; on failure, say what each gave.
+fn register_first(candidates: &[PathBuf]) -> Result<(), String> {
     let mut tried = Vec::new();
-    for path in &candidates {
+    for path in candidates {
         match std::fs::read(path) {
             Ok(bytes) => {
-                // plotters keeps fonts for the whole process; this runs at most once.
+                // plotters keeps fonts for the whole process (it wants &'static); this runs
+                // once per process, from ensure_font.
                 let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
                 match plotters::style::register_font(FAMILY, FontStyle::Normal, bytes) {
                     Ok(()) => return Ok(()),
@@ -513,6 +519,29 @@ mod tests {
         assert_eq!(BoxStats::of(&[]), None);
         let b = BoxStats::of(&[4.0, 1.0, 3.0, 2.0]).unwrap();
         assert_eq!((b.q1, b.median, b.q3), (1.75, 2.5, 3.25));
+    }
+
+    #[test]
+    fn a_missing_or_invalid_font_is_reported_with_each_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let garbage = dir.path().join("garbage.ttf");
+        std::fs::write(&garbage, b"definitely not a font").unwrap();
+        let missing = dir.path().join("missing.ttf");
+        let err = register_first(&[missing.clone(), garbage.clone()]).unwrap_err();
+        assert!(err.contains(&format!("{} (", missing.display())), "{err}");
+        assert!(
+            err.contains(&format!(
+                "{} (not a TrueType/OpenType font)",
+                garbage.display()
+            )),
+            "{err}"
+        );
+        let shown = StudyError::FontMissing { tried: err }.to_string();
+        assert!(
+            shown.contains("fonts-dejavu-core") && shown.contains(FONT_ENV),
+            "{shown}"
+        );
+        assert_eq!(register_first(&[]), Err(String::new()));
     }
 
     #[test]

@@ -100,6 +100,24 @@ pub struct SpeakerAmount {
     pub number_of_words: u64,
 }
 
+/// The paper's errors of one turn: highest minus lowest speaking time, and highest minus
+/// lowest word count, among `window_totals` (the registered speakers' moving-window totals).
+/// Zero for fewer than two speakers. The Hub fills `speaking_time_error` and
+/// `word_count_error` with this, so logs and analysis share one definition.
+#[must_use]
+pub fn window_errors(window_totals: &[SpeakerAmount]) -> (f64, f64) {
+    let spread = |values: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+        if hi >= lo { hi - lo } else { 0.0 }
+    };
+    (
+        spread(&mut window_totals.iter().map(|w| w.speaking_time)),
+        spread(&mut window_totals.iter().map(|w| w.number_of_words as f64)),
+    )
+}
+
 /// One conversation turn, as the Hub saw it after updating the statistics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TurnRecord {
@@ -432,6 +450,54 @@ mod tests {
         ] {
             assert!(!is_rfc3339(bad), "{bad}");
         }
+    }
+
+    #[test]
+    fn errors_are_max_minus_min_over_the_window() {
+        let w = |id: &str, t: f64, n: u64| SpeakerAmount {
+            profile_id: id.into(),
+            speaking_time: t,
+            number_of_words: n,
+        };
+        assert_eq!(
+            window_errors(&[
+                w("a", 12.5, 30),
+                w("b", 0.0, 0),
+                w("c", 40.0, 71),
+                w("d", 3.0, 9)
+            ]),
+            (40.0, 71.0)
+        );
+        assert_eq!(window_errors(&[w("a", 12.5, 30)]), (0.0, 0.0));
+        assert_eq!(window_errors(&[]), (0.0, 0.0));
+    }
+
+    #[test]
+    fn records_serialise_with_their_kind_and_nulls() {
+        let start = SessionStart {
+            session_id: "s1".into(),
+            policy: Policy::CH,
+            language: "en-US".into(),
+            started_at: None,
+            speakers: vec![Speaker {
+                profile_id: "a".into(),
+                name: None,
+            }],
+            simulated: true,
+            seed: Some(3),
+            moving_window_s: 90.0,
+        };
+        let line = LogRecord::SessionStart(start.clone())
+            .to_json_line()
+            .unwrap();
+        assert!(line.ends_with('\n') && !line[..line.len() - 1].contains('\n'));
+        let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+        assert_eq!(v["kind"], "session_start");
+        assert_eq!(v["policy"], "CH");
+        assert!(v["started_at"].is_null() && v["speakers"][0]["name"].is_null());
+        let logs = read_log(line.as_bytes(), Path::new("mem.jsonl")).unwrap();
+        assert_eq!(logs[0].start, start);
+        assert!(logs[0].turns.is_empty());
     }
 
     #[test]

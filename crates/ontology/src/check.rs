@@ -196,7 +196,13 @@ pub fn check(data: &[u8], format: Format) -> CheckReport {
     let triples = match rdf::parse(data, format) {
         Ok(t) => t,
         Err(e) => {
-            report.push(Severity::Error, IssueKind::Syntax, None, None, e.to_string());
+            report.push(
+                Severity::Error,
+                IssueKind::Syntax,
+                None,
+                None,
+                e.to_string(),
+            );
             return report;
         }
     };
@@ -206,12 +212,20 @@ pub fn check(data: &[u8], format: Format) -> CheckReport {
         let (kind, topic) = match problem {
             OntologyError::NoTopics => (IssueKind::NoTopics, None),
             OntologyError::DuplicateTopicId { id, .. } => (IssueKind::DuplicateTopicId, Some(id)),
-            OntologyError::MultipleParents { topic, .. } => (IssueKind::MultipleParents, Some(topic)),
+            OntologyError::MultipleParents { topic, .. } => {
+                (IssueKind::MultipleParents, Some(topic))
+            }
             OntologyError::DanglingParent { topic, .. } => (IssueKind::DanglingParent, Some(topic)),
             OntologyError::Cycle { topics } => (IssueKind::Cycle, topics.first()),
             _ => (IssueKind::Syntax, None),
         };
-        report.push(Severity::Error, kind, topic.cloned(), None, problem.to_string());
+        report.push(
+            Severity::Error,
+            kind,
+            topic.cloned(),
+            None,
+            problem.to_string(),
+        );
     }
     if !doc.subjects.iter().any(|s| s.is_ontology) {
         report.push(
@@ -240,7 +254,10 @@ pub fn check(data: &[u8], format: Format) -> CheckReport {
             IssueKind::SharedKeyword,
             None,
             Some(language),
-            format!("keyword {keyword:?} is in several topics: {}", topics.join(", ")),
+            format!(
+                "keyword {keyword:?} is in several topics: {}",
+                topics.join(", ")
+            ),
         );
     }
     let ontology = Ontology::assemble(&doc, structure);
@@ -265,7 +282,10 @@ pub fn check(data: &[u8], format: Format) -> CheckReport {
             IssueKind::FewTopics,
             None,
             None,
-            format!("{} topics (target: at least {TARGET_TOPICS})", report.topics),
+            format!(
+                "{} topics (target: at least {TARGET_TOPICS})",
+                report.topics
+            ),
         );
     }
     if report.levels < TARGET_LEVELS {
@@ -274,7 +294,10 @@ pub fn check(data: &[u8], format: Format) -> CheckReport {
             IssueKind::FewLevels,
             None,
             None,
-            format!("{} levels (target: at least {TARGET_LEVELS})", report.levels),
+            format!(
+                "{} levels (target: at least {TARGET_LEVELS})",
+                report.levels
+            ),
         );
     }
     report.issues.sort_by_key(|i| i.severity); // stable: document order within a severity
@@ -357,7 +380,11 @@ fn topic_content(
             .iter()
             .any(|v| v.language == Some(language) && !v.text.trim().is_empty())
         {
-            push(Severity::Warning, IssueKind::MissingLabel, "no rdfs:label".to_owned());
+            push(
+                Severity::Warning,
+                IssueKind::MissingLabel,
+                "no rdfs:label".to_owned(),
+            );
         }
         for property in TopicProperty::ALL {
             let values: Vec<&str> = class
@@ -370,32 +397,56 @@ fn topic_content(
             let (missing, what) = match property {
                 TopicProperty::Keyword => (IssueKind::MissingKeywords, "keywords"),
                 TopicProperty::Question => (IssueKind::MissingQuestions, "questions"),
-                TopicProperty::PositiveReply => (IssueKind::MissingPositiveReplies, "positive replies"),
-                TopicProperty::NegativeReply => (IssueKind::MissingNegativeReplies, "negative replies"),
+                TopicProperty::PositiveReply => {
+                    (IssueKind::MissingPositiveReplies, "positive replies")
+                }
+                TopicProperty::NegativeReply => {
+                    (IssueKind::MissingNegativeReplies, "negative replies")
+                }
             };
             if usable == 0 {
                 push(Severity::Error, missing, format!("no {what}"));
             } else if usable == 1 && property != TopicProperty::Keyword {
-                push(Severity::Info, IssueKind::FewSentences, format!("only one of the {what}"));
+                push(
+                    Severity::Info,
+                    IssueKind::FewSentences,
+                    format!("only one of the {what}"),
+                );
             }
             let mut seen: Vec<String> = Vec::new();
             for value in values {
                 let trimmed = value.trim();
                 if trimmed.is_empty() {
-                    push(Severity::Error, IssueKind::EmptyValue, format!("empty string in {what}"));
+                    push(
+                        Severity::Error,
+                        IssueKind::EmptyValue,
+                        format!("empty string in {what}"),
+                    );
                     continue;
                 }
                 if trimmed.len() != value.len() {
-                    push(Severity::Warning, IssueKind::Whitespace, format!("{value:?} has leading or trailing whitespace"));
+                    push(
+                        Severity::Warning,
+                        IssueKind::Whitespace,
+                        format!("{value:?} has leading or trailing whitespace"),
+                    );
                 }
                 if property == TopicProperty::Keyword {
                     let normal = normalize(trimmed);
                     if normal.is_empty() {
-                        push(Severity::Error, IssueKind::KeywordWithoutWords, format!("keyword {value:?} has no letters or digits"));
+                        push(
+                            Severity::Error,
+                            IssueKind::KeywordWithoutWords,
+                            format!("keyword {value:?} has no letters or digits"),
+                        );
                         continue;
                     }
                     if seen.contains(&normal) {
-                        push(Severity::Warning, IssueKind::DuplicateKeyword, format!("keyword {value:?} repeated"));
+                        push(
+                            Severity::Warning,
+                            IssueKind::DuplicateKeyword,
+                            format!("keyword {value:?} repeated"),
+                        );
                         continue;
                     }
                     let topics = shared.entry((language, normal.clone())).or_default();
@@ -405,18 +456,36 @@ fn topic_content(
                     seen.push(normal);
                 } else {
                     if seen.iter().any(|s| s == trimmed) {
-                        push(Severity::Warning, IssueKind::DuplicateSentence, format!("{trimmed:?} repeated"));
+                        push(
+                            Severity::Warning,
+                            IssueKind::DuplicateSentence,
+                            format!("{trimmed:?} repeated"),
+                        );
                         continue;
                     }
                     seen.push(trimmed.to_owned());
                     if let Some(problem) = unbalanced(trimmed) {
-                        push(Severity::Error, IssueKind::UnbalancedMarkup, format!("{trimmed:?}: {problem}"));
+                        push(
+                            Severity::Error,
+                            IssueKind::UnbalancedMarkup,
+                            format!("{trimmed:?}: {problem}"),
+                        );
                     }
                     if trimmed.contains('$') {
-                        push(Severity::Warning, IssueKind::Placeholder, format!("{trimmed:?} contains '$': the Dialogue Manager adds the addressing"));
+                        push(
+                            Severity::Warning,
+                            IssueKind::Placeholder,
+                            format!(
+                                "{trimmed:?} contains '$': the Dialogue Manager adds the addressing"
+                            ),
+                        );
                     }
                     if language == Language::En && trimmed.contains('ə') {
-                        push(Severity::Warning, IssueKind::SchwaInEnglish, format!("{trimmed:?} contains 'ə', which is for Italian endings"));
+                        push(
+                            Severity::Warning,
+                            IssueKind::SchwaInEnglish,
+                            format!("{trimmed:?} contains 'ə', which is for Italian endings"),
+                        );
                     }
                 }
             }

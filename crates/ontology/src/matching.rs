@@ -134,7 +134,11 @@ impl PhraseTable {
                         break; // only phrases as long as the match may join it
                     }
                     let fits = ids.len() - i >= len
-                        && phrase.words.iter().zip(&ids[i..]).all(|(w, x)| Some(*w) == *x);
+                        && phrase
+                            .words
+                            .iter()
+                            .zip(&ids[i..])
+                            .all(|(w, x)| Some(*w) == *x);
                     if fits {
                         matched = len;
                         if !f(phrase) {

@@ -1,6 +1,6 @@
 //! The in-memory ontology: topics, their sentences, the tree, navigation and distance.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -216,8 +216,10 @@ impl Structure {
                     2 => break,
                     1 => {
                         let from = path.iter().position(|&p| p == i).unwrap_or(0);
-                        let mut cycle: Vec<String> =
-                            path[from..].iter().map(|&p: &usize| ids[p].clone()).collect();
+                        let mut cycle: Vec<String> = path[from..]
+                            .iter()
+                            .map(|&p: &usize| ids[p].clone())
+                            .collect();
                         cycle.push(ids[i].clone());
                         problems.push(OntologyError::Cycle { topics: cycle });
                         if let Some(&last) = path.last() {
@@ -498,11 +500,7 @@ impl Ontology {
 
     /// The number of levels of the tree: the largest depth plus one (0 when there are no topics).
     pub fn levels(&self) -> u32 {
-        self.topics
-            .iter()
-            .map(|t| t.depth + 1)
-            .max()
-            .unwrap_or(0)
+        self.topics.iter().map(|t| t.depth + 1).max().unwrap_or(0)
     }
 
     /// Topic distance for the statistics: see [`Ontology::try_distance`]; 0 when either topic is
@@ -549,25 +547,17 @@ impl Ontology {
         d
     }
 
-    /// The other topics ordered for a topic switch: by distance from `from`, then children before
-    /// siblings before other descendants before ancestors before the rest, then document order.
-    /// When `from` is empty or unknown, every topic by depth (roots first), distance counted from
-    /// `owl:Thing`.
+    /// The other topics, with their distance, in the order for a topic switch that stays on
+    /// subject: children, then siblings, then deeper descendants, then everything else (parent
+    /// and ancestors included); within each group by distance, then document order. When `from`
+    /// is empty or unknown, every topic by depth (roots first), distance counted from `owl:Thing`.
     pub fn topics_near(&self, from: &str) -> Vec<(&Topic, u32)> {
         let Some(f) = self.index(from) else {
-            let mut all: Vec<(usize, u32)> =
-                (0..self.topics.len()).map(|i| (i, self.topics[i].depth + 1)).collect();
+            let mut all: Vec<(usize, u32)> = (0..self.topics.len())
+                .map(|i| (i, self.topics[i].depth + 1))
+                .collect();
             all.sort_by_key(|&(i, d)| (d, i));
             return all.into_iter().map(|(i, d)| (&self.topics[i], d)).collect();
-        };
-        let ancestors: HashSet<usize> = {
-            let mut set = HashSet::new();
-            let mut at = self.parent[f];
-            while let Some(p) = at {
-                set.insert(p);
-                at = self.parent[p];
-            }
-            set
         };
         let is_descendant = |mut i: usize| {
             while let Some(p) = self.parent[i] {
@@ -581,21 +571,19 @@ impl Ontology {
         let mut near: Vec<(usize, u32, u8)> = (0..self.topics.len())
             .filter(|&i| i != f)
             .map(|i| {
-                let rank = if self.parent[i] == Some(f) {
+                let group = if self.parent[i] == Some(f) {
                     0
                 } else if self.parent[i] == self.parent[f] {
                     1
                 } else if is_descendant(i) {
                     2
-                } else if ancestors.contains(&i) {
-                    3
                 } else {
-                    4
+                    3
                 };
-                (i, self.distance_idx(f, i), rank)
+                (i, self.distance_idx(f, i), group)
             })
             .collect();
-        near.sort_by_key(|&(i, d, rank)| (d, rank, i));
+        near.sort_by_key(|&(i, d, group)| (group, d, i));
         near.into_iter()
             .map(|(i, d, _)| (&self.topics[i], d))
             .collect()
@@ -630,7 +618,7 @@ impl Ontology {
     }
 
     /// The first question not yet asked, of `from` itself or else of the nearest topic in
-    /// [`Ontology::topics_near`] order: the Dialogue Manager's topic switch. `None` when every
+    /// [`Ontology::topics_near`] order (children, siblings, ...): the Dialogue Manager's topic switch. `None` when every
     /// question of the language has been asked.
     pub fn next_question<F>(&self, from: &str, language: Language, is_asked: F) -> Option<&Sentence>
     where

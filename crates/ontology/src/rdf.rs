@@ -263,7 +263,8 @@ impl RawDocument {
                     let Some(local) = predicate.strip_prefix(CAIR_NS) else {
                         continue;
                     };
-                    let topic_property = TopicProperty::ALL.into_iter().find(|p| p.local() == local);
+                    let topic_property =
+                        TopicProperty::ALL.into_iter().find(|p| p.local() == local);
                     let answer = ANSWER_PROPERTIES.iter().find(|(name, _)| *name == local);
                     if topic_property.is_none() && answer.is_none() {
                         doc.problems.push(RawProblem::UnknownProperty {
@@ -297,6 +298,19 @@ impl RawDocument {
             }
         }
         for s in &doc.subjects {
+            // Only topic labels matter: the ontology and its properties may be labelled anyhow.
+            for v in s
+                .labels
+                .iter()
+                .filter(|v| s.is_class && v.language.is_none())
+            {
+                doc.problems.push(RawProblem::BadLanguage {
+                    subject: s.iri.clone(),
+                    property: RDFS_LABEL.to_owned(),
+                    text: v.text.clone(),
+                    tag: v.tag.clone(),
+                });
+            }
             if !s.is_class && s.has_topic_annotations() {
                 doc.problems.push(RawProblem::NotAClass {
                     subject: s.iri.clone(),
@@ -332,14 +346,20 @@ mod tests {
 
     #[test]
     fn local_names() {
-        assert_eq!(local_name("https://w3id.org/cair-rs/topics#Football"), "Football");
+        assert_eq!(
+            local_name("https://w3id.org/cair-rs/topics#Football"),
+            "Football"
+        );
         assert_eq!(local_name("http://example.org/a/Music"), "Music");
         assert_eq!(local_name("http://example.org/a#"), "http://example.org/a#");
     }
 
     #[test]
     fn formats() {
-        assert_eq!(Format::from_path(Path::new("a/b.TTL")), Some(Format::Turtle));
+        assert_eq!(
+            Format::from_path(Path::new("a/b.TTL")),
+            Some(Format::Turtle)
+        );
         assert_eq!(Format::from_path(Path::new("x.owl")), Some(Format::RdfXml));
         assert_eq!(Format::from_path(Path::new("x.nt")), Some(Format::NTriples));
         assert_eq!(Format::from_path(Path::new("x.json")), None);

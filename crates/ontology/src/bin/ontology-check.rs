@@ -32,7 +32,9 @@ fn main() -> ExitCode {
     let mut status = ExitCode::SUCCESS;
     for path in paths {
         let report = match format {
-            Some(f) => std::fs::read(&path).map(|data| check(&data, f)).map_err(|e| e.to_string()),
+            Some(f) => std::fs::read(&path)
+                .map(|data| check(&data, f))
+                .map_err(|e| e.to_string()),
             None => check_path(&path).map_err(|e| e.to_string()),
         };
         match report {

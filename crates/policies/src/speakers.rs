@@ -1,0 +1,239 @@
+//! Who is registered, how much each one spoke in the moving window (the paper's D_i), and
+//! who spoke in the current turn.
+
+use dialogue_state::{DialogueStatistics, GENERIC_SPEAKER, SpeakingTime, Turn};
+use serde::Serialize;
+
+use crate::{PolicyConfig, PolicyError};
+
+/// D values closer than this are a tie (they are shares in [0, 1]).
+const TIE: f64 = 1e-12;
+
+/// The registered speakers: `mapping_index_speaker` without the generic speaker, in
+/// mapping order. Roster indices are positions in this list.
+#[derive(Debug, Clone)]
+pub(crate) struct Roster<'a> {
+    ids: Vec<&'a str>,
+}
+
+impl<'a> Roster<'a> {
+    pub(crate) fn new(stats: &'a DialogueStatistics) -> Result<Self, PolicyError> {
+        let ids: Vec<&str> = stats
+            .mapping_index_speaker
+            .iter()
+            .map(String::as_str)
+            .filter(|id| *id != GENERIC_SPEAKER)
+            .collect();
+        if ids.len() <= 32 {
+            for (i, a) in ids.iter().enumerate() {
+                if ids[..i].contains(a) {
+                    return Err(PolicyError::DuplicateSpeaker((*a).to_owned()));
+                }
+            }
+        } else {
+            let mut sorted = ids.clone();
+            sorted.sort_unstable();
+            if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+                return Err(PolicyError::DuplicateSpeaker(w[0].to_owned()));
+            }
+        }
+        Ok(Self { ids })
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    pub(crate) fn id(&self, index: usize) -> &'a str {
+        self.ids[index]
+    }
+
+    pub(crate) fn index(&self, id: &str) -> Option<usize> {
+        self.ids.iter().position(|known| *known == id)
+    }
+}
+
+/// How much one registered speaker took part in the moving window.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Participation {
+    pub profile_id: String,
+    /// Seconds of speech in the moving window.
+    pub speaking_time: f64,
+    /// Words in the moving window.
+    pub words: u64,
+    /// The paper's D_i = γ1·T_i + γ2·W_i, T_i and W_i this speaker's shares of the
+    /// window's speaking time and words (among registered speakers).
+    pub dominance: f64,
+}
+
+/// Moving-window totals and D of every registered speaker, in roster order.
+#[derive(Debug, Clone)]
+pub(crate) struct Totals {
+    pub(crate) time: Vec<f64>,
+    pub(crate) words: Vec<u64>,
+    pub(crate) dominance: Vec<f64>,
+}
+
+pub(crate) fn speaking_time(profile_id: &str, time: &SpeakingTime) -> Result<f64, PolicyError> {
+    time.seconds()
+        .filter(|t| t.is_finite() && *t >= 0.0)
+        .ok_or_else(|| PolicyError::InvalidSpeakingTime {
+            profile_id: profile_id.to_owned(),
+            value: serde_json::to_string(time).unwrap_or_default(),
+        })
+}
+
+impl Totals {
+    /// Sums the moving window per registered speaker. Entries of anyone else (the generic
+    /// speaker, someone no longer registered) are left out of the totals, so the shares are
+    /// among the people the robot can address. Every entry's time is still validated.
+    pub(crate) fn new(
+        stats: &DialogueStatistics,
+        roster: &Roster<'_>,
+        config: &PolicyConfig,
+    ) -> Result<Self, PolicyError> {
+        let n = roster.len();
+        let mut time = vec![0.0; n];
+        let mut words = vec![0u64; n];
+        // Consecutive entries are often the same speaker: try the previous match first.
+        let mut last: Option<(&str, usize)> = None;
+        for entry in &stats.moving_window {
+            let t = speaking_time(&entry.profile_id, &entry.speaking_time)?;
+            let index = match last {
+                Some((id, i)) if id == entry.profile_id => Some(i),
+                _ => roster.index(&entry.profile_id),
+            };
+            if let Some(i) = index {
+                last = Some((roster.id(i), i));
+                time[i] += t;
+                words[i] = words[i].saturating_add(entry.number_of_words);
+            }
+        }
+        let total_time: f64 = time.iter().sum();
+        let total_words: u64 = words.iter().fold(0u64, |a, &w| a.saturating_add(w));
+        let dominance = (0..n)
+            .map(|i| {
+                let t = if total_time > 0.0 {
+                    time[i] / total_time
+                } else {
+                    0.0
+                };
+                let w = if total_words > 0 {
+                    words[i] as f64 / total_words as f64
+                } else {
+                    0.0
+                };
+                config.gamma_time * t + config.gamma_words * w
+            })
+            .collect();
+        Ok(Self {
+            time,
+            words,
+            dominance,
+        })
+    }
+
+    /// The least active eligible speaker: argmin D. Ties (within 1e-12) go to, in order:
+    /// someone other than `last_speaker`, someone other than `last_addressed`, the lowest
+    /// mapping index.
+    pub(crate) fn least_active(
+        &self,
+        eligible: impl Fn(usize) -> bool,
+        last_speaker: Option<usize>,
+        last_addressed: Option<usize>,
+    ) -> Option<usize> {
+        let min = (0..self.dominance.len())
+            .filter(|&i| eligible(i))
+            .map(|i| self.dominance[i])
+            .fold(f64::INFINITY, f64::min);
+        (0..self.dominance.len())
+            .filter(|&i| eligible(i) && self.dominance[i] <= min + TIE)
+            .min_by_key(|&i| (Some(i) == last_speaker, Some(i) == last_addressed, i))
+    }
+}
+
+/// Moving-window participation of every registered speaker, in mapping order.
+pub fn participation(
+    stats: &DialogueStatistics,
+    config: &PolicyConfig,
+) -> Result<Vec<Participation>, PolicyError> {
+    config.validate()?;
+    let roster = Roster::new(stats)?;
+    let totals = Totals::new(stats, &roster, config)?;
+    Ok((0..roster.len())
+        .map(|i| Participation {
+            profile_id: roster.id(i).to_owned(),
+            speaking_time: totals.time[i],
+            words: totals.words[i],
+            dominance: totals.dominance[i],
+        })
+        .collect())
+}
+
+/// Who spoke in the current turn. A piece counts only if its text is not blank.
+#[derive(Debug, Clone)]
+pub(crate) struct TurnView<'t> {
+    /// Roster indices of the registered speakers who spoke, in roster order.
+    spoke: Vec<bool>,
+    /// The last registered speaker who spoke.
+    pub(crate) last_registered: Option<usize>,
+    /// The last piece's speaker, whoever it is (generic included).
+    pub(crate) last_any: Option<&'t str>,
+}
+
+impl<'t> TurnView<'t> {
+    pub(crate) fn new(turn: &'t Turn, roster: &Roster<'_>) -> Self {
+        let mut spoke = vec![false; roster.len()];
+        let mut last_registered = None;
+        let mut last_any = None;
+        for piece in &turn.pieces {
+            if piece.text.trim().is_empty() {
+                continue;
+            }
+            last_any = Some(piece.profile_id.as_str());
+            if let Some(i) = roster.index(&piece.profile_id) {
+                spoke[i] = true;
+                last_registered = Some(i);
+            }
+        }
+        Self {
+            spoke,
+            last_registered,
+            last_any,
+        }
+    }
+
+    /// Anything said at all (by anyone, generic speaker included).
+    pub(crate) fn speech(&self) -> bool {
+        self.last_any.is_some()
+    }
+
+    pub(crate) fn spoke(&self, index: usize) -> bool {
+        self.spoke[index]
+    }
+
+    /// Whom the robot answers when it replies: the last registered speaker who spoke, else
+    /// whoever spoke (the generic speaker).
+    pub(crate) fn answerer(&self, roster: &Roster<'_>) -> Option<String> {
+        self.last_registered
+            .map(|i| roster.id(i))
+            .or(self.last_any)
+            .map(str::to_owned)
+    }
+}
+
+/// The last registered speaker: of the turn, else of `latest_turns` (the statistics may
+/// have been updated with this turn already, or the turn may be silent).
+pub(crate) fn last_speaker(
+    view: &TurnView<'_>,
+    stats: &DialogueStatistics,
+    roster: &Roster<'_>,
+) -> Option<usize> {
+    view.last_registered.or_else(|| {
+        stats
+            .latest_turns
+            .iter()
+            .rev()
+            .find_map(|id| roster.index(id))
+    })
+}

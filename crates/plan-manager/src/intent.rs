@@ -1,0 +1,412 @@
+//! Recognising a request for a robot action in one utterance, and writing it as a plan
+//! item the robot client runs.
+//!
+//! **Architecture Invariant:** pure. No I/O, no async, no logging, no HTTP or serde
+//! types: the service layer ([`crate::plan`]) converts at the edge.
+//!
+//! How an utterance is read:
+//! 1. [`tokenize`]: lower case, punctuation dropped, accents folded in the matching key
+//!    (the raw form, accents kept, is what parameters are made of); English apostrophes
+//!    are removed (`what's` → `whats`), Italian elisions split (`l'ora` → `l ora`).
+//! 2. The *core*: polite and addressing words are stripped from both ends, repeatedly
+//!    ("ok pepper can you please … for me") — see `rules::leading` and
+//!    `rules::trailing`.
+//! 3. The rules of the language are tried in order; the first whose pattern matches the
+//!    **whole** core, and whose parameters are acceptable, wins. Whole-core matching is
+//!    the precision rule: "i like to play football" has no rule, "play football" is
+//!    refused by the song-title check, "the weather was nice on holiday" is not a request.
+
+mod pattern;
+mod rules;
+
+use std::fmt;
+use std::str::FromStr;
+use std::sync::LazyLock;
+
+use pattern::{Capture, Pattern};
+
+/// The languages the Plan Manager understands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Language {
+    English,
+    Italian,
+}
+
+/// A language code that is not English or Italian, or not a language code at all.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown language {0:?}: expected `en` or `it`, optionally with a region (`en-US`, `it-IT`)"
+)]
+pub struct UnknownLanguage(pub String);
+
+impl Language {
+    /// Parses a client code: `en`, `it`, or with a region subtag (`en-US`, `it_IT`),
+    /// case-insensitively.
+    pub fn from_code(code: &str) -> Result<Self, UnknownLanguage> {
+        let unknown = || UnknownLanguage(code.to_owned());
+        let mut parts = code.split(['-', '_']);
+        let language = match parts.next().map(str::to_ascii_lowercase).as_deref() {
+            Some("en") => Self::English,
+            Some("it") => Self::Italian,
+            _ => return Err(unknown()),
+        };
+        // Region and script subtags: 1 to 8 ASCII letters or digits each (BCP 47).
+        for subtag in parts {
+            if subtag.is_empty()
+                || subtag.len() > 8
+                || !subtag.bytes().all(|b| b.is_ascii_alphanumeric())
+            {
+                return Err(unknown());
+            }
+        }
+        Ok(language)
+    }
+
+    /// The two-letter code.
+    pub fn code(self) -> &'static str {
+        match self {
+            Self::English => "en",
+            Self::Italian => "it",
+        }
+    }
+}
+
+impl FromStr for Language {
+    type Err = UnknownLanguage;
+    fn from_str(code: &str) -> Result<Self, Self::Err> {
+        Self::from_code(code)
+    }
+}
+
+/// Declares [`Action`] with its wire names, in the order of the client's list.
+macro_rules! actions {
+    ($($variant:ident => $name:literal,)*) => {
+        /// An action the robot client can run.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Action {
+            $($variant,)*
+        }
+
+        impl Action {
+            /// Every action, in the order of the client's list.
+            pub const ALL: &[Action] = &[$(Action::$variant,)*];
+
+            /// The name in the plan item (`action=NAME`).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Action::$variant => $name,)*
+                }
+            }
+        }
+    };
+}
+
+actions! {
+    Volume => "volume",
+    VoiceSpeed => "voicespeed",
+    Hello => "hello",
+    Namaste => "namaste",
+    Konnichiwa => "konnichiwa",
+    Time => "time",
+    Date => "date",
+    Weather => "weather",
+    PlaySong => "playsong",
+    PlayKaraoke => "playkaraoke",
+    WikiSearch => "wikisearch",
+    Translate => "translate",
+    Dictionary => "dictionary",
+    Move => "move",
+    Go => "go",
+    LearnPlace => "learnplace",
+    SetPosition => "setposition",
+    GoTo => "goto",
+    Rest => "rest",
+    WakeUp => "wakeup",
+    ForgetMap => "forgetmap",
+    Hug => "hug",
+    Handshake => "handshake",
+    Privacy => "privacy",
+    FollowMe => "followme",
+    PlayMovie => "playmovie",
+    ShowInstructions => "showinstructions",
+    ShowExercise => "showexercise",
+    Registration => "registration",
+}
+
+impl fmt::Display for Action {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A recognised request.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlanRequest {
+    pub action: Action,
+    /// In plan order: single-word parameters first, the free-text one (if any) last,
+    /// because the client reads free text with `key=(.*)`.
+    pub parameters: Vec<(&'static str, String)>,
+    /// The plan item, `#action=NAME key=value ...`.
+    pub plan: String,
+    /// What the robot says before running it, in the utterance's language.
+    pub plan_sentence: String,
+}
+
+/// One word of an utterance.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct Token {
+    /// Folded form, what patterns compare.
+    pub(crate) key: String,
+    /// The word as said (lower case, accents kept), what parameters are made of.
+    pub(crate) raw: String,
+    /// The word was elided onto the next one (`l'` in `l'ora`): join with `'`, not a space.
+    pub(crate) glue: bool,
+}
+
+/// Folds a lower-case letter to the form patterns are written in.
+pub(crate) fn fold(c: char) -> char {
+    match c {
+        'à' | 'á' | 'â' | 'ä' | 'ã' | 'å' => 'a',
+        'è' | 'é' | 'ê' | 'ë' => 'e',
+        'ì' | 'í' | 'î' | 'ï' => 'i',
+        'ò' | 'ó' | 'ô' | 'ö' | 'õ' => 'o',
+        'ù' | 'ú' | 'û' | 'ü' => 'u',
+        'ç' => 'c',
+        'ñ' => 'n',
+        _ => c,
+    }
+}
+
+fn is_apostrophe(c: char) -> bool {
+    matches!(c, '\'' | '’' | '‘' | '`' | 'ʼ')
+}
+
+/// Splits `text` into words; see the module header.
+pub(crate) fn tokenize(text: &str, language: Language) -> Vec<Token> {
+    let mut tokens = Vec::new();
+    let mut current = Token {
+        key: String::new(),
+        raw: String::new(),
+        glue: false,
+    };
+    let finish = |tokens: &mut Vec<Token>, current: &mut Token, glue: bool| {
+        if !current.raw.is_empty() {
+            current.glue = glue;
+            tokens.push(std::mem::replace(
+                current,
+                Token {
+                    key: String::new(),
+                    raw: String::new(),
+                    glue: false,
+                },
+            ));
+        }
+    };
+    let chars: Vec<char> = text.chars().flat_map(char::to_lowercase).collect();
+    for (i, &c) in chars.iter().enumerate() {
+        if c.is_alphanumeric() {
+            current.raw.push(c);
+            current.key.push(fold(c));
+        } else if is_apostrophe(c)
+            && !current.raw.is_empty()
+            && chars.get(i + 1).is_some_and(|n| n.is_alphanumeric())
+        {
+            match language {
+                // `what's`, `don't`: one word, matched without the apostrophe.
+                Language::English => current.raw.push('\''),
+                // `l'ora`, `com'è`: two words.
+                Language::Italian => finish(&mut tokens, &mut current, true),
+            }
+        } else if c == '%' {
+            finish(&mut tokens, &mut current, false);
+            tokens.push(Token {
+                key: "%".to_owned(),
+                raw: "%".to_owned(),
+                glue: false,
+            });
+        } else {
+            finish(&mut tokens, &mut current, false);
+        }
+    }
+    finish(&mut tokens, &mut current, false);
+    tokens
+}
+
+/// Joins tokens back into the words as said.
+pub(crate) fn join_raw(tokens: &[Token]) -> String {
+    let mut out = String::new();
+    for (i, token) in tokens.iter().enumerate() {
+        out.push_str(&token.raw);
+        if i + 1 < tokens.len() {
+            out.push(if token.glue { '\'' } else { ' ' });
+        }
+    }
+    out
+}
+
+fn keys_start_with(tokens: &[Token], words: &[&str]) -> bool {
+    tokens.len() >= words.len() && words.iter().zip(tokens).all(|(w, t)| t.key == *w)
+}
+
+fn keys_end_with(tokens: &[Token], words: &[&str]) -> bool {
+    tokens.len() >= words.len()
+        && words
+            .iter()
+            .rev()
+            .zip(tokens.iter().rev())
+            .all(|(w, t)| t.key == *w)
+}
+
+/// The utterance without the polite and addressing words around the request.
+fn core(tokens: &[Token], language: Language) -> &[Token] {
+    let (leading, trailing) = rules::fillers(language);
+    let mut core = tokens;
+    'strip: loop {
+        for phrase in leading {
+            if core.len() > phrase.len() && keys_start_with(core, phrase) {
+                core = &core[phrase.len()..];
+                continue 'strip;
+            }
+        }
+        for phrase in trailing {
+            if core.len() > phrase.len() && keys_end_with(core, phrase) {
+                core = &core[..core.len() - phrase.len()];
+                continue 'strip;
+            }
+        }
+        return core;
+    }
+}
+
+/// What a matched pattern found, handed to a rule's parameter builder.
+pub(crate) struct Found<'a> {
+    pub(crate) language: Language,
+    tokens: &'a [Token],
+    captures: Vec<(&'static str, Capture)>,
+}
+
+impl Found<'_> {
+    /// The tokens a free-text or number slot captured.
+    pub(crate) fn tokens(&self, slot: &str) -> Option<&[Token]> {
+        self.captures.iter().find_map(|(name, capture)| match capture {
+            Capture::Span(start, end) if *name == slot => Some(&self.tokens[*start..*end]),
+            _ => None,
+        })
+    }
+
+    /// A slot's words as said.
+    pub(crate) fn text(&self, slot: &str) -> Option<String> {
+        self.tokens(slot).map(join_raw)
+    }
+
+    /// The canonical value of a vocabulary slot.
+    pub(crate) fn value(&self, slot: &str) -> Option<&'static str> {
+        self.captures.iter().find_map(|(name, capture)| match capture {
+            Capture::Value(value) if *name == slot => Some(*value),
+            _ => None,
+        })
+    }
+}
+
+/// Parameters in plan order.
+pub(crate) type Params = Vec<(&'static str, String)>;
+
+/// Builds a rule's parameters from what its pattern found, or refuses the match.
+pub(crate) type Build = fn(&Found<'_>) -> Option<Params>;
+
+struct Rule {
+    action: Action,
+    pattern: Pattern,
+    build: Build,
+}
+
+/// The compiled rules of both languages. Compiling is done once; recognising only reads.
+pub struct Recognizer {
+    english: Vec<Rule>,
+    italian: Vec<Rule>,
+}
+
+impl Recognizer {
+    /// Compiles the rule tables.
+    ///
+    /// # Panics
+    /// If a pattern in the tables is malformed: a bug in this crate, which the test
+    /// `every_rule_compiles` catches, never something input can cause.
+    pub fn new() -> Self {
+        let compile = |language: Language| -> Vec<Rule> {
+            rules::table(language)
+                .iter()
+                .map(|&(action, source, build)| Rule {
+                    action,
+                    pattern: rules::compile(source, language)
+                        .unwrap_or_else(|e| panic!("plan-manager rule table: {e}")),
+                    build,
+                })
+                .collect()
+        };
+        Self {
+            english: compile(Language::English),
+            italian: compile(Language::Italian),
+        }
+    }
+
+    /// The request `text` makes, if it makes one.
+    pub fn recognize(&self, text: &str, language: Language) -> Option<PlanRequest> {
+        let tokens = tokenize(text, language);
+        let core = core(&tokens, language);
+        if core.is_empty() {
+            return None;
+        }
+        let rules = match language {
+            Language::English => &self.english,
+            Language::Italian => &self.italian,
+        };
+        rules.iter().find_map(|rule| {
+            let captures = rule.pattern.matches(core)?;
+            let found = Found {
+                language,
+                tokens: core,
+                captures,
+            };
+            let parameters = (rule.build)(&found)?;
+            if parameters.iter().any(|(_, value)| value.trim().is_empty()) {
+                return None;
+            }
+            Some(PlanRequest {
+                action: rule.action,
+                plan: plan_item(rule.action, &parameters),
+                plan_sentence: rules::sentence(rule.action, language, &parameters),
+                parameters,
+            })
+        })
+    }
+}
+
+impl Default for Recognizer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+static RECOGNIZER: LazyLock<Recognizer> = LazyLock::new(Recognizer::new);
+
+/// The request `text` makes, if it makes one, with the rules compiled once per process.
+pub fn recognize(text: &str, language: Language) -> Option<PlanRequest> {
+    RECOGNIZER.recognize(text, language)
+}
+
+/// `#action=NAME key=value ...`. Values never hold `#` or `=`: tokens are letters,
+/// digits and apostrophes only.
+fn plan_item(action: Action, parameters: &[(&'static str, String)]) -> String {
+    let mut plan = format!("#action={}", action.name());
+    for (key, value) in parameters {
+        plan.push(' ');
+        plan.push_str(key);
+        plan.push('=');
+        plan.push_str(value);
+    }
+    plan
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,362 @@
+use super::*;
+
+use Language::{English as En, Italian as It};
+
+/// Recognises `input` and compares the plan item (`None`: no request).
+fn check(input: (&str, Language), expected: Option<&str>) {
+    let (text, language) = input;
+    let found = recognize(text, language);
+    assert_eq!(
+        found.as_ref().map(|r| r.plan.as_str()),
+        expected,
+        "{language:?} {text:?} gave {found:#?}"
+    );
+    if let Some(request) = found {
+        assert!(
+            !request.plan_sentence.is_empty(),
+            "no plan sentence for {text:?}"
+        );
+        // The plan item says the action and the parameters in order.
+        let mut rebuilt = format!("#action={}", request.action.name());
+        for (key, value) in &request.parameters {
+            rebuilt.push_str(&format!(" {key}={value}"));
+        }
+        assert_eq!(rebuilt, request.plan);
+    }
+}
+
+/// Every action in both languages, the negative cases, and the decisions documented in
+/// the crate header.
+const TABLE: &[(&str, Language, Option<&str>)] = &[
+    // registration
+    ("i want to register", En, Some("#action=registration")),
+    ("register me", En, Some("#action=registration")),
+    ("can you register me", En, Some("#action=registration")),
+    ("could you please register me pepper", En, Some("#action=registration")),
+    ("i'd like to sign up", En, Some("#action=registration")),
+    ("register a new user", En, Some("#action=registration")),
+    ("how do i register", En, Some("#action=registration")),
+    ("i registered for the course yesterday", En, None),
+    ("i want to register my car", En, None),
+    ("registrami", It, Some("#action=registration")),
+    ("voglio registrarmi", It, Some("#action=registration")),
+    ("puoi registrarmi per favore", It, Some("#action=registration")),
+    ("mi vorrei registrare", It, Some("#action=registration")),
+    ("registra un nuovo utente", It, Some("#action=registration")),
+    ("mi registri la partita", It, None),
+    // actions not in the client's list
+    ("dance", En, None),
+    ("can you dance", En, None),
+    ("balla", It, None),
+    // time and date
+    ("what time is it", En, Some("#action=time")),
+    ("What time is it?", En, Some("#action=time")),
+    ("pepper what's the time now", En, Some("#action=time")),
+    ("can you tell me the time", En, Some("#action=time")),
+    ("i had a great time", En, None),
+    ("che ore sono", It, Some("#action=time")),
+    ("mi sai dire che ore sono", It, Some("#action=time")),
+    ("dimmi l'ora", It, Some("#action=time")),
+    ("che ora è", It, Some("#action=time")),
+    ("non ho mai ore libere", It, None),
+    ("what day is it today", En, Some("#action=date")),
+    ("what's today's date", En, Some("#action=date")),
+    ("che giorno è oggi", It, Some("#action=date")),
+    ("qual è la data di oggi", It, Some("#action=date")),
+    // weather
+    ("what's the weather in genoa", En, Some("#action=weather city=genoa")),
+    ("what's the weather like in new york today", En, Some("#action=weather city=new york")),
+    ("how is the weather", En, Some("#action=weather")),
+    ("will it rain tomorrow in london", En, Some("#action=weather city=london")),
+    ("the weather was nice on holiday", En, None),
+    ("i hate this weather", En, None),
+    ("che tempo fa a genova", It, Some("#action=weather city=genova")),
+    ("che tempo farà domani a roma", It, Some("#action=weather city=roma")),
+    ("com'è il tempo a milano", It, Some("#action=weather city=milano")),
+    ("pioverà domani", It, Some("#action=weather")),
+    ("il tempo era bello in vacanza", It, None),
+    // volume
+    ("turn the volume up", En, Some("#action=volume level=up")),
+    ("turn up the volume please", En, Some("#action=volume level=up")),
+    ("lower the volume", En, Some("#action=volume level=down")),
+    ("speak louder", En, Some("#action=volume level=up")),
+    ("set the volume to 50", En, Some("#action=volume level=50")),
+    ("set the volume to 50%", En, Some("#action=volume level=50")),
+    ("set the volume to 150", En, None),
+    ("alza il volume", It, Some("#action=volume level=up")),
+    ("abbassa un po' il volume", It, Some("#action=volume level=down")),
+    ("metti il volume a 30", It, Some("#action=volume level=30")),
+    ("parla più forte", It, Some("#action=volume level=up")),
+    ("il volume del libro è pesante", It, None),
+    // voice speed
+    ("speak faster", En, Some("#action=voicespeed level=up")),
+    ("could you talk a bit more slowly", En, Some("#action=voicespeed level=down")),
+    ("set your voice speed to 120", En, Some("#action=voicespeed level=120")),
+    ("parla più lentamente", It, Some("#action=voicespeed level=down")),
+    ("parla più veloce per favore", It, Some("#action=voicespeed level=up")),
+    ("imposta la velocità della voce a 80", It, Some("#action=voicespeed level=80")),
+    // greetings
+    ("say hello to everyone", En, Some("#action=hello")),
+    ("wave", En, Some("#action=hello")),
+    ("hello", En, None),
+    ("saluta tutti", It, Some("#action=hello")),
+    ("fai ciao con la mano", It, Some("#action=hello")),
+    ("say namaste", En, Some("#action=namaste")),
+    ("greet us the indian way", En, Some("#action=namaste")),
+    ("saluta all'indiana", It, Some("#action=namaste")),
+    ("namaste", It, Some("#action=namaste")),
+    ("say konnichiwa", En, Some("#action=konnichiwa")),
+    ("say hello in japanese", En, Some("#action=konnichiwa")),
+    ("salutaci in giapponese", It, Some("#action=konnichiwa")),
+    // songs, karaoke, movies
+    ("play let it be", En, Some("#action=playsong title=let it be")),
+    ("please play the song yesterday by the beatles", En, Some("#action=playsong title=yesterday by the beatles")),
+    ("i want to hear bohemian rhapsody", En, Some("#action=playsong title=bohemian rhapsody")),
+    ("play don't stop me now", En, Some("#action=playsong title=don't stop me now")),
+    ("i like to play football", En, None),
+    ("play football with me", En, None),
+    ("let's play a game", En, None),
+    ("play some music", En, None),
+    ("i want to hear about your day", En, None),
+    ("metti la canzone let it be", It, Some("#action=playsong title=let it be")),
+    ("suona volare", It, Some("#action=playsong title=volare")),
+    ("fammi sentire l'anno che verrà", It, Some("#action=playsong title=l'anno che verrà")),
+    ("suona la chitarra", It, None),
+    ("metti la giacca", It, None),
+    ("mi piace giocare a calcio", It, None),
+    ("let's sing let it be", En, Some("#action=playkaraoke title=let it be")),
+    ("play karaoke with imagine", En, Some("#action=playkaraoke title=imagine")),
+    ("facciamo il karaoke di volare", It, Some("#action=playkaraoke title=volare")),
+    ("cantiamo nel blu dipinto di blu", It, Some("#action=playkaraoke title=nel blu dipinto di blu")),
+    ("play the movie the lion king", En, Some("#action=playmovie title=the lion king")),
+    ("let's watch the film frozen", En, Some("#action=playmovie title=frozen")),
+    ("metti il film la vita è bella", It, Some("#action=playmovie title=la vita è bella")),
+    ("fammi vedere il film nuovo cinema paradiso", It, Some("#action=playmovie title=nuovo cinema paradiso")),
+    // knowledge
+    ("search leonardo da vinci on wikipedia", En, Some("#action=wikisearch query=leonardo da vinci")),
+    ("what does wikipedia say about the moon", En, Some("#action=wikisearch query=the moon")),
+    ("cerca su wikipedia dante alighieri", It, Some("#action=wikisearch query=dante alighieri")),
+    ("cerca informazioni su garibaldi", It, Some("#action=wikisearch query=garibaldi")),
+    ("cerca di calmarti", It, None),
+    ("how do you say thank you in french", En, Some("#action=translate language=fr text=thank you")),
+    ("translate good morning into japanese", En, Some("#action=translate language=ja text=good morning")),
+    ("traduci buongiorno in inglese", It, Some("#action=translate language=en text=buongiorno")),
+    ("come si dice gatto in tedesco", It, Some("#action=translate language=de text=gatto")),
+    ("what does serendipity mean", En, Some("#action=dictionary word=serendipity")),
+    ("what is the meaning of the word ephemeral", En, Some("#action=dictionary word=ephemeral")),
+    ("what does that mean", En, None),
+    ("cosa significa effimero", It, Some("#action=dictionary word=effimero")),
+    ("che cosa vuol dire resilienza", It, Some("#action=dictionary word=resilienza")),
+    ("cosa vuol dire questo", It, None),
+    // moving
+    ("move forward", En, Some("#action=move direction=forward")),
+    ("step a bit to the left", En, Some("#action=move direction=left")),
+    ("spostati a destra", It, Some("#action=move direction=right")),
+    ("fai un passo indietro", It, Some("#action=move direction=backward")),
+    ("go back", En, Some("#action=go direction=backward")),
+    ("turn around", En, Some("#action=go direction=around")),
+    ("go ahead", En, None),
+    ("vai dritto", It, Some("#action=go direction=forward")),
+    ("girati", It, Some("#action=go direction=around")),
+    ("vai avanti", It, None),
+    ("go to the kitchen", En, Some("#action=goto place=kitchen")),
+    ("can you go to the living room", En, Some("#action=goto place=living room")),
+    ("take me to the entrance", En, Some("#action=goto place=entrance")),
+    ("i'd like to go to the sea", En, None),
+    ("go to hell", En, None),
+    ("vai in cucina", It, Some("#action=goto place=cucina")),
+    ("portami alla porta", It, Some("#action=goto place=porta")),
+    ("vai a prendere il caffè", It, None),
+    ("vorrei andare al mare", It, None),
+    ("remember this place as the kitchen", En, Some("#action=learnplace place=kitchen")),
+    ("this room is called the library", En, Some("#action=learnplace place=library")),
+    ("memorizza questo posto come cucina", It, Some("#action=learnplace place=cucina")),
+    ("questo posto si chiama sala riunioni", It, Some("#action=learnplace place=sala riunioni")),
+    ("set your position to the kitchen", En, Some("#action=setposition place=kitchen")),
+    ("imposta la tua posizione in cucina", It, Some("#action=setposition place=cucina")),
+    ("forget the map", En, Some("#action=forgetmap")),
+    ("forget all the places", En, Some("#action=forgetmap")),
+    ("cancella la mappa", It, Some("#action=forgetmap")),
+    ("i forgot the map at home", En, None),
+    // rest and wake up
+    ("go to sleep", En, Some("#action=rest")),
+    ("take a rest", En, Some("#action=rest")),
+    ("riposati", It, Some("#action=rest")),
+    ("vai a dormire", It, Some("#action=rest")),
+    ("i need some rest", En, None),
+    ("wake up pepper", En, Some("#action=wakeup")),
+    ("svegliati", It, Some("#action=wakeup")),
+    ("i wake up at seven", En, None),
+    // body
+    ("give me a hug", En, Some("#action=hug")),
+    ("can i have a hug", En, Some("#action=hug")),
+    ("abbracciami", It, Some("#action=hug")),
+    ("dammi un abbraccio", It, Some("#action=hug")),
+    ("i hugged my mother", En, None),
+    ("shake my hand", En, Some("#action=handshake")),
+    ("let's shake hands", En, Some("#action=handshake")),
+    ("stringiamoci la mano", It, Some("#action=handshake")),
+    ("dammi la mano", It, Some("#action=handshake")),
+    ("follow me", En, Some("#action=followme")),
+    ("come with us", En, Some("#action=followme")),
+    ("seguimi", It, Some("#action=followme")),
+    ("vieni con me", It, Some("#action=followme")),
+    ("my brother follows me everywhere", En, None),
+    // explanations
+    ("tell me about your privacy policy", En, Some("#action=privacy")),
+    ("what do you do with my data", En, Some("#action=privacy")),
+    ("parlami della privacy", It, Some("#action=privacy")),
+    ("come usi i miei dati", It, Some("#action=privacy")),
+    ("privacy is important to me", En, None),
+    ("show me the instructions", En, Some("#action=showinstructions")),
+    ("how do i use you", En, Some("#action=showinstructions")),
+    ("mostrami le istruzioni", It, Some("#action=showinstructions")),
+    ("show me an exercise for the arms", En, Some("#action=showexercise name=arms")),
+    ("show me the squat exercise", En, Some("#action=showexercise name=squat")),
+    ("show me an exercise", En, None),
+    ("mostrami l'esercizio per le gambe", It, Some("#action=showexercise name=gambe")),
+    ("facciamo un esercizio di respirazione", It, Some("#action=showexercise name=respirazione")),
+    // ordinary conversation
+    ("i like football", En, None),
+    ("my favourite movie is the lion king", En, None),
+    ("yes", En, None),
+    ("", En, None),
+    ("   ", It, None),
+    ("mi piace molto la pizza", It, None),
+    ("pepper", En, None),
+    ("per favore", It, None),
+];
+
+#[test]
+fn the_table() {
+    let mut actions_seen = std::collections::HashSet::new();
+    for &(text, language, expected) in TABLE {
+        check((text, language), expected);
+        if let Some(r) = recognize(text, language) {
+            actions_seen.insert((r.action, language));
+        }
+    }
+    for &action in Action::ALL {
+        for language in [En, It] {
+            assert!(
+                actions_seen.contains(&(action, language)),
+                "{action} has no {language:?} row"
+            );
+        }
+    }
+    assert!(TABLE.len() >= 60);
+}
+
+#[test]
+fn every_rule_compiles() {
+    for language in [En, It] {
+        for &(_, source, _) in rules::table(language) {
+            if let Err(e) = rules::compile(source, language) {
+                panic!("{language:?}: {e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn fillers_are_folded_words() {
+    for language in [En, It] {
+        let (leading, trailing) = rules::fillers(language);
+        for phrase in leading.iter().chain(trailing) {
+            for word in *phrase {
+                assert!(
+                    word.chars().all(|c| c.is_alphanumeric() && fold(c) == c),
+                    "{word:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn plan_sentences_are_localized() {
+    let en = recognize("turn the volume up", En).unwrap();
+    assert_eq!(en.plan_sentence, "Sure, I'm turning the volume up.");
+    let it = recognize("alza il volume", It).unwrap();
+    assert_eq!(it.plan_sentence, "Certo, alzo il volume.");
+    let weather = recognize("che tempo fa a genova", It).unwrap();
+    assert_eq!(weather.plan_sentence, "Vediamo che tempo fa a genova.");
+    let translate = recognize("how do you say thank you in french", En).unwrap();
+    assert_eq!(
+        translate.plan_sentence,
+        "Let me translate thank you into French."
+    );
+}
+
+#[test]
+fn free_text_comes_last_and_single_words_are_single() {
+    let r = recognize("translate good morning into japanese", En).unwrap();
+    assert_eq!(
+        r.parameters,
+        vec![
+            ("language", "ja".to_owned()),
+            ("text", "good morning".to_owned())
+        ]
+    );
+    assert!(r.plan.ends_with("text=good morning"));
+}
+
+#[test]
+fn accents_and_case_are_folded_but_kept_in_parameters() {
+    check(
+        ("Che tempo farà a Forlì?", It),
+        Some("#action=weather city=forlì"),
+    );
+    check(("CHE ORE SONO", It), Some("#action=time"));
+    check(("che ora e", It), Some("#action=time"));
+    check(("Play, Let It Be!", En), Some("#action=playsong title=let it be"));
+    check(("what’s the time", En), Some("#action=time"));
+}
+
+#[test]
+fn language_codes() {
+    for (code, expected) in [
+        ("en", Some(En)),
+        ("en-US", Some(En)),
+        ("EN-gb", Some(En)),
+        ("en_US", Some(En)),
+        ("it", Some(It)),
+        ("it-IT", Some(It)),
+        ("it-CH", Some(It)),
+        ("fr-FR", None),
+        ("", None),
+        ("english", None),
+        ("en-", None),
+        ("en-US-", None),
+        ("en US", None),
+        ("e", None),
+    ] {
+        assert_eq!(Language::from_code(code).ok(), expected, "{code:?}");
+    }
+    assert_eq!(
+        "it-IT".parse::<Language>().map(Language::code),
+        Ok("it")
+    );
+    let err = Language::from_code("de-DE").unwrap_err();
+    assert!(err.to_string().contains("de-DE"));
+}
+
+#[test]
+fn tokens_keep_elisions() {
+    let tokens = tokenize("dell'acqua, per favore!", It);
+    let keys: Vec<&str> = tokens.iter().map(|t| t.key.as_str()).collect();
+    assert_eq!(keys, ["dell", "acqua", "per", "favore"]);
+    assert_eq!(join_raw(&tokens[..2]), "dell'acqua");
+    let tokens = tokenize("what's 'this'", En);
+    let keys: Vec<&str> = tokens.iter().map(|t| t.key.as_str()).collect();
+    assert_eq!(keys, ["whats", "this"]);
+}
+
+#[test]
+fn long_and_odd_input_is_handled() {
+    let long = "la ".repeat(5000);
+    assert_eq!(recognize(&long, It), None);
+    assert_eq!(recognize("#action=hug level=up", En), None);
+    assert_eq!(recognize("🤖 give me a hug 🤗", En).map(|r| r.action), Some(Action::Hug));
+    assert_eq!(recognize("\u{0}\u{7f}", En), None);
+}

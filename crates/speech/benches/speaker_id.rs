@@ -10,8 +10,8 @@
 use std::time::Instant;
 
 use speech::audio::{Audio, load_wav};
-use speech::encoder::{PartialConfig, VoiceEncoder, cosine, preprocess_wav};
-use speech::identify::{IdentifierConfig, SpeakerIdentifier, SpeakerProfile};
+use speech::encoder::{PartialConfig, VoiceEncoder, cosine, mean_embedding, preprocess_wav};
+use speech::identify::{IdentifierConfig, Query, SpeakerIdentifier, SpeakerProfile};
 
 const SPEAKERS: [&str; 4] = ["george", "jackson", "nicolas", "theo"];
 const ENROLL_SECONDS: f64 = 20.0;
@@ -121,53 +121,83 @@ fn main() {
         }
     }
 
-    // 2 s tests.
-    let mut correct = 0;
-    let (mut genuine, mut impostor) = (Vec::new(), Vec::new());
+    // 2 s tests: our query path (each utterance embedded whole), then resemblyzer's overlapping
+    // 1.6 s partials for comparison.
     let mut test_audio = 0.0;
-    let t0 = thread_cpu_seconds(start);
-    let queries: Vec<_> = long_trials
-        .iter()
-        .map(|t| id.query_preprocessed(&t.wav))
-        .collect();
-    let test_cpu = thread_cpu_seconds(start) - t0;
-    for (t, q) in long_trials.iter().zip(&queries) {
+    for t in &long_trials {
         test_audio += t.wav.len() as f64 / 16_000.0;
-        let result = id.identify_query(q, profiles.iter().enumerate());
-        if result.ranking[0].speaker == t.speaker {
-            correct += 1;
+    }
+    let mut test_cpu = 0.0;
+    for (label, style) in [
+        ("default (whole utterance)", 0),
+        ("resemblyzer partials (rate 1.3)", 1),
+        ("0.5 s windows", 2),
+    ] {
+        let t0 = thread_cpu_seconds(start);
+        let queries: Vec<Query> = long_trials
+            .iter()
+            .map(|t| {
+                let speech_seconds = t.wav.len() as f64 / 16_000.0;
+                match style {
+                    1 => Query {
+                        speech_seconds,
+                        short: false,
+                        embedding: enc.embed_utterance(&t.wav).embedding,
+                    },
+                    2 => Query {
+                        speech_seconds,
+                        short: true,
+                        embedding: mean_embedding(&id.window_embeddings(&t.wav)),
+                    },
+                    _ => id.query_preprocessed(&t.wav),
+                }
+            })
+            .collect();
+        let cpu = thread_cpu_seconds(start) - t0;
+        if style == 0 {
+            test_cpu = cpu;
         }
-        for r in &result.ranking {
-            if r.speaker == t.speaker {
-                genuine.push(r.score)
-            } else {
-                impostor.push(r.score)
+        let mut correct = 0;
+        let mut accepted = 0;
+        let (mut genuine, mut impostor) = (Vec::new(), Vec::new());
+        for (t, q) in long_trials.iter().zip(&queries) {
+            let result = id.identify_query(q, profiles.iter().enumerate());
+            if result.ranking[0].speaker == t.speaker {
+                correct += 1;
+            }
+            if result.speaker == Some(t.speaker) {
+                accepted += 1;
+            }
+            for r in &result.ranking {
+                if r.speaker == t.speaker {
+                    genuine.push(r.score)
+                } else {
+                    impostor.push(r.score)
+                }
             }
         }
+        let (eer, eer_threshold) = equal_error_rate(&genuine, &impostor);
+        let lowest_genuine = genuine.iter().copied().fold(f32::INFINITY, f32::min);
+        let highest_impostor = impostor.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        println!(
+            "2 s tests, {label} ({} utterances, mean {:.2} s): closed-set accuracy {:.1} %, EER {:.2} % at threshold {eer_threshold:.3} \
+             (lowest genuine {lowest_genuine:.3}, highest impostor {highest_impostor:.3}); accepted as the right speaker at threshold {:.2}: {:.1} %; \
+             {:.4} CPU-s per s of audio",
+            long_trials.len(),
+            test_audio / long_trials.len() as f64,
+            100.0 * correct as f64 / long_trials.len() as f64,
+            100.0 * eer,
+            id.config().threshold,
+            100.0 * accepted as f64 / long_trials.len() as f64,
+            cpu / test_audio
+        );
     }
-    let (eer, eer_threshold) = equal_error_rate(&genuine, &impostor);
-    let accepted = long_trials
-        .iter()
-        .zip(&queries)
-        .filter(|(t, q)| {
-            id.identify_query(q, profiles.iter().enumerate()).speaker == Some(t.speaker)
-        })
-        .count();
-    println!(
-        "2 s tests ({} utterances, mean {:.2} s): closed-set accuracy {:.1} %, EER {:.2} % at threshold {eer_threshold:.3}; \
-         open-set accepted correctly at threshold {:.2}: {:.1} %",
-        long_trials.len(),
-        test_audio / long_trials.len() as f64,
-        100.0 * correct as f64 / long_trials.len() as f64,
-        100.0 * eer,
-        id.config().threshold,
-        100.0 * accepted as f64 / long_trials.len() as f64
-    );
 
     // Single recordings, three ways.
     let padded_profiles: Vec<Vec<f32>> = profiles.iter().map(SpeakerProfile::embedding).collect();
     let mut acc = [0usize; 3];
     let mut short_audio = 0.0;
+    let mut short_cpu = 0.0;
     let mut short_genuine = Vec::new();
     let mut short_impostor = Vec::new();
     for t in &short_trials {
@@ -181,7 +211,9 @@ fn main() {
         let whole = enc.embed_whole(&t.wav);
         let b = argmax(padded_profiles.iter().map(|p| cosine(&whole, p)));
         // (c) our short-clip path: unpadded, against the 0.5 s-window profile.
+        let t0 = thread_cpu_seconds(start);
         let q = id.query_preprocessed(&t.wav);
+        short_cpu += thread_cpu_seconds(start) - t0;
         let result = id.identify_query(&q, profiles.iter().enumerate());
         for r in &result.ranking {
             if r.speaker == t.speaker {
@@ -215,16 +247,21 @@ fn main() {
         .take(30)
         .flat_map(|t| t.wav.iter().copied())
         .collect();
+    let secs = long_wav.len() as f64 / 16_000.0;
     let t0 = thread_cpu_seconds(start);
     let e = enc.embed_utterance(&long_wav);
-    let cpu = thread_cpu_seconds(start) - t0;
-    let secs = long_wav.len() as f64 / 16_000.0;
+    let resemblyzer_cpu = thread_cpu_seconds(start) - t0;
+    let t0 = thread_cpu_seconds(start);
+    let _ = id.query_preprocessed(&long_wav);
+    let query_cpu = thread_cpu_seconds(start) - t0;
     println!(
-        "embedding speed (one thread): {:.4} CPU-s per s of audio on one {secs:.0} s utterance ({} partials); \
-         {:.4} on the 2 s tests; {:.4} for enrollment (1.6 s partials + 0.5 s windows)",
-        cpu / secs,
+        "embedding CPU-s per s of audio (one thread): {secs:.0} s utterance {:.4} with resemblyzer's partials ({} partials), \
+         {:.4} with our query partials (no overlap); 2 s tests {:.4}; single recordings {:.4}; enrollment {:.4} (1.6 s partials + 0.5 s windows)",
+        resemblyzer_cpu / secs,
         e.partials.len(),
+        query_cpu / secs,
         test_cpu / test_audio,
+        short_cpu / short_audio,
         enroll_cpu / enroll_audio
     );
     println!("total wall time {:.1} s", start.elapsed().as_secs_f64());

@@ -29,16 +29,27 @@ pub struct IdentifierConfig {
     pub enough_speech_seconds: f64,
     /// Best scores below this are "unknown" (default [`IdentifierConfig::DEFAULT_THRESHOLD`]).
     pub threshold: f32,
+    /// The same for short clips, whose scores against the short-window profile run higher (default
+    /// [`IdentifierConfig::DEFAULT_SHORT_THRESHOLD`]).
+    pub short_threshold: f32,
     /// Segments with less speech than this use the short-clip path, in seconds (default 1.0).
     pub short_clip_seconds: f64,
-    /// Partials for segments of normal length (default resemblyzer's 1.6 s at 1.3 per second).
+    /// Partials for enrollment (default resemblyzer's: 1.6 s at 1.3 per second, ~50 % overlap).
     pub partials: PartialConfig,
+    /// Segments shorter than this (but not short clips) are embedded as one sequence, without
+    /// cutting or padding, in seconds (default 3.2, two partials).
+    pub whole_below_seconds: f64,
+    /// Partials for longer segments (default 1.6 s without overlap: half resemblyzer's cost).
+    pub query_partials: PartialConfig,
 }
 
 impl IdentifierConfig {
-    /// Threshold calibrated on FSDD (20 s enrollments, 2 s tests) at the equal-error point; see the
-    /// `speaker_id` benchmark, which prints the EER threshold it measures.
+    /// Threshold calibrated on FSDD (20 s enrollments, 2 s tests): between the lowest genuine score
+    /// (0.79) and the highest impostor score (0.71) that the `speaker_id` benchmark prints.
     pub const DEFAULT_THRESHOLD: f32 = 0.75;
+    /// Threshold for short clips (~0.4 s): the equal-error point of the `speaker_id` benchmark's
+    /// single recordings (EER ~4 %).
+    pub const DEFAULT_SHORT_THRESHOLD: f32 = 0.83;
 }
 
 impl Default for IdentifierConfig {
@@ -46,8 +57,15 @@ impl Default for IdentifierConfig {
         Self {
             enough_speech_seconds: 20.0,
             threshold: Self::DEFAULT_THRESHOLD,
+            short_threshold: Self::DEFAULT_SHORT_THRESHOLD,
             short_clip_seconds: 1.0,
             partials: PartialConfig::default(),
+            whole_below_seconds: 3.2,
+            query_partials: PartialConfig {
+                rate: 0.625,
+                min_coverage: 0.5,
+                frames: crate::encoder::PARTIAL_FRAMES,
+            },
         }
     }
 }
@@ -252,7 +270,7 @@ impl SpeakerIdentifier {
                 .embed_utterance_with(wav, &self.config.partials);
             accumulate(&mut profile.partial_sum, &long.partials);
             profile.partial_count += long.partials.len() as u32;
-            let short = self.short_windows(wav);
+            let short = self.window_embeddings(wav);
             accumulate(&mut profile.short_sum, &short);
             profile.short_count += short.len() as u32;
             profile.speech_seconds += seconds;
@@ -281,11 +299,11 @@ impl SpeakerIdentifier {
         let short = speech_seconds < self.config.short_clip_seconds;
         let embedding = if wav.is_empty() {
             vec![0.0; EMBEDDING]
-        } else if short {
+        } else if short || speech_seconds < self.config.whole_below_seconds {
             self.encoder.embed_whole(wav)
         } else {
             self.encoder
-                .embed_utterance_with(wav, &self.config.partials)
+                .embed_utterance_with(wav, &self.config.query_partials)
                 .embedding
         };
         Query {
@@ -332,21 +350,26 @@ impl SpeakerIdentifier {
             })
             .collect();
         ranking.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let threshold = if query.short {
+            self.config.short_threshold
+        } else {
+            self.config.threshold
+        };
         let speaker = ranking
             .first()
-            .filter(|s| query.speech_seconds > 0.0 && s.score >= self.config.threshold)
+            .filter(|s| query.speech_seconds > 0.0 && s.score >= threshold)
             .map(|s| s.speaker.clone());
         Identification {
             ranking,
             speaker,
-            threshold: self.config.threshold,
+            threshold,
             speech_seconds: query.speech_seconds,
         }
     }
 
-    /// Embeddings of consecutive non-overlapping short windows (the last, partial window is kept
-    /// when it is at least half a window).
-    fn short_windows(&self, wav: &[f32]) -> Vec<Vec<f32>> {
+    /// Embeddings of consecutive non-overlapping 0.5 s windows of a preprocessed waveform, run as
+    /// one batch (the last, partial window is kept when it is at least half a window).
+    pub fn window_embeddings(&self, wav: &[f32]) -> Vec<Vec<f32>> {
         let mel = self.encoder.mel_spectrogram(wav);
         let frames = mel.len() / N_MELS;
         let w = SHORT_WINDOW_FRAMES;

@@ -110,35 +110,48 @@ impl Isa {
 pub(crate) struct Packed {
     k: usize,
     m: usize,
-    wt: Vec<f32>,
+    /// The weights as given (`m x k`), for sgemm.
+    w: Vec<f32>,
+    /// For the micro-kernel: column blocks of `jb` outputs, each `k x jb` contiguous, so that a block
+    /// streams sequentially instead of striding by a whole row (which thrashed the cache sets).
+    blocks: Vec<f32>,
+    jb: usize,
     isa: Isa,
 }
 
 /// Output columns per block and rows per block of the micro-kernel: `R x JB` accumulators stay in
 /// registers (AVX-512: 4 x 64 floats = 16 zmm; AVX2: 3 x 32 floats = 12 ymm).
 const JB512: usize = 64;
-/// From this many rows on, [`Packed::accumulate`] hands over to sgemm.
-const SGEMM_ROWS: usize = 64;
 const R512: usize = 4;
 const JB256: usize = 32;
 const R256: usize = 3;
+/// From this many rows on, [`Packed::accumulate`] hands over to sgemm.
+const SGEMM_ROWS: usize = 64;
 
 impl Packed {
-    /// Packs `w` (`m x k` row-major); `m` must be a multiple of 64.
+    /// Packs `w` (`m x k` row-major) for the detected instruction set; `m` must be a multiple of 64.
     pub(crate) fn new(w: &[f32], m: usize, k: usize) -> Self {
+        Self::with_isa(w, m, k, Isa::detect())
+    }
+
+    fn with_isa(w: &[f32], m: usize, k: usize, isa: Isa) -> Self {
         assert_eq!(w.len(), m * k, "weight size");
         assert_eq!(m % JB512, 0, "output size must be a multiple of {JB512}");
-        let mut wt = vec![0f32; k * m];
+        let jb = if isa == Isa::Avx512 { JB512 } else { JB256 };
+        let mut blocks = vec![0f32; k * m];
         for j in 0..m {
+            let (block, q) = (j / jb, j % jb);
             for p in 0..k {
-                wt[p * m + j] = w[j * k + p];
+                blocks[block * k * jb + p * jb + q] = w[j * k + p];
             }
         }
         Self {
             k,
             m,
-            wt,
-            isa: Isa::detect(),
+            w: w.to_vec(),
+            blocks,
+            jb,
+            isa,
         }
     }
 
@@ -159,35 +172,35 @@ impl Packed {
                 self.m,
                 a,
                 (self.k, 1),
-                &self.wt,
-                (self.m, 1),
+                &self.w,
+                (1, self.k),
                 1.0,
                 c,
                 self.m,
             );
             return;
         }
-        match self.isa {
+        match (self.isa, self.jb) {
             // SAFETY: the features these functions are compiled for were detected at run time.
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { kernel_avx512(a, &self.wt, c, self.k, self.m) },
+            (Isa::Avx512, JB512) => unsafe { kernel_avx512(a, &self.blocks, c, self.k, self.m) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2Fma => unsafe { kernel_avx2(a, &self.wt, c, self.k, self.m) },
-            _ => kernel::<JB256, R256, false>(a, &self.wt, c, self.k, self.m),
+            (Isa::Avx2Fma, JB256) => unsafe { kernel_avx2(a, &self.blocks, c, self.k, self.m) },
+            _ => kernel::<JB256, R256, false>(a, &self.blocks, c, self.k, self.m),
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-fn kernel_avx512(a: &[f32], wt: &[f32], c: &mut [f32], k: usize, m: usize) {
-    kernel::<JB512, R512, true>(a, wt, c, k, m);
+fn kernel_avx512(a: &[f32], blocks: &[f32], c: &mut [f32], k: usize, m: usize) {
+    kernel::<JB512, R512, true>(a, blocks, c, k, m);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn kernel_avx2(a: &[f32], wt: &[f32], c: &mut [f32], k: usize, m: usize) {
-    kernel::<JB256, R256, true>(a, wt, c, k, m);
+fn kernel_avx2(a: &[f32], blocks: &[f32], c: &mut [f32], k: usize, m: usize) {
+    kernel::<JB256, R256, true>(a, blocks, c, k, m);
 }
 
 #[inline(always)]
@@ -196,12 +209,12 @@ fn madd<const FMA: bool>(acc: f32, a: f32, b: f32) -> f32 {
     if FMA { a.mul_add(b, acc) } else { acc + a * b }
 }
 
-/// Register-blocked `c += a · wt`, rows in blocks of R, then 2, then 1, so that the weights stream
+/// Register-blocked `c += a · Wᵀ`, rows in blocks of R, then 2, then 1, so that the weights stream
 /// through the cache once per block of rows whatever the batch size.
 #[inline(always)]
 fn kernel<const JB: usize, const R: usize, const FMA: bool>(
     a: &[f32],
-    wt: &[f32],
+    blocks: &[f32],
     c: &mut [f32],
     k: usize,
     m: usize,
@@ -209,35 +222,35 @@ fn kernel<const JB: usize, const R: usize, const FMA: bool>(
     let n = a.len() / k.max(1);
     let mut r0 = 0;
     while r0 + R <= n {
-        rows::<JB, R, FMA>(a, wt, c, k, m, r0);
+        rows::<JB, R, FMA>(a, blocks, c, k, m, r0);
         r0 += R;
     }
     if R > 2 && r0 + 2 <= n {
-        rows::<JB, 2, FMA>(a, wt, c, k, m, r0);
+        rows::<JB, 2, FMA>(a, blocks, c, k, m, r0);
         r0 += 2;
     }
     while r0 < n {
-        rows::<JB, 1, FMA>(a, wt, c, k, m, r0);
+        rows::<JB, 1, FMA>(a, blocks, c, k, m, r0);
         r0 += 1;
     }
 }
 
-/// Rows `r0..r0 + R` of `c += a · wt`: for each block of JB output columns the R x JB partial sums
-/// live in registers while the k rows of `wt` stream past.
+/// Rows `r0..r0 + R` of `c += a · Wᵀ`: for each block of JB output columns the R x JB partial sums
+/// live in registers while the block's k x JB weights stream past.
 #[inline(always)]
 fn rows<const JB: usize, const R: usize, const FMA: bool>(
     a: &[f32],
-    wt: &[f32],
+    blocks: &[f32],
     c: &mut [f32],
     k: usize,
     m: usize,
     r0: usize,
 ) {
     let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
-    for j0 in (0..m).step_by(JB) {
+    for (jb, block) in blocks.chunks_exact(k * JB).enumerate().take(m / JB) {
         let mut acc = [[0f32; JB]; R];
-        for (p, w_row) in wt.chunks_exact(m).enumerate().take(k) {
-            let w: &[f32; JB] = w_row[j0..j0 + JB].try_into().expect("block");
+        for (p, w) in block.chunks_exact(JB).enumerate() {
+            let w: &[f32; JB] = w.try_into().expect("block");
             for r in 0..R {
                 let x = a_rows[r][p];
                 for q in 0..JB {
@@ -245,6 +258,7 @@ fn rows<const JB: usize, const R: usize, const FMA: bool>(
                 }
             }
         }
+        let j0 = jb * JB;
         for (r, row) in acc.iter().enumerate() {
             let out = &mut c[(r0 + r) * m + j0..(r0 + r) * m + j0 + JB];
             out.iter_mut().zip(row).for_each(|(o, v)| *o += v);
@@ -276,15 +290,14 @@ mod tests {
         let w: Vec<f32> = (0..m * k)
             .map(|i| ((i * 31) % 17) as f32 * 0.125 - 1.0)
             .collect();
-        for n in [1, 2, 3, 4, 5, 9] {
+        for n in [1, 2, 3, 4, 5, 9, 70] {
             let a: Vec<f32> = (0..n * k)
                 .map(|i| ((i * 7) % 11) as f32 * 0.25 - 1.2)
                 .collect();
             let mut isas = vec![super::Isa::Baseline, super::Isa::detect()];
             isas.dedup();
             for isa in isas {
-                let mut packed = super::Packed::new(&w, m, k);
-                packed.isa = isa;
+                let packed = super::Packed::with_isa(&w, m, k, isa);
                 let mut c = vec![0.5f32; n * m];
                 packed.accumulate(&a, &mut c, n);
                 for i in 0..n {

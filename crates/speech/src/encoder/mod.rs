@@ -1,6 +1,6 @@
 //! The GE2E speaker encoder of resemblyzer 0.1.4, run by our own code: weights read from its
 //! `pretrained.pt` (PyTorch legacy format, [`checkpoint`]), librosa-compatible mel features
-//! ([`mel`]), the LSTM ([`model`]) and resemblyzer's partial-utterance averaging.
+//! ([`mel`]), the LSTM (`model`) and resemblyzer's partial-utterance averaging.
 //!
 //! The weights are not in the repository: `scripts/setup/voice-encoder.sh` installs them to
 //! `models/voice-encoder/pretrained.pt`. [`VoiceEncoder::load`] takes an explicit path, else the

@@ -75,7 +75,7 @@ pub fn normalize_volume(mut wav: Vec<f32>, target_dbfs: f64) -> Vec<f32> {
     wav
 }
 
-/// Drops silences longer than [`VAD_MAX_SILENCE`] windows; the tail that does not fill a window is
+/// Drops silences longer than 6 windows (180 ms); the tail that does not fill a window is
 /// dropped, as in resemblyzer.
 pub fn trim_long_silences(wav: &[f32], vad: &VadConfig) -> Vec<f32> {
     let keep = keep_mask(wav, vad);

@@ -21,6 +21,7 @@ use crate::language::{Language, PerLanguage};
 use crate::model::Topic;
 use crate::text::{Words, strip_italian_elision};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use serde::{Deserialize, Serialize};
 
@@ -49,6 +50,32 @@ pub struct TopicMatch<'a> {
     pub score: u32,
 }
 
+/// FNV-1a for the word tables: words are short, and SipHash's flood resistance buys nothing
+/// for a table fixed at load time.
+#[derive(Default)]
+struct Fnv(u64);
+
+impl Hasher for Fnv {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        let mut h = if self.0 == 0 {
+            0xcbf2_9ce4_8422_2325
+        } else {
+            self.0
+        };
+        for &b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        self.0 = h;
+    }
+}
+
+type WordMap = HashMap<String, u32, BuildHasherDefault<Fnv>>;
+
 #[derive(Debug, Clone)]
 struct Phrase {
     words: Box<[u32]>,
@@ -61,7 +88,7 @@ struct Phrase {
 /// Phrases of one language, indexed by their first word.
 #[derive(Debug, Clone)]
 struct PhraseTable {
-    vocabulary: HashMap<String, u32>,
+    vocabulary: WordMap,
     /// By first word id: phrase indices, longest phrase first.
     starts: Vec<Vec<u32>>,
     phrases: Vec<Phrase>,
@@ -71,7 +98,7 @@ struct PhraseTable {
 impl PhraseTable {
     fn new(language: Language) -> PhraseTable {
         PhraseTable {
-            vocabulary: HashMap::new(),
+            vocabulary: WordMap::default(),
             starts: Vec::new(),
             phrases: Vec::new(),
             italian: language == Language::It,

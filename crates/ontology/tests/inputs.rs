@@ -514,3 +514,18 @@ fn paths_and_formats() {
         "Turtle is not N-Triples"
     );
 }
+
+#[test]
+fn ontology_can_be_shared_between_threads() {
+    fn shareable<T: Send + Sync + 'static>() {}
+    shareable::<Ontology>();
+    let o = std::sync::Arc::new(load(&tree()).expect("loads"));
+    let o2 = std::sync::Arc::clone(&o);
+    let found = std::thread::spawn(move || {
+        o2.match_topic("d word", Language::En)
+            .map(|m| m.topic.id.clone())
+    })
+    .join()
+    .expect("thread");
+    assert_eq!(found.as_deref(), Some("D"));
+}

@@ -2,6 +2,10 @@
 //! `cargo bench -p dialogue-state`. Measured with 4 and 20 registered speakers, on
 //! statistics already warmed by 200 turns (so the moving window is full), for
 //! XML parse + update alone and with the JSON decode/encode of the statistics around it.
+//!
+//! Criterion's figures are wall-clock; on a shared, loaded machine they overstate the cost,
+//! so the bench also prints the CPU time per turn of the benchmarking thread (Linux
+//! `/proc/thread-self/schedstat`), which other processes do not inflate.
 
 use std::hint::black_box;
 
@@ -76,5 +80,46 @@ fn bench_update(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_update);
+/// Nanoseconds this thread has run on a CPU, where Linux tells it.
+fn thread_cpu_ns() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    stat.split_whitespace().next()?.parse().ok()
+}
+
+fn cpu_time_figures(_: &mut Criterion) {
+    let config = StatisticsConfig::default();
+    const TURNS: u32 = 20_000;
+    for n in [4, 20] {
+        let (statistics, ids) = warmed(n);
+        let xml = turn_xml(&ids, 9_999);
+        let json = serde_json::to_string(&statistics).expect("serialises");
+        let mut s = statistics.clone();
+        let (Some(t0), ()) = (thread_cpu_ns(), ()) else {
+            println!("CPU time per turn: not available on this system");
+            return;
+        };
+        for _ in 0..TURNS {
+            let turn = Turn::from_xml(black_box(&xml)).expect("valid turn");
+            s.update(&turn, Some(&ids[0]), &config)
+                .expect("valid update");
+        }
+        let t1 = thread_cpu_ns().unwrap_or(t0);
+        for _ in 0..TURNS / 4 {
+            let mut s = DialogueStatistics::from_json(black_box(&json)).expect("valid json");
+            let turn = Turn::from_xml(black_box(&xml)).expect("valid turn");
+            s.update(&turn, Some(&ids[0]), &config)
+                .expect("valid update");
+            black_box(serde_json::to_string(&s).expect("serialises"));
+        }
+        let t2 = thread_cpu_ns().unwrap_or(t1);
+        println!(
+            "CPU time per turn, {n} speakers: xml_parse+update {:.2} µs, json+xml+update+json {:.2} µs (JSON {} bytes)",
+            (t1 - t0) as f64 / f64::from(TURNS) / 1e3,
+            (t2 - t1) as f64 / f64::from(TURNS / 4) / 1e3,
+            json.len(),
+        );
+    }
+}
+
+criterion_group!(benches, bench_update, cpu_time_figures);
 criterion_main!(benches);

@@ -226,6 +226,12 @@ impl DialogueStatistics {
     /// duplicate or empty id, every matrix square and every list as long as the mapping,
     /// finite numbers, valid window times, and window and `latest_turns` ids known.
     pub fn validate(&self) -> Result<(), DialogueError> {
+        self.checked_window_seconds().map(drop)
+    }
+
+    /// [`validate`](Self::validate), giving back the window's times in seconds so the update
+    /// does not parse them twice.
+    fn checked_window_seconds(&self) -> Result<Vec<f64>, DialogueError> {
         let mapping = &self.mapping_index_speaker;
         match mapping.first() {
             Some(first) if first == GENERIC_SPEAKER => {}
@@ -268,13 +274,15 @@ impl DialogueStatistics {
         for (i, p) in self.a_priori_prob.iter().enumerate() {
             check_finite(*p, || format!("a_priori_prob[{i}]"))?;
         }
+        let mut window = Vec::with_capacity(self.moving_window.len() + 4);
         for (i, entry) in self.moving_window.iter().enumerate() {
-            if entry.speaking_time.seconds().is_none() {
+            let Some(seconds) = entry.speaking_time.seconds() else {
                 return Err(DialogueError::InvalidTime {
                     field: format!("moving_window[{i}].speaking_time"),
                     value: entry.speaking_time.describe(),
                 });
-            }
+            };
+            window.push(seconds);
             if !seen.contains(entry.profile_id.as_str()) {
                 return Err(DialogueError::UnknownSpeaker(entry.profile_id.clone()));
             }
@@ -284,7 +292,7 @@ impl DialogueStatistics {
                 return Err(DialogueError::UnknownSpeaker(id.clone()));
             }
         }
-        Ok(())
+        Ok(window)
     }
 
     /// Counts one turn, as the client does before each PUT. `prev_turn_last_speaker` is
@@ -304,7 +312,7 @@ impl DialogueStatistics {
                 value: config.moving_window_s.to_string(),
             });
         }
-        self.validate()?;
+        let mut window = self.checked_window_seconds()?;
         if turn.pieces.is_empty() {
             return Err(DialogueError::EmptyTurn);
         }
@@ -344,7 +352,7 @@ impl DialogueStatistics {
         }
         for (i, seconds, piece) in &pieces {
             if *i != 0 {
-                self.push_window(piece, *seconds, config.moving_window_s);
+                self.push_window(&mut window, piece, *seconds, config.moving_window_s);
             }
         }
         for (_, _, piece) in &pieces {
@@ -361,11 +369,19 @@ impl DialogueStatistics {
     /// `total + d − first > M`, drop the first entry; then append. So what is bounded by
     /// M is the window *without its oldest entry*; the whole window may exceed M by up to
     /// that entry (the client's trace holds 300.031 s after its turn 34).
-    fn push_window(&mut self, piece: &crate::Piece, seconds: f64, bound: f64) {
-        let mut total = self.window_seconds();
+    ///
+    /// `window` holds the entries' times in seconds, and is kept in step.
+    fn push_window(
+        &mut self,
+        window: &mut Vec<f64>,
+        piece: &crate::Piece,
+        seconds: f64,
+        bound: f64,
+    ) {
+        // Summed afresh for each piece, in window order, so no rounding drifts across turns.
+        let mut total: f64 = window.iter().sum();
         let mut drop = 0;
-        while let Some(first) = self.moving_window.get(drop) {
-            let first = first.speaking_time.seconds().unwrap_or(0.0);
+        while let Some(&first) = window.get(drop) {
             if total + seconds - first > bound {
                 total -= first;
                 drop += 1;
@@ -373,6 +389,8 @@ impl DialogueStatistics {
                 break;
             }
         }
+        window.drain(..drop);
+        window.push(seconds);
         self.moving_window.drain(..drop);
         self.moving_window.push(WindowEntry {
             profile_id: piece.profile_id.clone(),
@@ -439,7 +457,8 @@ fn check_len(found: usize, field: &str, expected: usize) -> Result<(), DialogueE
 
 fn check_square<T>(matrix: &[Vec<T>], field: &str, n: usize) -> Result<(), DialogueError> {
     check_len(matrix.len(), field, n)?;
-    for (r, row) in matrix.iter().enumerate() {
+    // The row's name is only formatted on error: validation runs on every update.
+    if let Some((r, row)) = matrix.iter().enumerate().find(|(_, row)| row.len() != n) {
         check_len(row.len(), &format!("{field}[{r}]"), n)?;
     }
     Ok(())

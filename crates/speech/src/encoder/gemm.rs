@@ -1,8 +1,10 @@
-//! Safe, bounds-checked wrapper over `matrixmultiply::sgemm`, the one place this crate uses `unsafe`.
+//! The encoder's hot loops, the one place this crate uses `unsafe`: a bounds-checked wrapper over
+//! `matrixmultiply::sgemm`, register-blocked products with pre-packed weights for the LSTM's small
+//! per-step batches (f32, and half-precision weights on AVX-512), and the LSTM cell activations.
 //!
-//! matrixmultiply picks an AVX-512/AVX2+FMA kernel at run time, which the workspace's default target
-//! (x86-64 baseline, SSE2 only) could not get from auto-vectorisation; the LSTM spends >95 % of its
-//! time here.
+//! The workspace builds for baseline x86-64 (SSE2 only), so these kernels are compiled for AVX-512
+//! and AVX2+FMA with `#[target_feature]` and chosen at run time; `unsafe` is only the call into a
+//! function compiled for features that were detected, and the raw loads of the half-precision kernel.
 #![allow(
     unsafe_code,
     reason = "sgemm takes raw pointers; every index it can touch is checked below"
@@ -266,8 +268,269 @@ fn rows<const JB: usize, const R: usize, const FMA: bool>(
     }
 }
 
+/// The LSTM cell updates of one step for the whole batch (`g`: `batch x 4·hidden` pre-activations
+/// in PyTorch's i, f, g, o order; `c`, `h`: `batch x hidden`), compiled for `isa` so that the
+/// activations are vectorised with it.
+pub(crate) fn lstm_cells(isa: Isa, g: &mut [f32], c: &mut [f32], h: &mut [f32], hidden: usize) {
+    match isa {
+        // SAFETY: the features these functions are compiled for were detected at run time.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { cells_avx512(g, c, h, hidden) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2Fma => unsafe { cells_avx2(g, c, h, hidden) },
+        _ => cells(g, c, h, hidden),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn cells_avx512(g: &mut [f32], c: &mut [f32], h: &mut [f32], hidden: usize) {
+    cells(g, c, h, hidden);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn cells_avx2(g: &mut [f32], c: &mut [f32], h: &mut [f32], hidden: usize) {
+    cells(g, c, h, hidden);
+}
+
+/// The cell updates of one step for the whole batch (`g` is `batch x 4 hidden`).
+#[inline(always)]
+fn cells(g: &mut [f32], c: &mut [f32], h: &mut [f32], hidden: usize) {
+    for ((gb, cb), hb) in g
+        .chunks_exact_mut(4 * hidden)
+        .zip(c.chunks_exact_mut(hidden))
+        .zip(h.chunks_exact_mut(hidden))
+    {
+        cell(gb, cb, hb, hidden);
+    }
+}
+
+/// One LSTM cell update from pre-activations `g` (i, f, g, o blocks of `hidden`).
+#[inline(always)]
+fn cell(g: &mut [f32], c: &mut [f32], h: &mut [f32], hidden: usize) {
+    let (gi, rest) = g.split_at_mut(hidden);
+    let (gf, rest) = rest.split_at_mut(hidden);
+    let (gg, go) = rest.split_at_mut(hidden);
+    // Branch-free activations over whole blocks so the compiler vectorises them.
+    gi.iter_mut().for_each(|v| *v = sigmoid(*v));
+    gf.iter_mut().for_each(|v| *v = sigmoid(*v));
+    gg.iter_mut().for_each(|v| *v = tanh(*v));
+    go.iter_mut().for_each(|v| *v = sigmoid(*v));
+    for k in 0..hidden {
+        c[k] = gf[k] * c[k] + gi[k] * gg[k];
+    }
+    for k in 0..hidden {
+        h[k] = go[k] * tanh(c[k]);
+    }
+}
+
+/// `e^x` for x in about [-87, 87] to ~2 ulp, without branches: x = n·ln2 + r, e^r by a degree-6
+/// polynomial, 2^n by building the float's exponent bits.
+#[inline(always)]
+fn exp(x: f32) -> f32 {
+    let x = x.clamp(-87.0, 87.0);
+    // Round to nearest by the 1.5 * 2^23 trick: `f32::round` is a library call on baseline x86-64.
+    const MAGIC: f32 = 12_582_912.0;
+    let n = (x * std::f32::consts::LOG2_E + MAGIC) - MAGIC;
+    let r = x - n * 0.693_145_75 - n * 1.428_606_8e-6;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (0.166_666_67
+                    + r * (0.041_666_668 + r * (0.008_333_334 + r * 0.001_388_889)))));
+    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    p * scale
+}
+
+#[inline(always)]
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + exp(-x))
+}
+
+#[inline(always)]
+fn tanh(x: f32) -> f32 {
+    // tanh(x) = 1 - 2 / (e^(2x) + 1), exact at both saturations.
+    1.0 - 2.0 / (exp(2.0 * x) + 1.0)
+}
+
+/// IEEE half-precision bits of `v`, rounded to nearest even (weights are normal numbers; tiny ones
+/// flush to zero, overflow saturates to infinity).
+fn f32_to_f16_bits(v: f32) -> u16 {
+    let b = v.to_bits();
+    let sign = ((b >> 16) & 0x8000) as u16;
+    let exp = ((b >> 23) & 0xff) as i32 - 127 + 15;
+    let mant = b & 0x7f_ffff;
+    if exp <= 0 {
+        return sign;
+    }
+    if exp >= 31 {
+        return sign | 0x7c00;
+    }
+    let mut h = ((exp as u32) << 10) | (mant >> 13);
+    let rest = mant & 0x1fff;
+    if rest > 0x1000 || (rest == 0x1000 && h & 1 == 1) {
+        h += 1;
+    }
+    sign | h as u16
+}
+
+/// [`Packed`] with half-precision weights (f32 arithmetic): half the bytes to stream per LSTM step.
+pub(crate) struct PackedF16 {
+    k: usize,
+    m: usize,
+    blocks: Vec<u16>,
+    fallback: Packed,
+}
+
+impl PackedF16 {
+    pub(crate) fn new(w: &[f32], m: usize, k: usize) -> Self {
+        let fallback = Packed::new(w, m, k);
+        let blocks = if fallback.isa == Isa::Avx512 {
+            fallback
+                .blocks
+                .iter()
+                .map(|&v| f32_to_f16_bits(v))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Self {
+            k,
+            m,
+            blocks,
+            fallback,
+        }
+    }
+
+    #[inline(always)]
+    pub(crate) fn accumulate(&self, a: &[f32], c: &mut [f32], n: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if !self.blocks.is_empty() && n < SGEMM_ROWS {
+            assert!(
+                a.len() >= n * self.k
+                    && c.len() >= n * self.m
+                    && self.blocks.len() == self.k * self.m,
+                "operand sizes"
+            );
+            // SAFETY: AVX-512 was detected (blocks are only made then); sizes checked above.
+            unsafe {
+                f16_kernel(
+                    &a[..n * self.k],
+                    &self.blocks,
+                    &mut c[..n * self.m],
+                    self.k,
+                    self.m,
+                )
+            };
+            return;
+        }
+        self.fallback.accumulate(a, c, n);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma,f16c")]
+unsafe fn f16_kernel(a: &[f32], blocks: &[u16], c: &mut [f32], k: usize, m: usize) {
+    let n = a.len() / k;
+    let mut r0 = 0;
+    while r0 + 4 <= n {
+        // SAFETY: same contract as this function, for rows r0..r0 + 4.
+        unsafe { f16_rows::<4>(a, blocks, c, k, m, r0) };
+        r0 += 4;
+    }
+    if r0 + 2 <= n {
+        // SAFETY: as above.
+        unsafe { f16_rows::<2>(a, blocks, c, k, m, r0) };
+        r0 += 2;
+    }
+    while r0 < n {
+        // SAFETY: as above.
+        unsafe { f16_rows::<1>(a, blocks, c, k, m, r0) };
+        r0 += 1;
+    }
+}
+
+/// Rows `r0..r0 + R` of `c += a · Wᵀ` with half-precision weight blocks of 64 columns.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma,f16c")]
+#[inline]
+unsafe fn f16_rows<const R: usize>(
+    a: &[f32],
+    blocks: &[u16],
+    c: &mut [f32],
+    k: usize,
+    m: usize,
+    r0: usize,
+) {
+    use std::arch::x86_64::*;
+    let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
+    for jb in 0..m / JB512 {
+        let mut acc = [[_mm512_setzero_ps(); 4]; R];
+        let block = &blocks[jb * k * JB512..(jb + 1) * k * JB512];
+        for p in 0..k {
+            let w = &block[p * JB512..(p + 1) * JB512];
+            // SAFETY: w has 64 elements; each load reads 16 of them.
+            let wv: [__m512; 4] = std::array::from_fn(|i| {
+                _mm512_cvtph_ps(unsafe {
+                    _mm256_loadu_si256(w.as_ptr().add(16 * i).cast::<__m256i>())
+                })
+            });
+            for r in 0..R {
+                let xv = _mm512_set1_ps(a_rows[r][p]);
+                for i in 0..4 {
+                    acc[r][i] = _mm512_fmadd_ps(xv, wv[i], acc[r][i]);
+                }
+            }
+        }
+        for (r, acc) in acc.iter().enumerate() {
+            let out = &mut c[(r0 + r) * m + jb * JB512..(r0 + r) * m + (jb + 1) * JB512];
+            for (i, acc) in acc.iter().enumerate() {
+                // SAFETY: out has 64 elements; each access covers 16 of them.
+                unsafe {
+                    let o = out.as_mut_ptr().add(16 * i);
+                    _mm512_storeu_ps(o, _mm512_add_ps(_mm512_loadu_ps(o), *acc));
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::{exp, f32_to_f16_bits, sigmoid, tanh};
+
+    #[test]
+    fn half_precision_packing_rounds_to_nearest() {
+        assert_eq!(f32_to_f16_bits(1.0), 0x3c00);
+        assert_eq!(f32_to_f16_bits(-2.0), 0xc000);
+        assert_eq!(f32_to_f16_bits(0.5), 0x3800);
+        assert_eq!(f32_to_f16_bits(65504.0), 0x7bff);
+        assert_eq!(f32_to_f16_bits(1e6), 0x7c00);
+        assert_eq!(f32_to_f16_bits(1e-9), 0);
+        // 1 + 2^-11 is halfway between 1 and the next half (1 + 2^-10): ties to even (1.0).
+        assert_eq!(f32_to_f16_bits(1.0 + 1.0 / 2048.0), 0x3c00);
+        assert_eq!(f32_to_f16_bits(1.0 + 3.0 / 2048.0), 0x3c02);
+        let (m, k) = (128, 20);
+        let w: Vec<f32> = (0..m * k)
+            .map(|i| ((i * 13) % 29) as f32 / 29.0 - 0.5)
+            .collect();
+        for n in [1, 2, 3, 4, 7] {
+            let a: Vec<f32> = (0..n * k)
+                .map(|i| ((i * 5) % 7) as f32 * 0.1 - 0.3)
+                .collect();
+            let mut c = vec![0.25f32; n * m];
+            super::PackedF16::new(&w, m, k).accumulate(&a, &mut c, n);
+            for i in 0..n {
+                for j in 0..m {
+                    let expected: f32 =
+                        0.25 + (0..k).map(|p| a[i * k + p] * w[j * k + p]).sum::<f32>();
+                    assert!((c[i * m + j] - expected).abs() < 2e-3, "n={n} ({i},{j})");
+                }
+            }
+        }
+    }
+
     #[test]
     fn matches_a_naive_product_with_transposed_operands() {
         let (m, k, n) = (3, 4, 5);
@@ -312,5 +575,20 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn fast_activations_match_std() {
+        let mut worst = 0f32;
+        for i in -20_000..=20_000 {
+            let x = i as f32 * 0.001;
+            worst = worst.max((sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs());
+            worst = worst.max((tanh(x) - x.tanh()).abs());
+        }
+        assert!(worst < 1e-6, "worst error {worst}");
+        assert_eq!(tanh(100.0), 1.0);
+        assert_eq!(tanh(-100.0), -1.0);
+        assert!(sigmoid(-100.0) < 1e-30);
+        assert!((exp(10.0) / 10f32.exp() - 1.0).abs() < 1e-6);
     }
 }

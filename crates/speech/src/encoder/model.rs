@@ -5,10 +5,13 @@
 //! of all `T * B` time steps in one matrix product (`X · W_ihᵀ`), then each step adds
 //! `H_prev · W_hhᵀ` for the whole batch as one `B x 256 x 1024` product, so the weights stream once
 //! per step for all partials. Activations are laid out `[t][b][features]` so that a step's gate rows
-//! are contiguous and the products accumulate in place.
+//! are contiguous and the products accumulate in place. Where AVX-512 is available the recurrent
+//! weights are kept in half precision (arithmetic stays f32): each step streams all of `W_hh` from
+//! cache for only a few rows, so halving its bytes is worth ~15 %; the embeddings still match
+//! resemblyzer's to a cosine of 0.999999 (reference test).
 
 use super::checkpoint::{Checkpoint, CheckpointError};
-use super::gemm::{Packed, sgemm};
+use super::gemm::{Isa, Packed, PackedF16, lstm_cells, sgemm};
 use super::mel::N_MELS;
 
 /// LSTM hidden size.
@@ -23,7 +26,7 @@ struct Layer {
     /// `4H x input` (gates i, f, g, o), packed for the input projection.
     w_ih: Packed,
     /// `4H x H`, packed for the recurrent product.
-    w_hh: Packed,
+    w_hh: PackedF16,
     /// `b_ih + b_hh`.
     bias: Vec<f32>,
 }
@@ -34,6 +37,8 @@ pub(crate) struct Network {
     /// `EMBEDDING x HIDDEN`.
     linear_w: Vec<f32>,
     linear_b: Vec<f32>,
+    /// Instruction set the element-wise loops run with, detected at load.
+    isa: Isa,
 }
 
 impl Network {
@@ -63,7 +68,7 @@ impl Network {
             }
             layers.push(Layer {
                 w_ih: Packed::new(&w_ih, GATES, input),
-                w_hh: Packed::new(&w_hh, GATES, HIDDEN),
+                w_hh: PackedF16::new(&w_hh, GATES, HIDDEN),
                 bias,
             });
         }
@@ -80,6 +85,7 @@ impl Network {
             layers,
             linear_w,
             linear_b,
+            isa: Isa::detect(),
         })
     }
 
@@ -114,14 +120,7 @@ impl Network {
                 if t > 0 {
                     layer.w_hh.accumulate(&h, g, batch);
                 }
-                for b in 0..batch {
-                    let gb = &mut g[b * GATES..(b + 1) * GATES];
-                    cell(
-                        gb,
-                        &mut c[b * HIDDEN..(b + 1) * HIDDEN],
-                        &mut h[b * HIDDEN..(b + 1) * HIDDEN],
-                    );
-                }
+                lstm_cells(self.isa, g, &mut c, &mut h, HIDDEN);
                 if !last_layer {
                     out[t * batch * HIDDEN..(t + 1) * batch * HIDDEN].copy_from_slice(&h);
                 }
@@ -160,73 +159,5 @@ pub(crate) fn normalise(v: &mut [f32]) {
     let n = v.iter().map(|x| x * x).sum::<f32>().sqrt();
     if n > 0.0 {
         v.iter_mut().for_each(|x| *x /= n);
-    }
-}
-
-/// One LSTM cell update from pre-activations `g` (i, f, g, o blocks of `HIDDEN`).
-#[inline(always)]
-fn cell(g: &mut [f32], c: &mut [f32], h: &mut [f32]) {
-    let (gi, rest) = g.split_at_mut(HIDDEN);
-    let (gf, rest) = rest.split_at_mut(HIDDEN);
-    let (gg, go) = rest.split_at_mut(HIDDEN);
-    // Branch-free activations over whole blocks so the compiler vectorises them.
-    gi.iter_mut().for_each(|v| *v = sigmoid(*v));
-    gf.iter_mut().for_each(|v| *v = sigmoid(*v));
-    gg.iter_mut().for_each(|v| *v = tanh(*v));
-    go.iter_mut().for_each(|v| *v = sigmoid(*v));
-    for k in 0..HIDDEN {
-        c[k] = gf[k] * c[k] + gi[k] * gg[k];
-    }
-    for k in 0..HIDDEN {
-        h[k] = go[k] * tanh(c[k]);
-    }
-}
-
-/// `e^x` for x in about [-87, 87] to ~2 ulp, without branches: x = n·ln2 + r, e^r by a degree-6
-/// polynomial, 2^n by building the float's exponent bits.
-#[inline(always)]
-fn exp(x: f32) -> f32 {
-    let x = x.clamp(-87.0, 87.0);
-    // Round to nearest by the 1.5 * 2^23 trick: `f32::round` is a library call on baseline x86-64.
-    const MAGIC: f32 = 12_582_912.0;
-    let n = (x * std::f32::consts::LOG2_E + MAGIC) - MAGIC;
-    let r = x - n * 0.693_145_75 - n * 1.428_606_8e-6;
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (0.166_666_67
-                    + r * (0.041_666_668 + r * (0.008_333_334 + r * 0.001_388_889)))));
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
-    p * scale
-}
-
-#[inline(always)]
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + exp(-x))
-}
-
-#[inline(always)]
-fn tanh(x: f32) -> f32 {
-    // tanh(x) = 1 - 2 / (e^(2x) + 1), exact at both saturations.
-    1.0 - 2.0 / (exp(2.0 * x) + 1.0)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fast_activations_match_std() {
-        let mut worst = 0f32;
-        for i in -20_000..=20_000 {
-            let x = i as f32 * 0.001;
-            worst = worst.max((sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs());
-            worst = worst.max((tanh(x) - x.tanh()).abs());
-        }
-        assert!(worst < 1e-6, "worst error {worst}");
-        assert_eq!(tanh(100.0), 1.0);
-        assert_eq!(tanh(-100.0), -1.0);
-        assert!(sigmoid(-100.0) < 1e-30);
-        assert!((exp(10.0) / 10f32.exp() - 1.0).abs() < 1e-6);
     }
 }

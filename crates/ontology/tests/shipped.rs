@@ -140,7 +140,10 @@ fn keyword_matching() {
         // the other language when the given one finds nothing
         ("gioco a pallavolo", en, Some("Volleyball")),
         ("I play the guitar", it, Some("PlayingInstruments")),
+        ("una partita a carte con il nonno", it, Some("BoardGames")),
+        ("tifo per il Genoa", it, Some("Football")),
         // no match
+        ("i live in genoa", en, None),
         ("hello how are you", en, None),
         ("ciao come stai", it, None),
         ("", en, None),

@@ -38,13 +38,36 @@
 //!   (children, then siblings, ... see [`Ontology::topics_near`]). [`Ontology::sentence`] finds a
 //!   sentence by id.
 //! - Reply: [`Ontology::classify_answer`]`(text, language) -> Option<Polarity>`, then
-//!   [`SentenceKind::reply_for`] and [`Ontology::sentences`]`(topic, kind, language)`.
+//!   [`Ontology::replies`]`(topic, polarity, language)` (or [`SentenceKind::reply_for`] and
+//!   [`Ontology::sentences`]`(topic, kind, language)`).
 //! - Switch topic: [`Ontology::children`], [`Ontology::siblings`], [`Ontology::parent`],
 //!   [`Ontology::ancestors`], [`Ontology::roots`], [`Ontology::depth`], [`Ontology::topic`].
 //! - Statistics (Hub): [`Ontology::distance`]`(prev_topic, topic)`: tree path length in
 //!   `rdfs:subClassOf` edges through the lowest common ancestor (different trees meet at
 //!   `owl:Thing`), 0 when either topic is `""` or unknown; [`Ontology::try_distance`] says `None`
 //!   instead.
+//!
+//! ```
+//! use ontology::{Language, Ontology, Polarity};
+//!
+//! let o = Ontology::shipped()?;
+//! let it = Language::from_tag("it-IT").expect("a language");
+//! // The user talks about something: find the topic.
+//! let found = o.match_topic("Ieri ho giocato a calcio con i miei amici!", it).expect("a topic");
+//! assert_eq!(found.topic.id, "Football");
+//! // Ask a question of that topic not asked yet in this conversation.
+//! let mut asked: Vec<String> = Vec::new();
+//! let q = o.next_question(&found.topic.id, it, |id| asked.iter().any(|a| a == id)).expect("a question");
+//! asked.push(q.id.clone());
+//! // Reply to the answer.
+//! let polarity = o.classify_answer("sì, tantissimo", it);
+//! assert_eq!(polarity, Some(Polarity::Positive));
+//! let reply = &o.replies(&q.topic, Polarity::Positive, it)[0];
+//! assert!(!reply.text.is_empty());
+//! // The Hub's statistic.
+//! assert_eq!(o.distance("Football", "Basketball"), 2);
+//! # Ok::<(), ontology::OntologyError>(())
+//! ```
 //!
 //! Languages: [`Language`] (`en`, `it`), parsed from `en-US`, `it-IT`, `en`, `it`.
 //! Everything is computed at load time; queries only read, so an `Ontology` can be shared

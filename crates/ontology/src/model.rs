@@ -602,6 +602,15 @@ impl Ontology {
             .unwrap_or_default()
     }
 
+    /// The replies of a topic to an answer of this polarity (empty for an uncertain answer or
+    /// an unknown topic).
+    pub fn replies(&self, topic: &str, polarity: Polarity, language: Language) -> &[Sentence] {
+        match SentenceKind::reply_for(polarity) {
+            Some(kind) => self.sentences(topic, kind, language),
+            None => &[],
+        }
+    }
+
     /// The questions of a topic not yet asked, in document order: `is_asked` gets sentence ids.
     pub fn unasked_questions<'a, F>(
         &'a self,
@@ -649,7 +658,7 @@ impl Ontology {
     /// Whether an answer is positive, negative or uncertain, by the answer vocabulary
     /// (`cair:yesExpression`, `cair:noExpression`, `cair:dontKnowExpression`): the leftmost
     /// longest expression decides; `language` is searched first, then the other. `None` when no
-    /// expression occurs.
+    /// expression occurs. Accents are folded as everywhere, so `si` counts as `sì`.
     pub fn classify_answer(&self, text: &str, language: Language) -> Option<Polarity> {
         self.matcher.classify(text, language)
     }

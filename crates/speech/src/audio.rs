@@ -563,6 +563,22 @@ mod tests {
     }
 
     #[test]
+    fn corrupted_wavs_never_panic() {
+        let good = write_wav_16bit(&Audio::new(
+            (0..64).map(|i| i as f32 / 64.0).collect(),
+            8000,
+        ));
+        for i in 0..good.len() {
+            for flip in [0x01u8, 0x80, 0xff] {
+                let mut bad = good.clone();
+                bad[i] ^= flip;
+                let _ = load_wav(&bad);
+            }
+            let _ = load_wav(&good[..i]);
+        }
+    }
+
+    #[test]
     fn written_wav_round_trips() {
         let a = Audio::new(vec![0.0, 0.5, -0.5, 1.0, -1.0, 2.0], 16000);
         let b = load_wav(&write_wav_16bit(&a)).expect("round trip");

@@ -7,7 +7,7 @@
 //! function compiled for features that were detected, and the raw loads of the half-precision kernel.
 #![allow(
     unsafe_code,
-    reason = "sgemm takes raw pointers; every index it can touch is checked below"
+    reason = "sgemm and SIMD loads take raw pointers (every index is checked first); target_feature calls need detected features"
 )]
 
 /// Largest index a `rows x cols` view with strides (`rs`, `cs`) touches, or None when empty.

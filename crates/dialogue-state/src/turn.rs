@@ -97,6 +97,8 @@ impl Turn {
     /// Parses the recorder's XML. Every piece has a non-empty profile id and a valid
     /// (finite, non-negative) speaking time, and there is at least one piece.
     pub fn from_xml(xml: &str) -> Result<Self, DialogueError> {
+        // A byte-order mark is not text before the root, whatever wrote it.
+        let xml = xml.strip_prefix('\u{feff}').unwrap_or(xml);
         let mut reader = Reader::from_str(xml);
         // Before the root: only the prolog (declaration, comments, processing
         // instructions, doctype) and whitespace.
@@ -250,7 +252,9 @@ impl ClientSentence {
     /// character is `<`. Plain-text sentences are speech-to-text output with punctuation
     /// stripped, so they never start with `<`.
     pub fn looks_like_xml(sentence: &str) -> bool {
-        sentence.trim_start().starts_with('<')
+        sentence
+            .trim_start_matches(|c: char| c.is_whitespace() || c == '\u{feff}')
+            .starts_with('<')
     }
 
     /// Tells the two forms apart with [`ClientSentence::looks_like_xml`]; a sentence that
@@ -735,5 +739,8 @@ mod tests {
         );
         assert!(ClientSentence::parse("<response>").is_err());
         assert!(!ClientSentence::looks_like_xml("i like <b>"));
+        let with_bom = format!("\u{feff}{}", xml.trim());
+        assert!(ClientSentence::looks_like_xml(&with_bom));
+        assert_eq!(Turn::from_xml(&with_bom), Ok(turn(&[(A, "hi", "1")])));
     }
 }

@@ -3,4 +3,7 @@
 //!
 //! It owns how the services are put together; each service owns its own behaviour.
 
+pub mod client;
+pub mod experiment;
+pub mod mic;
 pub mod system;

@@ -1,6 +1,7 @@
 //! The `cair` command. Run `cair serve` for the whole server (Hub on port 5000), or
 //! `cair --help` for the other subcommands.
 
+use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -18,6 +19,14 @@ struct Cli {
 enum Command {
     /// Starts every service in one process: hub, dialogue manager, plan manager.
     Serve(ServeArgs),
+    /// Chat with a running server from the terminal, as a Pepper would (typed text stands
+    /// in for speech; `NAME: words`, `/register NAME f|m|nb`, `/quit`).
+    Client(ClientArgs),
+    /// Runs the paper's experiment with simulated groups through the real server, then
+    /// analyses it: OUT/sessions/*.jsonl, results.json, table.md, figures/.
+    Experiment(cair::experiment::ExperimentArgs),
+    /// Analyses session logs (files or directories), simulated or recorded with people.
+    Analyze(cair::experiment::AnalyzeArgs),
     /// The ontology: check a file.
     Ontology {
         #[command(subcommand)]
@@ -32,6 +41,25 @@ enum OntologyCommand {
         /// The file to check.
         file: PathBuf,
     },
+}
+
+#[derive(Debug, Args)]
+struct ClientArgs {
+    /// The Hub's base URL.
+    #[arg(long, env = "CAIR_HUB_URL", default_value = "http://127.0.0.1:5000")]
+    hub: String,
+    /// The session's language (en-US, it-IT).
+    #[arg(long, default_value = "en-US")]
+    language: String,
+    /// The session's policy (N, BH, BS, CH, CS); the server's default when absent.
+    #[arg(long)]
+    policy: Option<PolicyKind>,
+    /// Seeds the session's random choices.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Speakers to register before the first line, as NAME:GENDER (e.g. Anna:f).
+    #[arg(long = "speaker", value_name = "NAME:GENDER")]
+    speakers: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -73,6 +101,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Serve(args) => serve(args),
+        Command::Client(args) => client(args),
+        Command::Experiment(args) => cair::experiment::experiment_command(&args).map(|()| ExitCode::SUCCESS),
+        Command::Analyze(args) => cair::experiment::analyze_command(&args).map(|()| ExitCode::SUCCESS),
         Command::Ontology {
             command: OntologyCommand::Check { file },
         } => check_ontology(&file),
@@ -105,6 +136,28 @@ fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
         let system = cair::system::start(config).await?;
         system.run_until(service_kit::shutdown_signal()).await
     })?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn client(args: ClientArgs) -> anyhow::Result<ExitCode> {
+    let config = pepper_client::ClientConfig {
+        language: args.language,
+        policy: args.policy.map(|p| p.code().to_owned()),
+        seed: args.seed,
+        ..pepper_client::ClientConfig::new(args.hub)
+    };
+    // Registrations given as flags run as the first typed lines.
+    let mut preamble = String::new();
+    for speaker in &args.speakers {
+        let (name, gender) = speaker
+            .split_once(':')
+            .ok_or_else(|| anyhow::anyhow!("--speaker {speaker:?}: use NAME:GENDER, e.g. Anna:f"))?;
+        preamble.push_str(&format!("/register {name} {gender}\n"));
+    }
+    let stdin = std::io::stdin();
+    let input = std::io::Cursor::new(preamble).chain(stdin.lock());
+    let runtime = tokio::runtime::Runtime::new()?;
+    runtime.block_on(cair::client::run(config, input, std::io::stdout()))?;
     Ok(ExitCode::SUCCESS)
 }
 

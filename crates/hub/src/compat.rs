@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use service_api::dialogue::StartRequest;
 
+use crate::session_log::SessionInfo;
 use crate::turn::{Counting, TurnInput, hub_counts};
 use crate::{AppState, HubError, codec, turn, upstream};
 
@@ -29,6 +30,9 @@ pub struct StartOptions {
     pub policy: Option<String>,
     #[serde(default)]
     pub seed: Option<u64>,
+    /// Marks the session's log as simulated (the group-conversation simulator sets it).
+    #[serde(default)]
+    pub simulated: Option<bool>,
 }
 
 /// The 2023 client's `prev_speaker_info`.
@@ -72,7 +76,9 @@ pub(crate) async fn start_session(
         policy: options.policy.or_else(|| state.config.default_policy.clone()),
         seed: options.seed,
     };
-    upstream::start_session(state, &request).await
+    let mut start = upstream::start_session(state, &request).await?;
+    SessionInfo::new(options.simulated.unwrap_or(false), options.seed).store(&mut start.dialogue_state);
+    Ok(start)
 }
 
 async fn start_default(
@@ -100,6 +106,7 @@ async fn start_with_language(
         options.language = from_body.language.or(options.language);
         options.policy = from_body.policy.or(options.policy);
         options.seed = from_body.seed.or(options.seed);
+        options.simulated = from_body.simulated.or(options.simulated);
     }
     Ok(axum::Json(start_session(&state, options).await?).into_response())
 }

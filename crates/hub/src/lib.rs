@@ -28,6 +28,7 @@ pub mod compat;
 mod error;
 pub mod json_api;
 mod openapi;
+pub mod session_log;
 pub mod turn;
 mod upstream;
 

@@ -8,6 +8,7 @@ use service_api::SentencePiece;
 use service_api::dialogue::{TurnRequest, UserPiece};
 use service_api::plan::{PlanRequest, Utterance};
 
+use crate::session_log::{self, LoggedTurn, SessionInfo};
 use crate::{AppState, HubError, upstream};
 
 /// The dialogue-state field by which the Hub remembers that it counts this session's turns.
@@ -169,9 +170,32 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
         stats.update_average_topic_distance(prev, current, distance)?;
     }
 
+    let mut dialogue_state = dialogue.dialogue_state;
+    if let (Some(dir), Some(stats)) = (&state.config.session_log_dir, &statistics) {
+        let mut info = SessionInfo::load(&dialogue_state).unwrap_or_else(|| SessionInfo::new(false, None));
+        info.turns += 1;
+        let logged = LoggedTurn {
+            turn: &input.turn,
+            statistics: stats,
+            answer_state: &dialogue_state,
+            answer: &dialogue.dialogue_sentence,
+            language: &plan_request.language,
+            moving_window_s: state.config.statistics.moving_window_s,
+        };
+        let records = session_log::records(&info, &logged);
+        let (dir, id) = (dir.clone(), info.id.clone());
+        let written = tokio::task::spawn_blocking(move || session_log::append(&dir, &id, &records)).await;
+        match written {
+            Ok(Ok(_)) => {}
+            Ok(Err(error)) => tracing::error!(%error, session = %info.id, "cannot write the session log"),
+            Err(error) => tracing::error!(%error, "session log task failed"),
+        }
+        info.store(&mut dialogue_state);
+    }
+
     Ok(TurnOutput {
         dialogue_sentence: dialogue.dialogue_sentence,
-        dialogue_state: dialogue.dialogue_state,
+        dialogue_state,
         statistics,
         plan: plan.plan,
         plan_sentence: plan.plan_sentence,

@@ -1,6 +1,7 @@
 //! The encoder's hot loops, the one place this crate uses `unsafe`: a bounds-checked wrapper over
-//! `matrixmultiply::sgemm`, register-blocked products with pre-packed weights for the LSTM's small
-//! per-step batches (f32, and half-precision weights on AVX-512), and the LSTM cell activations.
+//! `matrixmultiply::sgemm` (mel spectrogram, final linear layer), register-blocked products with
+//! weights packed once at load for the LSTM (input projections and the small per-step recurrent
+//! batches; f32, and half-precision recurrent weights on AVX-512), and the LSTM cell activations.
 //!
 //! The workspace builds for baseline x86-64 (SSE2 only), so these kernels are compiled for AVX-512
 //! and AVX2+FMA with `#[target_feature]` and chosen at run time; `unsafe` is only the call into a
@@ -105,15 +106,13 @@ impl Isa {
     }
 }
 
-/// A weight matrix `W` (`m x k`, PyTorch's `out x in`) stored transposed (`k x m` row-major) for
-/// `C += A · Wᵀ` with A `n x k`, where `n` is small (the batch of an LSTM step). Unlike sgemm, which
-/// repacks its operands on every call, the layout is made once, so a 1-row product costs only the
-/// streaming of the weights.
+/// A weight matrix `W` (`m x k`, PyTorch's `out x in`) packed once for `C += A · Wᵀ` with A `n x k`.
+/// Unlike sgemm, which repacks its operands on every call, a 1-row product (an LSTM step of one
+/// sequence) then costs only the streaming of the weights; for many rows it measured ~5 % faster
+/// than sgemm too.
 pub(crate) struct Packed {
     k: usize,
     m: usize,
-    /// The weights as given (`m x k`), for sgemm.
-    w: Vec<f32>,
     /// For the micro-kernel: column blocks of `jb` outputs, each `k x jb` contiguous, so that a block
     /// streams sequentially instead of striding by a whole row (which thrashed the cache sets).
     blocks: Vec<f32>,
@@ -127,8 +126,6 @@ const JB512: usize = 64;
 const R512: usize = 4;
 const JB256: usize = 32;
 const R256: usize = 3;
-/// From this many rows on, [`Packed::accumulate`] hands over to sgemm.
-const SGEMM_ROWS: usize = 64;
 
 impl Packed {
     /// Packs `w` (`m x k` row-major) for the detected instruction set; `m` must be a multiple of 64.
@@ -150,7 +147,6 @@ impl Packed {
         Self {
             k,
             m,
-            w: w.to_vec(),
             blocks,
             jb,
             isa,
@@ -165,23 +161,6 @@ impl Packed {
             "operand sizes"
         );
         let (a, c) = (&a[..n * self.k], &mut c[..n * self.m]);
-        // Many rows (the input projection of a whole sequence): sgemm's packing pays for itself and its
-        // cache blocking beats streaming the weights once per few rows.
-        if n >= SGEMM_ROWS {
-            sgemm(
-                n,
-                self.k,
-                self.m,
-                a,
-                (self.k, 1),
-                &self.w,
-                (1, self.k),
-                1.0,
-                c,
-                self.m,
-            );
-            return;
-        }
         match (self.isa, self.jb) {
             // SAFETY: the features these functions are compiled for were detected at run time.
             #[cfg(target_arch = "x86_64")]
@@ -406,7 +385,7 @@ impl PackedF16 {
     #[inline(always)]
     pub(crate) fn accumulate(&self, a: &[f32], c: &mut [f32], n: usize) {
         #[cfg(target_arch = "x86_64")]
-        if !self.blocks.is_empty() && n < SGEMM_ROWS {
+        if !self.blocks.is_empty() {
             assert!(
                 a.len() >= n * self.k
                     && c.len() >= n * self.m

@@ -159,6 +159,7 @@ fn main() {
         }
         let mut correct = 0;
         let mut accepted = 0;
+        let mut rejected = 0;
         let (mut genuine, mut impostor) = (Vec::new(), Vec::new());
         for (t, q) in long_trials.iter().zip(&queries) {
             let result = id.identify_query(q, profiles.iter().enumerate());
@@ -167,6 +168,11 @@ fn main() {
             }
             if result.speaker == Some(t.speaker) {
                 accepted += 1;
+            }
+            // Open set: the same utterance when its speaker never enrolled must be "unknown".
+            let others = profiles.iter().enumerate().filter(|(i, _)| *i != t.speaker);
+            if id.identify_query(q, others).speaker.is_none() {
+                rejected += 1;
             }
             for r in &result.ranking {
                 if r.speaker == t.speaker {
@@ -181,14 +187,15 @@ fn main() {
         let highest_impostor = impostor.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         println!(
             "2 s tests, {label} ({} utterances, mean {:.2} s): closed-set accuracy {:.1} %, EER {:.2} % at threshold {eer_threshold:.3} \
-             (lowest genuine {lowest_genuine:.3}, highest impostor {highest_impostor:.3}); accepted as the right speaker at threshold {:.2}: {:.1} %; \
+             (lowest genuine {lowest_genuine:.3}, highest impostor {highest_impostor:.3}); at the default thresholds \
+             {:.1} % accepted as the right speaker, {:.1} % rejected as unknown when their speaker is not enrolled; \
              {:.4} CPU-s per s of audio",
             long_trials.len(),
             test_audio / long_trials.len() as f64,
             100.0 * correct as f64 / long_trials.len() as f64,
             100.0 * eer,
-            id.config().threshold,
             100.0 * accepted as f64 / long_trials.len() as f64,
+            100.0 * rejected as f64 / long_trials.len() as f64,
             cpu / test_audio
         );
     }
@@ -198,6 +205,7 @@ fn main() {
     let mut acc = [0usize; 3];
     let mut short_audio = 0.0;
     let mut short_cpu = 0.0;
+    let (mut short_accepted, mut short_rejected) = (0usize, 0usize);
     let mut short_genuine = Vec::new();
     let mut short_impostor = Vec::new();
     for t in &short_trials {
@@ -222,6 +230,13 @@ fn main() {
                 short_impostor.push(r.score)
             }
         }
+        if result.speaker == Some(t.speaker) {
+            short_accepted += 1;
+        }
+        let others = profiles.iter().enumerate().filter(|(i, _)| *i != t.speaker);
+        if id.identify_query(&q, others).speaker.is_none() {
+            short_rejected += 1;
+        }
         for (slot, guess) in [a, b, result.ranking[0].speaker].into_iter().enumerate() {
             if guess == t.speaker {
                 acc[slot] += 1;
@@ -232,13 +247,16 @@ fn main() {
     let (short_eer, short_thr) = equal_error_rate(&short_genuine, &short_impostor);
     println!(
         "single recordings ({} clips, mean {:.2} s): accuracy padded like resemblyzer {:.1} %, unpadded vs 1.6 s profile {:.1} %, \
-         unpadded vs 0.5 s profile (default) {:.1} %; EER of the default {:.2} % at {short_thr:.3}",
+         unpadded vs 0.5 s profile (default) {:.1} %; EER of the default {:.2} % at {short_thr:.3}; at the default short threshold \
+         {:.1} % accepted as the right speaker, {:.1} % rejected as unknown when their speaker is not enrolled",
         short_trials.len(),
         short_audio / n,
         100.0 * acc[0] as f64 / n,
         100.0 * acc[1] as f64 / n,
         100.0 * acc[2] as f64 / n,
-        100.0 * short_eer
+        100.0 * short_eer,
+        100.0 * short_accepted as f64 / n,
+        100.0 * short_rejected as f64 / n
     );
 
     // Speed: the encoder on a long stretch, then what the 2 s tests and enrollment cost.

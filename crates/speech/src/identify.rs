@@ -8,10 +8,16 @@
 //!
 //! Two embeddings are kept per profile, because the encoder's output depends on the length of what it
 //! has heard: resemblyzer's 1.6 s partials for segments of normal length, and 0.5 s windows for short
-//! clips (a single word, ~0.4 s). resemblyzer itself zero-pads such a clip to 1.6 s, which drowns it:
-//! on FSDD single digits that falls to ~55 % accuracy. Embedding the clip as it is and comparing it
-//! with the profile's short-window mean keeps both sides in the same condition (the benchmark
-//! `speaker_id` measures the difference).
+//! clips (a single word, ~0.4 s). resemblyzer itself zero-pads such a clip to 1.6 s, which drowns it.
+//! Embedding the clip as it is and comparing it with the profile's short-window mean keeps both sides
+//! in the same condition. On FSDD single digits (4 speakers, 20 s enrollments; `cargo bench -p speech
+//! --bench speaker_id`): padded like resemblyzer 82 %, unpadded against the 1.6 s profile 93 %,
+//! unpadded against the short-window profile 99.5 %.
+//!
+//! Segments of 1 to 3.2 s are embedded whole (one LSTM pass over the segment, no padding): on 2 s
+//! FSDD tests it separates speakers more widely than resemblyzer's overlapping partials (lowest
+//! genuine score 0.79 vs highest impostor 0.71, against 0.75 vs 0.74). Longer segments use
+//! non-overlapping 1.6 s partials, half resemblyzer's cost.
 
 use crate::audio::Audio;
 use crate::encoder::{

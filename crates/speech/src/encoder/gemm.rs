@@ -415,26 +415,29 @@ unsafe fn f16_kernel(a: &[f32], blocks: &[u16], c: &mut [f32], k: usize, m: usiz
     let mut r0 = 0;
     while r0 + 4 <= n {
         // SAFETY: same contract as this function, for rows r0..r0 + 4.
-        unsafe { f16_rows::<4>(a, blocks, c, k, m, r0) };
+        unsafe { f16_rows::<4, 1>(a, blocks, c, k, m, r0) };
         r0 += 4;
     }
     if r0 + 2 <= n {
         // SAFETY: as above.
-        unsafe { f16_rows::<2>(a, blocks, c, k, m, r0) };
+        unsafe { f16_rows::<2, 2>(a, blocks, c, k, m, r0) };
         r0 += 2;
     }
     while r0 < n {
         // SAFETY: as above.
-        unsafe { f16_rows::<1>(a, blocks, c, k, m, r0) };
+        unsafe { f16_rows::<1, 2>(a, blocks, c, k, m, r0) };
         r0 += 1;
     }
 }
 
-/// Rows `r0..r0 + R` of `c += a · Wᵀ` with half-precision weight blocks of 64 columns.
+/// Rows `r0..r0 + R` of `c += a · Wᵀ` with half-precision weight blocks of 64 columns. `S` sets of
+/// accumulators take alternate weight rows: with one or two rows, 4 accumulators per row would leave
+/// the FMA units waiting on each other's latency (the 1-row step was latency-bound, not
+/// bandwidth-bound).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma,f16c")]
 #[inline]
-unsafe fn f16_rows<const R: usize>(
+unsafe fn f16_rows<const R: usize, const S: usize>(
     a: &[f32],
     blocks: &[u16],
     c: &mut [f32],
@@ -445,20 +448,34 @@ unsafe fn f16_rows<const R: usize>(
     use std::arch::x86_64::*;
     let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
     for jb in 0..m / JB512 {
-        let mut acc = [[_mm512_setzero_ps(); 4]; R];
+        let mut sets = [[[_mm512_setzero_ps(); 4]; R]; S];
         let block = &blocks[jb * k * JB512..(jb + 1) * k * JB512];
-        for p in 0..k {
-            let w = &block[p * JB512..(p + 1) * JB512];
-            // SAFETY: w has 64 elements; each load reads 16 of them.
-            let wv: [__m512; 4] = std::array::from_fn(|i| {
-                _mm512_cvtph_ps(unsafe {
-                    _mm256_loadu_si256(w.as_ptr().add(16 * i).cast::<__m256i>())
-                })
-            });
+        for p0 in (0..k).step_by(S) {
+            for (s, acc) in sets.iter_mut().enumerate() {
+                let p = p0 + s;
+                if p >= k {
+                    break;
+                }
+                let w = &block[p * JB512..(p + 1) * JB512];
+                // SAFETY: w has 64 elements; each load reads 16 of them.
+                let wv: [__m512; 4] = std::array::from_fn(|i| {
+                    _mm512_cvtph_ps(unsafe {
+                        _mm256_loadu_si256(w.as_ptr().add(16 * i).cast::<__m256i>())
+                    })
+                });
+                for r in 0..R {
+                    let xv = _mm512_set1_ps(a_rows[r][p]);
+                    for i in 0..4 {
+                        acc[r][i] = _mm512_fmadd_ps(xv, wv[i], acc[r][i]);
+                    }
+                }
+            }
+        }
+        let mut acc = sets[0];
+        for set in &sets[1..] {
             for r in 0..R {
-                let xv = _mm512_set1_ps(a_rows[r][p]);
                 for i in 0..4 {
-                    acc[r][i] = _mm512_fmadd_ps(xv, wv[i], acc[r][i]);
+                    acc[r][i] = _mm512_add_ps(acc[r][i], set[r][i]);
                 }
             }
         }

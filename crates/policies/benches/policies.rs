@@ -75,6 +75,10 @@ fn decisions(c: &mut Criterion) {
             decision.address.as_ref().map(|a| &a.speaker),
             decision.address.as_ref().and_then(|a| a.community.as_ref())
         );
+        let cpu = cpu_per_call(20_000, || {
+            black_box(moderator.decide(black_box(&stats), black_box(&turn), black_box(&state)))
+        });
+        println!("{kind}: {}", describe_cpu(cpu));
         group.bench_function(kind.code(), |b| {
             b.iter(|| moderator.decide(black_box(&stats), black_box(&turn), black_box(&state)))
         });
@@ -94,6 +98,11 @@ fn louvain_planted(c: &mut Criterion) {
             r.communities,
             r.levels.len()
         );
+        let runs = 1_000_000 / nodes as u32;
+        let cpu = cpu_per_call(runs.max(3), || {
+            black_box(louvain(black_box(&graph), 1.0, 0))
+        });
+        println!("louvain {nodes}: {}", describe_cpu(cpu));
         if nodes >= 10_000 {
             group.sample_size(10);
             group.warm_up_time(Duration::from_millis(500));
@@ -104,6 +113,32 @@ fn louvain_planted(c: &mut Criterion) {
         });
     }
     group.finish();
+}
+
+/// CPU time of this thread in ns (Linux `/proc/thread-self/schedstat`), `None` elsewhere.
+/// The machine is shared: wall-clock figures include time other processes held the core.
+fn thread_cpu_ns() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace().next()?.parse().ok()
+}
+
+/// Mean CPU time of one call of `f` over `calls` calls.
+fn cpu_per_call<T>(calls: u32, mut f: impl FnMut() -> T) -> Option<Duration> {
+    let start = thread_cpu_ns()?;
+    for _ in 0..calls {
+        black_box(f());
+    }
+    let end = thread_cpu_ns()?;
+    Some(Duration::from_nanos(
+        end.saturating_sub(start) / u64::from(calls),
+    ))
+}
+
+fn describe_cpu(cpu: Option<Duration>) -> String {
+    cpu.map_or_else(
+        || "CPU time unavailable".to_owned(),
+        |d| format!("{d:.3?} CPU per call"),
+    )
 }
 
 criterion_group!(benches, decisions, louvain_planted);

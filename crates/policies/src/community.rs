@@ -14,10 +14,13 @@
 //! transition is a community of its own.
 
 use dialogue_state::DialogueStatistics;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
+use crate::louvain::louvain_with;
 use crate::small::{MAX_SMALL, SmallGraph};
 use crate::speakers::Roster;
-use crate::{Graph, PolicyError, louvain};
+use crate::{Graph, PolicyError};
 
 /// A partition of the registered speakers.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,19 +98,19 @@ pub fn community_graph(stats: &DialogueStatistics) -> Result<(Vec<String>, Graph
     Ok((speakers, graph))
 }
 
-/// Louvain on the speakers' graph: in fixed arrays for up to 16 speakers (the same
+/// Louvain on the speakers' graph, drawing from `rng`: in fixed arrays for up to 16 speakers (the same
 /// algorithm, see `small`), in sparse rows beyond.
 pub(crate) fn partition(
     stats: &DialogueStatistics,
     roster: &Roster<'_>,
     resolution: f64,
-    seed: u64,
+    rng: &mut ChaCha8Rng,
 ) -> Result<SpeakerPartition, PolicyError> {
     let n = roster.len();
     if n <= MAX_SMALL {
         let mut graph = SmallGraph::new(n);
         for_each_edge(stats, roster, |a, b, w| graph.add_edge(a, b, w));
-        let p = graph.louvain(resolution, seed);
+        let p = graph.louvain_with(resolution, rng);
         Ok(SpeakerPartition {
             membership: p.membership[..n].iter().map(|&c| usize::from(c)).collect(),
             communities: p.communities,
@@ -116,7 +119,7 @@ pub(crate) fn partition(
         let mut edges = Vec::new();
         for_each_edge(stats, roster, |a, b, w| edges.push((a, b, w)));
         let graph = Graph::from_edges(n, edges)?;
-        let r = louvain(&graph, resolution, seed)?;
+        let r = louvain_with(&graph, resolution, rng)?;
         Ok(SpeakerPartition {
             membership: r.membership,
             communities: r.communities,
@@ -133,5 +136,6 @@ pub fn speaker_communities(
 ) -> Result<Vec<Vec<String>>, PolicyError> {
     crate::louvain::check_resolution(resolution)?;
     let roster = Roster::new(stats)?;
-    Ok(partition(stats, &roster, resolution, seed)?.all(&roster))
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    Ok(partition(stats, &roster, resolution, &mut rng)?.all(&roster))
 }

@@ -74,6 +74,15 @@ pub(crate) fn check_resolution(resolution: f64) -> Result<(), PolicyError> {
 /// Runs Louvain on `graph` at the given `resolution` (1 is the classic modularity; higher
 /// values give smaller communities). The same `seed` always gives the same partition.
 pub fn louvain(graph: &Graph, resolution: f64, seed: u64) -> Result<LouvainResult, PolicyError> {
+    louvain_with(graph, resolution, &mut ChaCha8Rng::seed_from_u64(seed))
+}
+
+/// [`louvain`] drawing from `rng` (untouched when the graph has no edge).
+pub(crate) fn louvain_with(
+    graph: &Graph,
+    resolution: f64,
+    rng: &mut ChaCha8Rng,
+) -> Result<LouvainResult, PolicyError> {
     check_resolution(resolution)?;
     let n = graph.nodes();
     let identity: Vec<u32> = (0..n as u32).collect();
@@ -81,12 +90,11 @@ pub fn louvain(graph: &Graph, resolution: f64, seed: u64) -> Result<LouvainResul
     let mut membership = identity;
     let mut levels = Vec::new();
     if graph.total_weight() > 0.0 {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut previous = initial_modularity;
         let mut aggregated: Option<Graph> = None;
         loop {
             let current = aggregated.as_ref().unwrap_or(graph);
-            let Some(mut comm) = one_level(current, resolution, &mut rng) else {
+            let Some(mut comm) = one_level(current, resolution, rng) else {
                 break;
             };
             let k = renumber(&mut comm);
@@ -191,54 +199,78 @@ fn one_level(graph: &Graph, resolution: f64, rng: &mut ChaCha8Rng) -> Option<Vec
     let min_gain = MIN_MOVE_GAIN * m;
     let strengths = graph.strengths();
     let mut comm: Vec<u32> = (0..n as u32).collect();
-    let mut total: Vec<f64> = strengths.to_vec();
+    // Per community: [weight from the current node to it, its total degree]. Side by side
+    // because both are read for every neighbouring community (one cache miss, not two).
+    let mut slot: Vec<[f64; 2]> = strengths.iter().map(|&k| [0.0, k]).collect();
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.shuffle(rng);
-    // Weight from the current node to each community, and which communities it touched.
-    let mut link = vec![0.0; n];
+    // The communities the current node touches.
     let mut touched: Vec<u32> = Vec::new();
     let mut moved = false;
+    // A node is re-examined only once a neighbour has moved since its last visit, so the
+    // sweeps after the first few touch a small part of the graph. A community's total also
+    // changes when non-neighbours join or leave it, so a sweep that moves nobody is followed
+    // by a full one: the level ends, as networkx's, only when a full sweep moves nobody.
+    let mut stale = vec![true; n];
+    let mut stale_count = n;
     loop {
+        let full = stale_count == n;
         let mut moves = 0usize;
         for &i in &order {
             let i = i as usize;
+            if !stale[i] {
+                continue;
+            }
+            stale[i] = false;
+            stale_count -= 1;
             let ki = strengths[i];
             let own = comm[i];
             let (targets, weights) = graph.row(i);
             for (&t, &w) in targets.iter().zip(weights) {
                 let c = comm[t as usize];
-                if link[c as usize] == 0.0 {
+                if slot[c as usize][0] == 0.0 {
                     touched.push(c);
                 }
-                link[c as usize] += w;
+                slot[c as usize][0] += w;
             }
-            total[own as usize] -= ki;
+            slot[own as usize][1] -= ki;
             // gain(c) · m = link(c) − γ·tot(c)·k_i / 2m: the modularity of joining c,
             // up to terms that do not depend on c.
             let scale = resolution * ki / m2;
             let mut best = own;
-            let mut best_gain = link[own as usize] - scale * total[own as usize];
+            let [own_link, own_total] = slot[own as usize];
+            let mut best_gain = own_link - scale * own_total;
             for &c in &touched {
-                let gain = link[c as usize] - scale * total[c as usize];
+                let [l, t] = slot[c as usize];
+                let gain = l - scale * t;
                 if gain - best_gain > min_gain {
                     best = c;
                     best_gain = gain;
                 }
             }
-            total[best as usize] += ki;
+            slot[best as usize][1] += ki;
             if best != own {
                 comm[i] = best;
                 moves += 1;
+                for &t in targets {
+                    let t = t as usize;
+                    stale_count += usize::from(!stale[t]);
+                    stale[t] = true;
+                }
             }
             for &c in &touched {
-                link[c as usize] = 0.0;
+                slot[c as usize][0] = 0.0;
             }
             touched.clear();
         }
-        if moves == 0 {
+        if moves > 0 {
+            moved = true;
+        } else if full {
             break;
+        } else {
+            stale.fill(true);
+            stale_count = n;
         }
-        moved = true;
     }
     moved.then_some(comm)
 }

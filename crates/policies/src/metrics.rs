@@ -1,6 +1,8 @@
 //! The paper's per-turn evaluation metrics.
 
 use dialogue_state::DialogueStatistics;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::community::partition;
@@ -43,8 +45,8 @@ pub fn turn_metrics(
             Some(acc.map_or((w, w), |(lo, hi)| (lo.min(w), hi.max(w))))
         })
         .map_or(0, |(lo, hi)| hi - lo);
-    let communities =
-        partition(stats, &roster, config.resolution, config.metrics_seed)?.all(&roster);
+    let mut rng = ChaCha8Rng::seed_from_u64(config.metrics_seed);
+    let communities = partition(stats, &roster, config.resolution, &mut rng)?.all(&roster);
     Ok(TurnMetrics {
         speaking_time_error: spread_time,
         word_count_error: spread_words,

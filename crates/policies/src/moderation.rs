@@ -382,9 +382,12 @@ impl Moderator {
     ) -> Result<Decision, PolicyError> {
         let roster = Roster::new(stats)?;
         let view = TurnView::new(turn, &roster);
-        let mut next = state.clone();
-        next.turns = state.turns.wrapping_add(1);
-        next.phase = Phase::Idle;
+        let mut next = ModerationState {
+            seed: state.seed,
+            turns: state.turns.wrapping_add(1),
+            last_addressed: state.last_addressed.clone(),
+            phase: Phase::Idle,
+        };
         let reply_all = view.speech();
         let answerer = view.answerer(&roster);
 
@@ -443,7 +446,7 @@ impl Moderator {
         let community = match addressing {
             Addressing::Balancing => None,
             Addressing::Community => {
-                let p = chooser.partition()?;
+                let (p, _) = chooser.partition()?;
                 Some(p.members(p.membership[intended], &roster))
             }
         };
@@ -479,13 +482,12 @@ struct Chooser<'a> {
 }
 
 impl Chooser<'_> {
-    fn partition(&self) -> Result<SpeakerPartition, PolicyError> {
-        partition(
-            self.stats,
-            self.roster,
-            self.config.resolution,
-            self.state.turn_seed(),
-        )
+    /// This turn's partition of the speakers, and the generator (seeded with the turn seed)
+    /// in the state Louvain left it, for the random choice that follows.
+    fn partition(&self) -> Result<(SpeakerPartition, ChaCha8Rng), PolicyError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.state.turn_seed());
+        let p = partition(self.stats, self.roster, self.config.resolution, &mut rng)?;
+        Ok((p, rng))
     }
 
     /// A decision addressing a newly chosen person (anyone but `exclude`) with a new
@@ -530,13 +532,12 @@ impl Chooser<'_> {
                     .map(|i| (i, None)))
             }
             Addressing::Community => {
-                let p = self.partition()?;
+                let (p, mut rng) = self.partition()?;
                 let last_community = last.map(|i| p.membership[i]);
                 let n = roster.len();
                 let other = |i: usize| eligible(i) && Some(p.membership[i]) != last_community;
                 let candidates = (0..n).filter(|&i| other(i)).count();
                 let chosen = if candidates > 0 {
-                    let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(self.state.turn_seed() ^ 1));
                     let pick = rng.random_range(0..candidates);
                     (0..n).filter(|&i| other(i)).nth(pick)
                 } else {

@@ -11,6 +11,7 @@
     reason = "dense-matrix loops index several arrays by the same node"
 )]
 
+#[cfg(test)]
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -119,10 +120,18 @@ impl SmallGraph {
         let mut link = [0.0; MAX_SMALL];
         let mut touched = [0u8; MAX_SMALL];
         let mut moved = false;
+        let mut stale = [true; MAX_SMALL];
+        let mut stale_count = n;
         loop {
+            let full = stale_count == n;
             let mut moves = 0;
             for &i in &order[..n] {
                 let i = i as usize;
+                if !stale[i] {
+                    continue;
+                }
+                stale[i] = false;
+                stale_count -= 1;
                 let ki = strength[i];
                 let own = comm[i];
                 let mut touched_len = 0;
@@ -153,15 +162,25 @@ impl SmallGraph {
                 if best != own {
                     comm[i] = best;
                     moves += 1;
+                    for j in 0..n {
+                        if self.w[i][j] != 0.0 {
+                            stale_count += usize::from(!stale[j]);
+                            stale[j] = true;
+                        }
+                    }
                 }
                 for &c in &touched[..touched_len] {
                     link[c as usize] = 0.0;
                 }
             }
-            if moves == 0 {
+            if moves > 0 {
+                moved = true;
+            } else if full {
                 break;
+            } else {
+                stale = [true; MAX_SMALL];
+                stale_count = n;
             }
-            moved = true;
         }
         moved.then_some(comm)
     }
@@ -196,7 +215,13 @@ impl SmallGraph {
     }
 
     /// Louvain, exactly as [`crate::louvain`] runs it.
+    #[cfg(test)]
     pub(crate) fn louvain(&self, resolution: f64, seed: u64) -> SmallPartition {
+        self.louvain_with(resolution, &mut ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// Louvain drawing from `rng`, as `crate::louvain::louvain_with`.
+    pub(crate) fn louvain_with(&self, resolution: f64, rng: &mut ChaCha8Rng) -> SmallPartition {
         let n = self.n;
         let mut membership = [0u8; MAX_SMALL];
         for (i, c) in membership.iter_mut().enumerate().take(n) {
@@ -211,10 +236,9 @@ impl SmallGraph {
         if self.strengths().1 <= 0.0 {
             return result;
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut current = *self;
         let mut previous = result.modularity;
-        while let Some(mut comm) = current.one_level(resolution, &mut rng) {
+        while let Some(mut comm) = current.one_level(resolution, rng) {
             let k = renumber(&mut comm, current.n);
             let q = current.modularity(&comm, k, resolution);
             if q <= previous {

@@ -75,12 +75,47 @@ pub(crate) struct Totals {
 }
 
 pub(crate) fn speaking_time(profile_id: &str, time: &SpeakingTime) -> Result<f64, PolicyError> {
+    if let SpeakingTime::Text(text) = time
+        && let Some(t) = plain_decimal(text)
+    {
+        return Ok(t);
+    }
     time.seconds()
         .filter(|t| t.is_finite() && *t >= 0.0)
         .ok_or_else(|| PolicyError::InvalidSpeakingTime {
             profile_id: profile_id.to_owned(),
             value: serde_json::to_string(time).unwrap_or_default(),
         })
+}
+
+/// `digits[.digits]` with at most 15 digits, the form of every window time the client
+/// writes, read exactly as `str::parse` reads it (both the digits and the power of ten are
+/// exact doubles, and one division rounds correctly: Clinger's fast path) but a few times
+/// faster; anything else is left to `str::parse`.
+fn plain_decimal(text: &str) -> Option<f64> {
+    const POW10: [f64; 16] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+    ];
+    let mut mantissa = 0u64;
+    let mut digits = 0usize;
+    let mut fraction: Option<usize> = None;
+    for &b in text.as_bytes() {
+        match b {
+            b'0'..=b'9' => {
+                digits += 1;
+                if digits > 15 {
+                    return None;
+                }
+                mantissa = mantissa * 10 + u64::from(b - b'0');
+                if let Some(f) = fraction.as_mut() {
+                    *f += 1;
+                }
+            }
+            b'.' if fraction.is_none() => fraction = Some(0),
+            _ => return None,
+        }
+    }
+    (digits > 0).then(|| mantissa as f64 / POW10[fraction.unwrap_or(0)])
 }
 
 impl Totals {
@@ -168,6 +203,52 @@ pub fn participation(
             dominance: totals.dominance[i],
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::plain_decimal;
+
+    proptest! {
+        #[test]
+        fn any_short_decimal_reads_as_str_parse(int in 0u64..1_000_000_000, frac in 0u64..1_000_000, width in 0usize..7) {
+            let text = if width == 0 { int.to_string() } else { format!("{int}.{:0width$}", frac % 10u64.pow(width as u32)) };
+            prop_assert_eq!(plain_decimal(&text), Some(text.parse::<f64>().unwrap()));
+        }
+    }
+
+    #[test]
+    fn plain_decimals_read_as_str_parse_reads_them() {
+        let exact = [
+            "0",
+            "3.2",
+            "2.051",
+            "12.112",
+            "0.1",
+            "7.874",
+            "300",
+            "1.",
+            ".5",
+            "123456789012.345",
+        ];
+        for text in exact {
+            assert_eq!(plain_decimal(text), text.parse::<f64>().ok(), "{text}");
+        }
+        for text in [
+            "",
+            ".",
+            "1e3",
+            "-1",
+            " 1",
+            "1.2.3",
+            "1234567890123456",
+            "nan",
+        ] {
+            assert_eq!(plain_decimal(text), None, "{text}");
+        }
+    }
 }
 
 /// Who spoke in the current turn. A piece counts only if its text is not blank.

@@ -282,6 +282,14 @@ fn main() {
         short_cpu / short_audio,
         enroll_cpu / enroll_audio
     );
+    // Preprocessing (resampling, volume, silence trimming) of the recorder's 44.1 kHz audio.
+    let recorder_audio = speech::audio::resample(&Audio::new(long_wav.clone(), 16_000), 44_100);
+    let t0 = thread_cpu_seconds(start);
+    let _ = preprocess_wav(&recorder_audio);
+    println!(
+        "preprocess_wav of 44.1 kHz audio: {:.4} CPU-s per s of audio",
+        (thread_cpu_seconds(start) - t0) / recorder_audio.duration_seconds()
+    );
     println!("total wall time {:.1} s", start.elapsed().as_secs_f64());
 }
 

@@ -97,7 +97,7 @@ pub enum ProfileError {
 
 /// What a speaker's enrollment has accumulated: unnormalised sums of unit embeddings, so that adding
 /// audio later is exact.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SpeakerProfile {
     /// Seconds of speech (after silence trimming) enrolled so far.
     pub speech_seconds: f64,
@@ -192,7 +192,7 @@ fn normalised(sum: &[f32]) -> Vec<f32> {
 }
 
 /// Where an enrollment stands after adding audio.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnrollmentStatus {
     /// Seconds of speech held (after silence trimming).
     pub speech_seconds: f64,
@@ -214,7 +214,7 @@ pub struct Query {
 }
 
 /// One candidate's score.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scored<K> {
     /// The caller's key for the profile (e.g. the speaker id).
     pub speaker: K,
@@ -223,7 +223,7 @@ pub struct Scored<K> {
 }
 
 /// The answer to "who is speaking?".
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Identification<K> {
     /// Every candidate, best first.
     pub ranking: Vec<Scored<K>>,

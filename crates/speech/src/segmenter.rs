@@ -17,7 +17,7 @@
 use std::collections::VecDeque;
 
 /// How the loudness threshold is chosen.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Threshold {
     /// The original recorder's rule: a fixed RMS threshold (it used 40).
     Fixed(f32),
@@ -56,7 +56,7 @@ impl Default for Threshold {
 }
 
 /// Segmenter parameters; `Default` gives the original recorder's timings with the adaptive threshold.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SegmenterConfig {
     /// Chunk length in frames at `chunk_reference_rate` (default 1024).
     pub chunk_frames: usize,

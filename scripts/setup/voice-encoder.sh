@@ -7,10 +7,10 @@ set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 dest_dir="$repo/models/voice-encoder"
 dest="$dest_dir/pretrained.pt"
-# Size of resemblyzer 0.1.4's pretrained.pt, to catch a truncated extraction.
-expected_size=17090379
+# SHA-256 of resemblyzer 0.1.4's pretrained.pt.
+expected_sha256=39373b86598fa3da9fcddee6142382efe09777e8d37dc9c0561f41f0070f134e
 
-if [[ -f "$dest" && "$(stat -c %s "$dest")" == "$expected_size" ]]; then
+if [[ -f "$dest" ]] && echo "$expected_sha256  $dest" | sha256sum --check --status; then
     echo "voice encoder already installed: $dest"
     exit 0
 fi
@@ -34,9 +34,8 @@ import sys, zipfile
 with zipfile.ZipFile(sys.argv[1]) as z, open(sys.argv[2], "wb") as out:
     out.write(z.read("resemblyzer/pretrained.pt"))
 PY
-size="$(stat -c %s "$dest.part")"
-if [[ "$size" != "$expected_size" ]]; then
-    echo "unexpected size of pretrained.pt: $size (expected $expected_size)" >&2
+if ! echo "$expected_sha256  $dest.part" | sha256sum --check --status; then
+    echo "pretrained.pt from the wheel does not have the expected SHA-256" >&2
     rm -f "$dest.part"
     exit 1
 fi

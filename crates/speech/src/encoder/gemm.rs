@@ -318,7 +318,12 @@ fn exp(x: f32) -> f32 {
             + r * (0.5
                 + r * (0.166_666_67
                     + r * (0.041_666_668 + r * (0.008_333_334 + r * 0.001_388_889)))));
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // 2^n from the exponent bits; n + 127 (1..=253) is read out of the mantissa of n + 127 + 2^23
+    // rather than by a float-to-int cast, whose saturating semantics cost extra instructions.
+    let biased = (n + (127.0 + 8_388_608.0))
+        .to_bits()
+        .wrapping_sub(0x4B00_0000);
+    let scale = f32::from_bits(biased << 23);
     p * scale
 }
 

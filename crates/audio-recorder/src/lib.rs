@@ -1,1 +1,111 @@
-//! The Audio Recorder service: cuts a turn's audio into speech segments, transcribes and identifies each.
+//! The Audio Recorder service: cuts a turn's audio into speech segments, transcribes and
+//! identifies each.
+//!
+//! Owns the recorder side of a dialogue turn: the segmenter rules of `shared/protocol.md`
+//! (`speech::segmenter`), speech-to-text per segment (`speech-to-text`, in blocking tasks), the
+//! speaker of each segment (asked of the Registration service over HTTP, `POST /identify`, so the
+//! two stay separate services and the voice data stays in one place), the acceptance rule
+//! (confidence above 0.3, else the generic speaker), the merge of consecutive pieces of one
+//! speaker and the turn XML. It owns no audio device: `cair mic` records and calls it.
+//!
+//! | call | body | answer |
+//! |---|---|---|
+//! | `POST /turn?threshold=&pre_roll_chunks=&segment_end_silence=&max_segment=&turn_end_silence=&language=&min_confidence=` | WAV of one turn | [`turn::TurnAnswer`] |
+//! | `GET /stream?rate=44100&...` (WebSocket) | binary frames of 16-bit little-endian mono PCM; text `{"event":"end"}` to flush | JSON messages, see [`stream`] |
+//! | `GET /health` | none | `{"status": "ok", ...}` |
+//!
+//! Every query parameter has the original recorder's default (adaptive threshold instead of the
+//! fixed 40, see `speech::segmenter`). `POST /turn` treats the whole body as one turn: segments
+//! after a turn-ending silence are kept in it. A turn with no speech (no segment, or nothing
+//! recognised) answers `200` with `client_sentence: ""` and no pieces: no error, since silence is
+//! a normal outcome of listening, and the caller decides whether to listen again.
+//!
+//! If the Registration service cannot be reached, every segment gets the generic speaker and the
+//! answer's `warnings` says why: the conversation goes on without speaker identification.
+
+use std::future::Future;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use speech_to_text::{Language, SpeechToText};
+use tokio::net::TcpListener;
+
+mod error;
+pub mod http;
+pub mod stream;
+pub mod turn;
+
+pub use error::RecorderError;
+
+/// Largest accepted WAV body by default (16 MiB: over 3 minutes of 44.1 kHz 16-bit mono).
+pub const DEFAULT_MAX_BODY_BYTES: usize = 16 << 20;
+
+/// How the service runs.
+#[derive(Debug, Clone)]
+pub struct RecorderConfig {
+    /// Base URL of the Registration service (`http://127.0.0.1:5003`).
+    pub registration_url: String,
+    /// Language of requests that name none.
+    pub default_language: Language,
+    /// Largest accepted request body.
+    pub max_body_bytes: usize,
+}
+
+impl Default for RecorderConfig {
+    fn default() -> Self {
+        Self {
+            registration_url: "http://127.0.0.1:5003".into(),
+            default_language: Language::English,
+            max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+        }
+    }
+}
+
+/// The service's shared state.
+#[derive(Clone)]
+pub struct AppState {
+    /// The configuration.
+    pub config: Arc<RecorderConfig>,
+    /// The speech-to-text engine.
+    pub stt: Arc<dyn SpeechToText>,
+    /// One connection pool for the Registration service.
+    pub http: reqwest::Client,
+}
+
+impl AppState {
+    /// State around an engine.
+    pub fn new(config: RecorderConfig, stt: Arc<dyn SpeechToText>) -> Result<Self, reqwest::Error> {
+        let http = reqwest::Client::builder()
+            .connect_timeout(Duration::from_secs(2))
+            .tcp_nodelay(true)
+            .build()?;
+        Ok(Self {
+            config: Arc::new(config),
+            stt,
+            http,
+        })
+    }
+}
+
+/// The service's routes.
+pub fn app(state: AppState) -> Router {
+    let limit = state.config.max_body_bytes;
+    Router::new()
+        .merge(http::router())
+        .merge(stream::router())
+        .merge(service_kit::health_router("audio-recorder"))
+        .layer(DefaultBodyLimit::max(limit))
+        .with_state(state)
+}
+
+/// Serves the service on an already-bound listener until `shutdown` resolves.
+pub async fn run(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    tracing::info!(address = ?listener.local_addr().ok(), "audio recorder listening");
+    service_kit::serve(listener, app(state), shutdown).await
+}

@@ -1,1 +1,129 @@
 //! The Registration service: voice profiles, enrollment and identification, in SQLite.
+//!
+//! Owns the speakers' profiles (name, gender, age and the accumulated voice embedding of
+//! `speech::identify`) in `<data-dir>/registration.sqlite3` ([`store`]) and the HTTP API over them
+//! ([`api`]):
+//!
+//! | call | body | answer |
+//! |---|---|---|
+//! | `POST /profiles` | JSON `{name, gender: "f"\|"m"\|"nb", age?}` | `201` profile (with `profile_id`, UUID v4) |
+//! | `GET /profiles` | none | `{"profiles": [profile...]}` |
+//! | `GET /profiles/{id}` | none | profile: metadata and enrollment status, no voice data |
+//! | `PATCH /profiles/{id}` | JSON `{name?, gender?, age?}` | profile |
+//! | `POST /profiles/{id}/enrollment` | WAV | `{profile_id, added_seconds, speech_seconds, remaining_seconds, enough}` |
+//! | `DELETE /profiles/{id}` | none | `{"deleted": 1}`; the voice data is erased from the file |
+//! | `DELETE /profiles` | none | `{"deleted": n}` |
+//! | `POST /identify` | WAV | `{profile_id, confidence, score, threshold, speech_seconds, ranking: [{profile_id, score}]}` |
+//! | `GET /health` | none | `{"status": "ok", ...}` |
+//!
+//! Errors are `{"error", "detail"}` JSON: 404 unknown profile, 413 body over the limit (16 MiB by
+//! default), 422 bad audio naming the problem (not a WAV, empty, zero channels or rate, rate out
+//! of range, truncated, too long, no speech), 422 bad fields.
+//!
+//! `confidence` maps the best cosine score onto 0..1 so that the calibrated threshold lands on
+//! 0.3, the value above which the original recorder accepted a speaker: `0.3 * score /
+//! threshold` below it, `0.3 + 0.7 * (score - threshold) / (1 - threshold)` above. Below the
+//! threshold the answer's `profile_id` is the generic speaker.
+
+use std::future::Future;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use speech::encoder::{EncoderError, VoiceEncoder};
+use speech::identify::{IdentifierConfig, SpeakerIdentifier};
+use tokio::net::TcpListener;
+
+pub mod api;
+mod error;
+pub mod store;
+
+pub use error::{RegistrationError, StoreError};
+pub use store::{Gender, ProfileRecord, Store};
+
+/// The generic (unknown) speaker's id.
+pub const GENERIC_SPEAKER: &str = "00000000-0000-0000-0000-000000000000";
+
+/// Largest accepted request body by default (16 MiB: over 3 minutes of 44.1 kHz 16-bit mono).
+pub const DEFAULT_MAX_BODY_BYTES: usize = 16 << 20;
+
+/// How the service runs.
+#[derive(Debug, Clone)]
+pub struct RegistrationConfig {
+    /// Directory of `registration.sqlite3`.
+    pub data_dir: PathBuf,
+    /// Voice encoder weights (`None`: `speech::encoder::default_model_path`).
+    pub model_path: Option<PathBuf>,
+    /// Identification parameters (threshold, enrollment length, ...).
+    pub identifier: IdentifierConfig,
+    /// Largest accepted request body.
+    pub max_body_bytes: usize,
+}
+
+impl RegistrationConfig {
+    /// Defaults with the given data directory.
+    pub fn new(data_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            data_dir: data_dir.into(),
+            model_path: None,
+            identifier: IdentifierConfig::default(),
+            max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+        }
+    }
+}
+
+/// Why the service could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// The encoder weights are missing or invalid.
+    #[error(transparent)]
+    Encoder(#[from] EncoderError),
+    /// The database could not be opened.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+}
+
+/// The service's shared state.
+#[derive(Clone)]
+pub struct AppState {
+    /// The profile store.
+    pub store: Arc<Store>,
+    /// The loaded encoder and identification rules.
+    pub identifier: Arc<SpeakerIdentifier>,
+    /// The configuration.
+    pub config: Arc<RegistrationConfig>,
+}
+
+impl AppState {
+    /// Loads the encoder and opens the store.
+    pub fn new(config: RegistrationConfig) -> Result<Self, StartError> {
+        let encoder = VoiceEncoder::load(config.model_path.as_deref())?;
+        let store = Store::open_dir(&config.data_dir)?;
+        Ok(Self {
+            store: Arc::new(store),
+            identifier: Arc::new(SpeakerIdentifier::new(encoder, config.identifier)),
+            config: Arc::new(config),
+        })
+    }
+}
+
+/// The service's routes.
+pub fn app(state: AppState) -> Router {
+    let limit = state.config.max_body_bytes;
+    Router::new()
+        .merge(api::router())
+        .merge(service_kit::health_router("registration"))
+        .layer(DefaultBodyLimit::max(limit))
+        .with_state(state)
+}
+
+/// Serves the service on an already-bound listener until `shutdown` resolves.
+pub async fn run(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    tracing::info!(address = ?listener.local_addr().ok(), "registration listening");
+    service_kit::serve(listener, app(state), shutdown).await
+}

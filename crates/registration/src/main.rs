@@ -1,5 +1,53 @@
-//! The registration service. Run: `cargo run -p registration`.
+//! The Registration service as its own process. Run: `cargo run -p registration -- --port 5003`;
+//! see `--help`.
 
-fn main() {
-    eprintln!("registration: not built yet");
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+
+/// The Registration service's configuration.
+#[derive(Debug, Parser)]
+#[command(version, about = "CAIR-rs Registration: voice profiles, enrollment and identification")]
+struct Args {
+    /// Address to listen on.
+    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
+    host: String,
+    /// Port to listen on (0: any free port).
+    #[arg(long, env = "CAIR_REGISTRATION_PORT", default_value_t = 5003)]
+    port: u16,
+    /// Directory of registration.sqlite3.
+    #[arg(long, env = "CAIR_DATA_DIR", default_value = "data")]
+    data_dir: PathBuf,
+    /// Voice encoder weights (default: models/voice-encoder/pretrained.pt).
+    #[arg(long, env = "CAIR_VOICE_ENCODER")]
+    voice_encoder: Option<PathBuf>,
+    /// Identification threshold on the cosine score (default: the calibrated one).
+    #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD")]
+    threshold: Option<f32>,
+}
+
+#[tokio::main]
+async fn main() -> ExitCode {
+    service_kit::init_tracing();
+    let args = Args::parse();
+    let mut config = registration::RegistrationConfig::new(args.data_dir);
+    config.model_path = args.voice_encoder;
+    if let Some(t) = args.threshold {
+        config.identifier.threshold = t;
+    }
+    let result = async {
+        let state = registration::AppState::new(config)?;
+        let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
+        registration::run(listener, state, service_kit::shutdown_signal()).await?;
+        anyhow::Ok(())
+    }
+    .await;
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("registration: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
 }

@@ -1,0 +1,65 @@
+//! `POST /turn`: a whole turn as one WAV.
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::rejection::{BytesRejection, QueryRejection};
+use axum::extract::{Query, State};
+use axum::routing::post;
+use service_kit::Json;
+use speech::audio::{AudioError, load_wav};
+use speech::segmenter::{segment_all, segments};
+
+use crate::turn::{TurnAnswer, TurnParams, assemble, process_segment};
+use crate::{AppState, RecorderError};
+
+/// The route.
+pub fn router() -> Router<AppState> {
+    Router::new().route("/turn", post(turn))
+}
+
+/// Maps a query rejection to the shared error shape.
+pub fn query_error(r: &QueryRejection) -> RecorderError {
+    RecorderError::InvalidParameter(r.body_text())
+}
+
+async fn turn(
+    State(state): State<AppState>,
+    params: Result<Query<TurnParams>, QueryRejection>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Json<TurnAnswer>, RecorderError> {
+    let Query(params) = params.map_err(|r| query_error(&r))?;
+    if params.rate.is_some() {
+        return Err(RecorderError::InvalidParameter(
+            "rate is a parameter of GET /stream; a WAV body carries its own rate".into(),
+        ));
+    }
+    let settings = params.settings(state.config.default_language)?;
+    let bytes = body.map_err(|r| RecorderError::Body {
+        status: r.status(),
+        detail: r.body_text(),
+    })?;
+    if bytes.is_empty() {
+        return Err(AudioError::NotWav("the body is empty".into()).into());
+    }
+    let (segs, rate) = tokio::task::spawn_blocking(move || {
+        let audio = load_wav(&bytes)?;
+        let events = segment_all(&audio.samples, audio.sample_rate, settings.segmenter);
+        let segs: Vec<_> = segments(&events).into_iter().cloned().collect();
+        Ok::<_, RecorderError>((segs, audio.sample_rate))
+    })
+    .await
+    .map_err(|e| RecorderError::Task(e.to_string()))??;
+    tracing::info!(segments = segs.len(), "turn segmented");
+    let tasks: Vec<_> = segs
+        .into_iter()
+        .map(|seg| {
+            let state = state.clone();
+            tokio::spawn(async move { process_segment(&state, seg, rate, settings).await })
+        })
+        .collect();
+    let mut results = Vec::with_capacity(tasks.len());
+    for t in tasks {
+        results.push(t.await.map_err(|e| RecorderError::Task(e.to_string()))??);
+    }
+    Ok(Json(assemble(results)))
+}

@@ -1,0 +1,454 @@
+//! The HTTP handlers (see the crate docs for the table of calls).
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use axum::response::IntoResponse;
+use axum::routing::{get, post};
+use serde::{Deserialize, Serialize};
+use service_kit::Json;
+use speech::audio::{Audio, AudioError, load_wav};
+use speech::identify::SpeakerProfile;
+use uuid::Uuid;
+
+use crate::store::{Gender, MetadataPatch, ProfileRecord, StoreOutcome};
+use crate::{AppState, GENERIC_SPEAKER, RegistrationError};
+
+/// Longest accepted name, in characters.
+pub const MAX_NAME_CHARS: usize = 100;
+/// Highest accepted age.
+pub const MAX_AGE: u32 = 150;
+/// How often an enrollment retries after losing a race with another enrollment of the profile.
+const ENROLL_ATTEMPTS: usize = 4;
+
+/// `POST /profiles` body.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NewProfile {
+    /// The speaker's name (1-100 characters, no control characters).
+    pub name: String,
+    /// `"f"`, `"m"` or `"nb"`.
+    pub gender: Gender,
+    /// Age in years (0-150).
+    #[serde(default)]
+    pub age: Option<u32>,
+}
+
+/// `PATCH /profiles/{id}` body; absent fields are kept.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfilePatch {
+    /// New name.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// New gender.
+    #[serde(default)]
+    pub gender: Option<Gender>,
+    /// New age.
+    #[serde(default)]
+    pub age: Option<u32>,
+}
+
+/// A profile as answered: metadata and enrollment status, never voice data.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProfileView {
+    /// UUID v4.
+    pub profile_id: Uuid,
+    /// Name.
+    pub name: String,
+    /// Gender pronoun.
+    pub gender: Gender,
+    /// Age, when given.
+    pub age: Option<u32>,
+    /// Unix seconds.
+    pub created_at: i64,
+    /// Unix seconds.
+    pub updated_at: i64,
+    /// Enrollment progress.
+    pub enrollment: EnrollmentView,
+}
+
+/// Where an enrollment stands.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnrollmentView {
+    /// Seconds of speech held.
+    pub speech_seconds: f64,
+    /// Seconds still needed (0 when enough).
+    pub remaining_seconds: f64,
+    /// True when the enrollment is complete.
+    pub enough: bool,
+    /// Speech needed for a complete enrollment.
+    pub required_seconds: f64,
+}
+
+/// `POST /profiles/{id}/enrollment` answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnrollmentAnswer {
+    /// The profile.
+    pub profile_id: Uuid,
+    /// Speech this upload added, in seconds.
+    pub added_seconds: f64,
+    /// Speech held in total.
+    pub speech_seconds: f64,
+    /// Seconds still needed.
+    pub remaining_seconds: f64,
+    /// True when enough speech is enrolled.
+    pub enough: bool,
+}
+
+/// One candidate of an identification.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RankedProfile {
+    /// The candidate.
+    pub profile_id: String,
+    /// Cosine similarity.
+    pub score: f32,
+}
+
+/// `POST /identify` answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IdentifyAnswer {
+    /// The speaker, or the generic id below the threshold (or when nobody is enrolled).
+    pub profile_id: String,
+    /// 0..1, 0.3 at the threshold (see the crate docs).
+    pub confidence: f64,
+    /// The best cosine score (0 when there is no candidate).
+    pub score: f32,
+    /// The threshold applied to `score`.
+    pub threshold: f32,
+    /// Seconds of speech the decision rests on.
+    pub speech_seconds: f64,
+    /// Every enrolled profile, best first.
+    pub ranking: Vec<RankedProfile>,
+}
+
+/// The routes of the API.
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/profiles", post(create).get(list).delete(delete_all))
+        .route("/profiles/{id}", get(get_one).patch(patch).delete(delete_one))
+        .route("/profiles/{id}/enrollment", post(enroll))
+        .route("/identify", post(identify))
+}
+
+/// Maps the best score to the confidence scale on which the threshold is 0.3.
+pub fn confidence(score: f32, threshold: f32) -> f64 {
+    let (s, t) = (f64::from(score), f64::from(threshold).clamp(1e-6, 1.0 - 1e-6));
+    let c = if s < t {
+        0.3 * s / t
+    } else {
+        0.3 + 0.7 * (s - t) / (1.0 - t)
+    };
+    c.clamp(0.0, 1.0)
+}
+
+async fn blocking<T: Send + 'static>(
+    f: impl FnOnce() -> Result<T, RegistrationError> + Send + 'static,
+) -> Result<T, RegistrationError> {
+    tokio::task::spawn_blocking(f)
+        .await
+        .map_err(|e| RegistrationError::Task(e.to_string()))?
+}
+
+fn parse_id(raw: &str) -> Result<Uuid, RegistrationError> {
+    Uuid::parse_str(raw).map_err(|_| RegistrationError::BadProfileId(raw.to_owned()))
+}
+
+fn body_bytes(body: Result<Bytes, BytesRejection>) -> Result<Bytes, RegistrationError> {
+    body.map_err(|r| RegistrationError::Body {
+        status: r.status(),
+        detail: r.body_text(),
+    })
+}
+
+/// Decodes an uploaded WAV, naming what is wrong with it.
+pub fn decode_audio(bytes: &[u8]) -> Result<Audio, RegistrationError> {
+    if bytes.is_empty() {
+        return Err(AudioError::NotWav("the body is empty".into()).into());
+    }
+    Ok(load_wav(bytes)?)
+}
+
+fn valid_name(name: &str) -> Result<String, RegistrationError> {
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(RegistrationError::InvalidField("name must not be empty".into()));
+    }
+    if name.chars().count() > MAX_NAME_CHARS {
+        return Err(RegistrationError::InvalidField(format!(
+            "name is longer than {MAX_NAME_CHARS} characters"
+        )));
+    }
+    if name.chars().any(char::is_control) {
+        return Err(RegistrationError::InvalidField(
+            "name must not contain control characters".into(),
+        ));
+    }
+    Ok(name.to_owned())
+}
+
+fn valid_age(age: Option<u32>) -> Result<Option<u32>, RegistrationError> {
+    match age {
+        Some(a) if a > MAX_AGE => Err(RegistrationError::InvalidField(format!(
+            "age {a} is above {MAX_AGE}"
+        ))),
+        other => Ok(other),
+    }
+}
+
+fn view(state: &AppState, r: ProfileRecord) -> ProfileView {
+    let required = state.identifier.config().enough_speech_seconds;
+    ProfileView {
+        profile_id: r.profile_id,
+        name: r.name,
+        gender: r.gender,
+        age: r.age,
+        created_at: r.created_at,
+        updated_at: r.updated_at,
+        enrollment: EnrollmentView {
+            speech_seconds: r.speech_seconds,
+            remaining_seconds: (required - r.speech_seconds).max(0.0),
+            enough: r.speech_seconds >= required,
+            required_seconds: required,
+        },
+    }
+}
+
+async fn create(
+    State(state): State<AppState>,
+    Json(body): Json<NewProfile>,
+) -> Result<impl IntoResponse, RegistrationError> {
+    let name = valid_name(&body.name)?;
+    let age = valid_age(body.age)?;
+    let store = state.store.clone();
+    let record = blocking(move || Ok(store.create(&name, body.gender, age)?)).await?;
+    tracing::info!(profile_id = %record.profile_id, "profile created");
+    Ok((StatusCode::CREATED, Json(view(&state, record))))
+}
+
+async fn list(State(state): State<AppState>) -> Result<impl IntoResponse, RegistrationError> {
+    let store = state.store.clone();
+    let records = blocking(move || Ok(store.list()?)).await?;
+    let profiles: Vec<ProfileView> = records.into_iter().map(|r| view(&state, r)).collect();
+    Ok(Json(serde_json::json!({ "profiles": profiles })))
+}
+
+async fn get_one(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<ProfileView>, RegistrationError> {
+    let uuid = parse_id(&id)?;
+    let store = state.store.clone();
+    let record = blocking(move || Ok(store.get(uuid)?))
+        .await?
+        .ok_or(RegistrationError::UnknownProfile(id))?;
+    Ok(Json(view(&state, record)))
+}
+
+async fn patch(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    Json(body): Json<ProfilePatch>,
+) -> Result<Json<ProfileView>, RegistrationError> {
+    let uuid = parse_id(&id)?;
+    let patch = MetadataPatch {
+        name: body.name.as_deref().map(valid_name).transpose()?,
+        gender: body.gender,
+        age: body.age.map(|a| valid_age(Some(a))).transpose()?,
+    };
+    let store = state.store.clone();
+    let record = blocking(move || Ok(store.update_metadata(uuid, &patch)?))
+        .await?
+        .ok_or(RegistrationError::UnknownProfile(id))?;
+    Ok(Json(view(&state, record)))
+}
+
+async fn delete_one(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<impl IntoResponse, RegistrationError> {
+    let uuid = parse_id(&id)?;
+    let store = state.store.clone();
+    if !blocking(move || Ok(store.delete(uuid)?)).await? {
+        return Err(RegistrationError::UnknownProfile(id));
+    }
+    tracing::info!(profile_id = %uuid, "profile deleted");
+    Ok(Json(serde_json::json!({ "deleted": 1 })))
+}
+
+async fn delete_all(State(state): State<AppState>) -> Result<impl IntoResponse, RegistrationError> {
+    let store = state.store.clone();
+    let n = blocking(move || Ok(store.delete_all()?)).await?;
+    tracing::info!(deleted = n, "all profiles deleted");
+    Ok(Json(serde_json::json!({ "deleted": n })))
+}
+
+async fn enroll(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Json<EnrollmentAnswer>, RegistrationError> {
+    let uuid = parse_id(&id)?;
+    let bytes = body_bytes(body)?;
+    let store = state.store.clone();
+    let identifier = state.identifier.clone();
+    blocking(move || {
+        // Check the profile before the (slow) embedding, so an unknown id answers 404 at once.
+        if store.get(uuid)?.is_none() {
+            return Err(RegistrationError::UnknownProfile(id));
+        }
+        let audio = decode_audio(&bytes)?;
+        let wav = speech::encoder::preprocess_wav(&audio);
+        if wav.is_empty() {
+            return Err(RegistrationError::NoSpeech {
+                seconds: audio.duration_seconds(),
+            });
+        }
+        // The embedding of the new audio does not depend on the stored profile: compute it once
+        // into an empty profile, then add it to whatever is stored (retrying on a race).
+        let mut added = SpeakerProfile::default();
+        identifier.enroll_preprocessed(&mut added, &wav);
+        for _ in 0..ENROLL_ATTEMPTS {
+            let Some((mut profile, version)) = store.voice(uuid)? else {
+                return Err(RegistrationError::UnknownProfile(id));
+            };
+            add_profile(&mut profile, &added);
+            match store.store_voice(uuid, version, &profile)? {
+                StoreOutcome::Stored => {
+                    let status = identifier.status(&profile);
+                    tracing::info!(profile_id = %uuid, seconds = status.speech_seconds, "enrolled");
+                    return Ok(Json(EnrollmentAnswer {
+                        profile_id: uuid,
+                        added_seconds: added.speech_seconds,
+                        speech_seconds: status.speech_seconds,
+                        remaining_seconds: status.remaining_seconds,
+                        enough: status.enough,
+                    }));
+                }
+                StoreOutcome::Missing => return Err(RegistrationError::UnknownProfile(id)),
+                StoreOutcome::Conflict => continue,
+            }
+        }
+        Err(RegistrationError::Busy(id))
+    })
+    .await
+}
+
+/// Adds the sums of `extra` to `profile` (profiles hold unnormalised sums, so this is exact).
+fn add_profile(profile: &mut SpeakerProfile, extra: &SpeakerProfile) {
+    let add = |sum: &mut Vec<f32>, more: &[f32]| {
+        if more.is_empty() {
+            return;
+        }
+        if sum.len() != more.len() {
+            *sum = vec![0.0; more.len()];
+        }
+        for (s, m) in sum.iter_mut().zip(more) {
+            *s += m;
+        }
+    };
+    add(&mut profile.partial_sum, &extra.partial_sum);
+    add(&mut profile.short_sum, &extra.short_sum);
+    profile.partial_count += extra.partial_count;
+    profile.short_count += extra.short_count;
+    profile.speech_seconds += extra.speech_seconds;
+}
+
+async fn identify(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Json<IdentifyAnswer>, RegistrationError> {
+    let bytes = body_bytes(body)?;
+    let store = state.store.clone();
+    let identifier = state.identifier.clone();
+    blocking(move || {
+        let audio = decode_audio(&bytes)?;
+        let candidates = store.voices()?;
+        if candidates.is_empty() {
+            // Nobody to compare with: skip the embedding.
+            return Ok(Json(IdentifyAnswer {
+                profile_id: GENERIC_SPEAKER.to_owned(),
+                confidence: 0.0,
+                score: 0.0,
+                threshold: identifier.config().threshold,
+                speech_seconds: 0.0,
+                ranking: Vec::new(),
+            }));
+        }
+        let query = identifier.query(&audio);
+        let result = identifier.identify_query(&query, candidates.iter().map(|(id, p)| (*id, p)));
+        let score = result.ranking.first().map_or(0.0, |s| s.score);
+        let (profile_id, confidence) = match result.speaker {
+            Some(id) => (id.to_string(), confidence(score, result.threshold)),
+            None => (
+                GENERIC_SPEAKER.to_owned(),
+                if result.ranking.is_empty() {
+                    0.0
+                } else {
+                    confidence(score, result.threshold).min(0.3)
+                },
+            ),
+        };
+        Ok(Json(IdentifyAnswer {
+            profile_id,
+            confidence,
+            score,
+            threshold: result.threshold,
+            speech_seconds: result.speech_seconds,
+            ranking: result
+                .ranking
+                .into_iter()
+                .map(|s| RankedProfile {
+                    profile_id: s.speaker.to_string(),
+                    score: s.score,
+                })
+                .collect(),
+        }))
+    })
+    .await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn confidence_puts_the_threshold_at_0_3() {
+        assert!((confidence(0.75, 0.75) - 0.3).abs() < 1e-9);
+        assert!(confidence(0.74, 0.75) < 0.3);
+        assert!(confidence(0.76, 0.75) > 0.3);
+        assert_eq!(confidence(1.0, 0.75), 1.0);
+        assert_eq!(confidence(-0.5, 0.75), 0.0);
+        assert!(confidence(0.9, 0.75) > confidence(0.8, 0.75));
+    }
+
+    #[test]
+    fn names_and_ages_are_validated() {
+        assert_eq!(valid_name("  Ada ").unwrap(), "Ada");
+        assert!(valid_name("   ").is_err());
+        assert!(valid_name("a\nb").is_err());
+        assert!(valid_name(&"x".repeat(101)).is_err());
+        assert!(valid_age(Some(151)).is_err());
+        assert_eq!(valid_age(Some(30)).unwrap(), Some(30));
+    }
+
+    #[test]
+    fn adding_profiles_sums_exactly() {
+        let mut a = SpeakerProfile::default();
+        let b = SpeakerProfile {
+            speech_seconds: 2.0,
+            partial_count: 1,
+            partial_sum: vec![1.0; 4],
+            short_count: 2,
+            short_sum: vec![0.5; 4],
+        };
+        add_profile(&mut a, &b);
+        add_profile(&mut a, &b);
+        assert_eq!(a.speech_seconds, 4.0);
+        assert_eq!((a.partial_count, a.short_count), (2, 4));
+        assert_eq!(a.partial_sum, vec![2.0; 4]);
+        assert_eq!(a.short_sum, vec![1.0; 4]);
+    }
+}

@@ -1,0 +1,129 @@
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+
+/// Why the profile store failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// SQLite itself failed (I/O, a locked or corrupt file, ...).
+    #[error("profile database error: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    /// The database file's directory could not be created.
+    #[error("cannot create the data directory {path}: {source}")]
+    DataDir {
+        /// The directory.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A stored row does not hold what this service writes.
+    #[error("stored profile {id} is corrupt: {reason}")]
+    Corrupt {
+        /// The profile.
+        id: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A thread panicked while holding the connection.
+    #[error("the profile database connection was poisoned by a panic")]
+    Poisoned,
+    /// The database was written by a newer version of this service.
+    #[error("the profile database has schema version {found}, this service knows up to {known}")]
+    SchemaVersion {
+        /// Version in the file.
+        found: i64,
+        /// Newest version this code knows.
+        known: i64,
+    },
+}
+
+/// Everything a Registration request can fail with, each mapped to one status and JSON error.
+#[derive(Debug, thiserror::Error)]
+pub enum RegistrationError {
+    /// The path's id is not a UUID.
+    #[error("{0:?} is not a profile id (a UUID)")]
+    BadProfileId(String),
+    /// No profile has this id.
+    #[error("no profile {0}")]
+    UnknownProfile(String),
+    /// A request field is missing or out of range.
+    #[error("{0}")]
+    InvalidField(String),
+    /// The body could not be read (too large, connection cut).
+    #[error("{detail}")]
+    Body {
+        /// The status axum chose (413 when over the limit).
+        status: StatusCode,
+        /// What went wrong.
+        detail: String,
+    },
+    /// The body is not a WAV file we decode.
+    #[error("{0}")]
+    BadAudio(#[from] speech::audio::AudioError),
+    /// The audio decoded but holds no speech once silence is trimmed.
+    #[error("the audio holds no speech once silence is trimmed ({seconds:.2} s of audio)")]
+    NoSpeech {
+        /// Duration of the decoded audio.
+        seconds: f64,
+    },
+    /// Concurrent enrollments of one profile kept colliding.
+    #[error("profile {0} is being enrolled by another request; retry")]
+    Busy(String),
+    /// The store failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// A blocking task panicked or was cancelled.
+    #[error("internal task failed: {0}")]
+    Task(String),
+}
+
+impl RegistrationError {
+    /// The HTTP status of the error.
+    pub fn status_code(&self) -> StatusCode {
+        match self {
+            Self::BadProfileId(_) | Self::InvalidField(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            Self::UnknownProfile(_) => StatusCode::NOT_FOUND,
+            Self::Body { status, .. } => *status,
+            Self::BadAudio(_) | Self::NoSpeech { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            Self::Busy(_) => StatusCode::CONFLICT,
+            Self::Store(_) | Self::Task(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        use speech::audio::AudioError as A;
+        match self {
+            Self::BadProfileId(_) => "bad_profile_id",
+            Self::UnknownProfile(_) => "unknown_profile",
+            Self::InvalidField(_) => "invalid_request",
+            Self::Body { status, .. } if *status == StatusCode::PAYLOAD_TOO_LARGE => {
+                "body_too_large"
+            }
+            Self::Body { .. } => "bad_body",
+            Self::BadAudio(A::NotWav(_)) => "not_wav",
+            Self::BadAudio(A::Unsupported(_)) => "unsupported_wav",
+            Self::BadAudio(A::ZeroChannels) => "zero_channels",
+            Self::BadAudio(A::ZeroSampleRate) => "zero_sample_rate",
+            Self::BadAudio(A::SampleRateOutOfRange { .. }) => "sample_rate_out_of_range",
+            Self::BadAudio(A::Empty) => "empty_audio",
+            Self::BadAudio(A::Truncated { .. }) => "truncated_wav",
+            Self::BadAudio(A::TooLong { .. }) => "audio_too_long",
+            Self::BadAudio(A::Decode(_)) => "bad_wav_samples",
+            Self::NoSpeech { .. } => "no_speech",
+            Self::Busy(_) => "busy",
+            Self::Store(_) => "store_error",
+            Self::Task(_) => "internal_error",
+        }
+    }
+}
+
+impl IntoResponse for RegistrationError {
+    fn into_response(self) -> Response {
+        let status = self.status_code();
+        if status.is_server_error() {
+            tracing::error!(error = %self, "request failed");
+        } else {
+            tracing::info!(error = %self, "request rejected");
+        }
+        service_kit::error_response(status, self.name(), self.to_string())
+    }
+}

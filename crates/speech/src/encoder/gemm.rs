@@ -203,15 +203,15 @@ fn kernel<const JB: usize, const R: usize, const FMA: bool>(
     let n = a.len() / k.max(1);
     let mut r0 = 0;
     while r0 + R <= n {
-        rows::<JB, R, FMA>(a, blocks, c, k, m, r0);
+        rows::<JB, R, 1, FMA>(a, blocks, c, k, m, r0);
         r0 += R;
     }
     if R > 2 && r0 + 2 <= n {
-        rows::<JB, 2, FMA>(a, blocks, c, k, m, r0);
+        rows::<JB, 2, 2, FMA>(a, blocks, c, k, m, r0);
         r0 += 2;
     }
     while r0 < n {
-        rows::<JB, 1, FMA>(a, blocks, c, k, m, r0);
+        rows::<JB, 1, 2, FMA>(a, blocks, c, k, m, r0);
         r0 += 1;
     }
 }
@@ -219,7 +219,7 @@ fn kernel<const JB: usize, const R: usize, const FMA: bool>(
 /// Rows `r0..r0 + R` of `c += a · Wᵀ`: for each block of JB output columns the R x JB partial sums
 /// live in registers while the block's k x JB weights stream past.
 #[inline(always)]
-fn rows<const JB: usize, const R: usize, const FMA: bool>(
+fn rows<const JB: usize, const R: usize, const S: usize, const FMA: bool>(
     a: &[f32],
     blocks: &[f32],
     c: &mut [f32],
@@ -229,13 +229,29 @@ fn rows<const JB: usize, const R: usize, const FMA: bool>(
 ) {
     let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
     for (jb, block) in blocks.chunks_exact(k * JB).enumerate().take(m / JB) {
-        let mut acc = [[0f32; JB]; R];
-        for (p, w) in block.chunks_exact(JB).enumerate() {
-            let w: &[f32; JB] = w.try_into().expect("block");
+        // S accumulator sets take alternate weight rows, so that one or two rows still keep enough
+        // independent FMA chains in flight.
+        let mut sets = [[[0f32; JB]; R]; S];
+        for p0 in (0..k).step_by(S) {
+            for (s, acc) in sets.iter_mut().enumerate() {
+                let p = p0 + s;
+                if p >= k {
+                    break;
+                }
+                let w: &[f32; JB] = block[p * JB..(p + 1) * JB].try_into().expect("block");
+                for r in 0..R {
+                    let x = a_rows[r][p];
+                    for q in 0..JB {
+                        acc[r][q] = madd::<FMA>(acc[r][q], x, w[q]);
+                    }
+                }
+            }
+        }
+        let mut acc = sets[0];
+        for set in &sets[1..] {
             for r in 0..R {
-                let x = a_rows[r][p];
                 for q in 0..JB {
-                    acc[r][q] = madd::<FMA>(acc[r][q], x, w[q]);
+                    acc[r][q] += set[r][q];
                 }
             }
         }

@@ -9,11 +9,31 @@ use plan_manager::{Language, recognize};
 
 fn bench(c: &mut Criterion) {
     let cases = [
-        ("request_en", "pepper can you please turn the volume up", Language::English),
-        ("request_late_en", "show me an exercise for the arms", Language::English),
-        ("request_it", "che tempo fa domani a genova", Language::Italian),
-        ("conversation_en", "i like to play football with my friends on sunday", Language::English),
-        ("conversation_it", "mi piace molto andare al mare con la mia famiglia", Language::Italian),
+        (
+            "request_en",
+            "pepper can you please turn the volume up",
+            Language::English,
+        ),
+        (
+            "request_late_en",
+            "show me an exercise for the arms",
+            Language::English,
+        ),
+        (
+            "request_it",
+            "che tempo fa domani a genova",
+            Language::Italian,
+        ),
+        (
+            "conversation_en",
+            "i like to play football with my friends on sunday",
+            Language::English,
+        ),
+        (
+            "conversation_it",
+            "mi piace molto andare al mare con la mia famiglia",
+            Language::Italian,
+        ),
     ];
     // Compile the rules outside the measurement.
     let _ = recognize("warm up", Language::English);

@@ -13,7 +13,9 @@ pub enum PlanError {
     UnknownLanguage(#[from] UnknownLanguage),
     #[error("`utterances` is empty: a turn has at least one utterance")]
     NoUtterances,
-    #[error("`utterances[{0}].profile_id` is empty: give the speaker's id (the generic id when unknown)")]
+    #[error(
+        "`utterances[{0}].profile_id` is empty: give the speaker's id (the generic id when unknown)"
+    )]
     EmptyProfileId(usize),
 }
 

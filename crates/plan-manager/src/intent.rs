@@ -286,12 +286,24 @@ pub(crate) struct Found<'a> {
 }
 
 impl Found<'_> {
-    /// The tokens a free-text or number slot captured.
+    /// The tokens a free-text or number slot captured; `None` when they are only
+    /// articles and prepositions ("show me an exercise" names no exercise `an`).
     pub(crate) fn tokens(&self, slot: &str) -> Option<&[Token]> {
-        self.captures.iter().find_map(|(name, capture)| match capture {
-            Capture::Span(start, end) if *name == slot => Some(&self.tokens[*start..*end]),
-            _ => None,
-        })
+        let tokens = self
+            .captures
+            .iter()
+            .find_map(|(name, capture)| match capture {
+                Capture::Span(start, end) if *name == slot => Some(&self.tokens[*start..*end]),
+                _ => None,
+            })?;
+        let function_words = rules::function_words(self.language);
+        if tokens
+            .iter()
+            .all(|t| function_words.contains(&t.key.as_str()))
+        {
+            return None;
+        }
+        Some(tokens)
     }
 
     /// A slot's words as said.
@@ -301,10 +313,12 @@ impl Found<'_> {
 
     /// The canonical value of a vocabulary slot.
     pub(crate) fn value(&self, slot: &str) -> Option<&'static str> {
-        self.captures.iter().find_map(|(name, capture)| match capture {
-            Capture::Value(value) if *name == slot => Some(*value),
-            _ => None,
-        })
+        self.captures
+            .iter()
+            .find_map(|(name, capture)| match capture {
+                Capture::Value(value) if *name == slot => Some(*value),
+                _ => None,
+            })
     }
 }
 

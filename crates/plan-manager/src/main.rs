@@ -7,7 +7,11 @@ use clap::Parser;
 
 /// Configuration, from flags or the environment.
 #[derive(Debug, Parser)]
-#[command(name = "plan-manager", version, about = "CAIR-rs Plan Manager: recognises requests for robot actions")]
+#[command(
+    name = "plan-manager",
+    version,
+    about = "CAIR-rs Plan Manager: recognises requests for robot actions"
+)]
 struct Config {
     /// Port to listen on; 0 picks a free one.
     #[arg(long, env = "CAIR_PLAN_MANAGER_PORT", default_value_t = 5002)]

@@ -120,7 +120,12 @@ mod tests {
 
     async fn answer(body: Value) -> PlanAnswer {
         let (status, bytes) = post(body).await;
-        assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&bytes));
+        assert_eq!(
+            status,
+            StatusCode::OK,
+            "{}",
+            String::from_utf8_lossy(&bytes)
+        );
         serde_json::from_slice(&bytes).unwrap()
     }
 
@@ -258,7 +263,10 @@ mod tests {
             "utterances",
         );
         refused(
-            post(json!({"language": "en", "utterances": [{"profile_id": GENERIC, "text": ["hug"]}]})).await,
+            post(
+                json!({"language": "en", "utterances": [{"profile_id": GENERIC, "text": ["hug"]}]}),
+            )
+            .await,
             StatusCode::UNPROCESSABLE_ENTITY,
             "invalid_json_fields",
             "text",

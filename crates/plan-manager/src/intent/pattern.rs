@@ -103,8 +103,8 @@ impl Pattern {
             for alternative in body.split('|') {
                 match alternative.strip_prefix('@') {
                     Some(name) => {
-                        let members = group(name)
-                            .ok_or_else(|| fail(format!("unknown group @{name}")))?;
+                        let members =
+                            group(name).ok_or_else(|| fail(format!("unknown group @{name}")))?;
                         expanded.extend(members.split('|'));
                     }
                     None => expanded.push(alternative),
@@ -130,6 +130,22 @@ impl Pattern {
             return Err(fail("empty pattern".to_owned()));
         }
         Ok(Self { elements })
+    }
+
+    /// Whether the pattern has a free-text slot.
+    pub(crate) fn has_free_text(&self) -> bool {
+        self.elements.iter().any(|e| matches!(e, Element::Free(_)))
+    }
+
+    /// Appends an optional element of `alternatives` (`a|b_c`), already folded.
+    pub(crate) fn push_optional(&mut self, alternatives: &'static str) {
+        self.elements.push(Element::Words {
+            alternatives: alternatives
+                .split('|')
+                .map(|a| a.split('_').collect())
+                .collect(),
+            optional: true,
+        });
     }
 
     /// Matches the whole of `tokens`; on success the slots' captures, in pattern order.

@@ -32,7 +32,11 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     ("i want to register", En, Some("#action=registration")),
     ("register me", En, Some("#action=registration")),
     ("can you register me", En, Some("#action=registration")),
-    ("could you please register me pepper", En, Some("#action=registration")),
+    (
+        "could you please register me pepper",
+        En,
+        Some("#action=registration"),
+    ),
     ("i'd like to sign up", En, Some("#action=registration")),
     ("register a new user", En, Some("#action=registration")),
     ("how do i register", En, Some("#action=registration")),
@@ -40,7 +44,11 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     ("i want to register my car", En, None),
     ("registrami", It, Some("#action=registration")),
     ("voglio registrarmi", It, Some("#action=registration")),
-    ("puoi registrarmi per favore", It, Some("#action=registration")),
+    (
+        "puoi registrarmi per favore",
+        It,
+        Some("#action=registration"),
+    ),
     ("mi vorrei registrare", It, Some("#action=registration")),
     ("registra un nuovo utente", It, Some("#action=registration")),
     ("mi registri la partita", It, None),
@@ -64,37 +72,89 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     ("che giorno è oggi", It, Some("#action=date")),
     ("qual è la data di oggi", It, Some("#action=date")),
     // weather
-    ("what's the weather in genoa", En, Some("#action=weather city=genoa")),
-    ("what's the weather like in new york today", En, Some("#action=weather city=new york")),
+    (
+        "what's the weather in genoa",
+        En,
+        Some("#action=weather city=genoa"),
+    ),
+    (
+        "what's the weather like in new york today",
+        En,
+        Some("#action=weather city=new york"),
+    ),
     ("how is the weather", En, Some("#action=weather")),
-    ("will it rain tomorrow in london", En, Some("#action=weather city=london")),
+    (
+        "will it rain tomorrow in london",
+        En,
+        Some("#action=weather city=london"),
+    ),
     ("the weather was nice on holiday", En, None),
     ("i hate this weather", En, None),
-    ("che tempo fa a genova", It, Some("#action=weather city=genova")),
-    ("che tempo farà domani a roma", It, Some("#action=weather city=roma")),
-    ("com'è il tempo a milano", It, Some("#action=weather city=milano")),
+    (
+        "che tempo fa a genova",
+        It,
+        Some("#action=weather city=genova"),
+    ),
+    (
+        "che tempo farà domani a roma",
+        It,
+        Some("#action=weather city=roma"),
+    ),
+    (
+        "com'è il tempo a milano",
+        It,
+        Some("#action=weather city=milano"),
+    ),
     ("pioverà domani", It, Some("#action=weather")),
     ("il tempo era bello in vacanza", It, None),
     // volume
     ("turn the volume up", En, Some("#action=volume level=up")),
-    ("turn up the volume please", En, Some("#action=volume level=up")),
+    (
+        "turn up the volume please",
+        En,
+        Some("#action=volume level=up"),
+    ),
     ("lower the volume", En, Some("#action=volume level=down")),
     ("speak louder", En, Some("#action=volume level=up")),
     ("set the volume to 50", En, Some("#action=volume level=50")),
     ("set the volume to 50%", En, Some("#action=volume level=50")),
     ("set the volume to 150", En, None),
     ("alza il volume", It, Some("#action=volume level=up")),
-    ("abbassa un po' il volume", It, Some("#action=volume level=down")),
+    (
+        "abbassa un po' il volume",
+        It,
+        Some("#action=volume level=down"),
+    ),
     ("metti il volume a 30", It, Some("#action=volume level=30")),
     ("parla più forte", It, Some("#action=volume level=up")),
     ("il volume del libro è pesante", It, None),
     // voice speed
     ("speak faster", En, Some("#action=voicespeed level=up")),
-    ("could you talk a bit more slowly", En, Some("#action=voicespeed level=down")),
-    ("set your voice speed to 120", En, Some("#action=voicespeed level=120")),
-    ("parla più lentamente", It, Some("#action=voicespeed level=down")),
-    ("parla più veloce per favore", It, Some("#action=voicespeed level=up")),
-    ("imposta la velocità della voce a 80", It, Some("#action=voicespeed level=80")),
+    (
+        "could you talk a bit more slowly",
+        En,
+        Some("#action=voicespeed level=down"),
+    ),
+    (
+        "set your voice speed to 120",
+        En,
+        Some("#action=voicespeed level=120"),
+    ),
+    (
+        "parla più lentamente",
+        It,
+        Some("#action=voicespeed level=down"),
+    ),
+    (
+        "parla più veloce per favore",
+        It,
+        Some("#action=voicespeed level=up"),
+    ),
+    (
+        "imposta la velocità della voce a 80",
+        It,
+        Some("#action=voicespeed level=80"),
+    ),
     // greetings
     ("say hello to everyone", En, Some("#action=hello")),
     ("wave", En, Some("#action=hello")),
@@ -109,50 +169,166 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     ("say hello in japanese", En, Some("#action=konnichiwa")),
     ("salutaci in giapponese", It, Some("#action=konnichiwa")),
     // songs, karaoke, movies
-    ("play let it be", En, Some("#action=playsong title=let it be")),
-    ("please play the song yesterday by the beatles", En, Some("#action=playsong title=yesterday by the beatles")),
-    ("i want to hear bohemian rhapsody", En, Some("#action=playsong title=bohemian rhapsody")),
-    ("play don't stop me now", En, Some("#action=playsong title=don't stop me now")),
+    (
+        "play let it be",
+        En,
+        Some("#action=playsong title=let it be"),
+    ),
+    (
+        "please play the song yesterday by the beatles",
+        En,
+        Some("#action=playsong title=yesterday by the beatles"),
+    ),
+    (
+        "i want to hear bohemian rhapsody",
+        En,
+        Some("#action=playsong title=bohemian rhapsody"),
+    ),
+    (
+        "play don't stop me now",
+        En,
+        Some("#action=playsong title=don't stop me now"),
+    ),
     ("i like to play football", En, None),
     ("play football with me", En, None),
     ("let's play a game", En, None),
     ("play some music", En, None),
     ("i want to hear about your day", En, None),
-    ("metti la canzone let it be", It, Some("#action=playsong title=let it be")),
+    (
+        "metti la canzone let it be",
+        It,
+        Some("#action=playsong title=let it be"),
+    ),
     ("suona volare", It, Some("#action=playsong title=volare")),
-    ("fammi sentire l'anno che verrà", It, Some("#action=playsong title=l'anno che verrà")),
+    (
+        "fammi sentire l'anno che verrà",
+        It,
+        Some("#action=playsong title=l'anno che verrà"),
+    ),
     ("suona la chitarra", It, None),
     ("metti la giacca", It, None),
     ("mi piace giocare a calcio", It, None),
-    ("let's sing let it be", En, Some("#action=playkaraoke title=let it be")),
-    ("play karaoke with imagine", En, Some("#action=playkaraoke title=imagine")),
-    ("facciamo il karaoke di volare", It, Some("#action=playkaraoke title=volare")),
-    ("cantiamo nel blu dipinto di blu", It, Some("#action=playkaraoke title=nel blu dipinto di blu")),
-    ("play the movie the lion king", En, Some("#action=playmovie title=the lion king")),
-    ("let's watch the film frozen", En, Some("#action=playmovie title=frozen")),
-    ("metti il film la vita è bella", It, Some("#action=playmovie title=la vita è bella")),
-    ("fammi vedere il film nuovo cinema paradiso", It, Some("#action=playmovie title=nuovo cinema paradiso")),
+    (
+        "let's sing let it be",
+        En,
+        Some("#action=playkaraoke title=let it be"),
+    ),
+    (
+        "play karaoke with imagine",
+        En,
+        Some("#action=playkaraoke title=imagine"),
+    ),
+    (
+        "facciamo il karaoke di volare",
+        It,
+        Some("#action=playkaraoke title=volare"),
+    ),
+    (
+        "cantiamo nel blu dipinto di blu",
+        It,
+        Some("#action=playkaraoke title=nel blu dipinto di blu"),
+    ),
+    (
+        "play the movie the lion king",
+        En,
+        Some("#action=playmovie title=the lion king"),
+    ),
+    (
+        "let's watch the film frozen",
+        En,
+        Some("#action=playmovie title=frozen"),
+    ),
+    (
+        "metti il film la vita è bella",
+        It,
+        Some("#action=playmovie title=la vita è bella"),
+    ),
+    (
+        "fammi vedere il film nuovo cinema paradiso",
+        It,
+        Some("#action=playmovie title=nuovo cinema paradiso"),
+    ),
     // knowledge
-    ("search leonardo da vinci on wikipedia", En, Some("#action=wikisearch query=leonardo da vinci")),
-    ("what does wikipedia say about the moon", En, Some("#action=wikisearch query=the moon")),
-    ("cerca su wikipedia dante alighieri", It, Some("#action=wikisearch query=dante alighieri")),
-    ("cerca informazioni su garibaldi", It, Some("#action=wikisearch query=garibaldi")),
+    (
+        "search leonardo da vinci on wikipedia",
+        En,
+        Some("#action=wikisearch query=leonardo da vinci"),
+    ),
+    (
+        "what does wikipedia say about the moon",
+        En,
+        Some("#action=wikisearch query=the moon"),
+    ),
+    (
+        "cerca su wikipedia dante alighieri",
+        It,
+        Some("#action=wikisearch query=dante alighieri"),
+    ),
+    (
+        "cerca informazioni su garibaldi",
+        It,
+        Some("#action=wikisearch query=garibaldi"),
+    ),
     ("cerca di calmarti", It, None),
-    ("how do you say thank you in french", En, Some("#action=translate language=fr text=thank you")),
-    ("translate good morning into japanese", En, Some("#action=translate language=ja text=good morning")),
-    ("traduci buongiorno in inglese", It, Some("#action=translate language=en text=buongiorno")),
-    ("come si dice gatto in tedesco", It, Some("#action=translate language=de text=gatto")),
-    ("what does serendipity mean", En, Some("#action=dictionary word=serendipity")),
-    ("what is the meaning of the word ephemeral", En, Some("#action=dictionary word=ephemeral")),
+    (
+        "how do you say thank you in french",
+        En,
+        Some("#action=translate language=fr text=thank you"),
+    ),
+    (
+        "translate good morning into japanese",
+        En,
+        Some("#action=translate language=ja text=good morning"),
+    ),
+    (
+        "traduci buongiorno in inglese",
+        It,
+        Some("#action=translate language=en text=buongiorno"),
+    ),
+    (
+        "come si dice gatto in tedesco",
+        It,
+        Some("#action=translate language=de text=gatto"),
+    ),
+    (
+        "what does serendipity mean",
+        En,
+        Some("#action=dictionary word=serendipity"),
+    ),
+    (
+        "what is the meaning of the word ephemeral",
+        En,
+        Some("#action=dictionary word=ephemeral"),
+    ),
     ("what does that mean", En, None),
-    ("cosa significa effimero", It, Some("#action=dictionary word=effimero")),
-    ("che cosa vuol dire resilienza", It, Some("#action=dictionary word=resilienza")),
+    (
+        "cosa significa effimero",
+        It,
+        Some("#action=dictionary word=effimero"),
+    ),
+    (
+        "che cosa vuol dire resilienza",
+        It,
+        Some("#action=dictionary word=resilienza"),
+    ),
     ("cosa vuol dire questo", It, None),
     // moving
     ("move forward", En, Some("#action=move direction=forward")),
-    ("step a bit to the left", En, Some("#action=move direction=left")),
-    ("spostati a destra", It, Some("#action=move direction=right")),
-    ("fai un passo indietro", It, Some("#action=move direction=backward")),
+    (
+        "step a bit to the left",
+        En,
+        Some("#action=move direction=left"),
+    ),
+    (
+        "spostati a destra",
+        It,
+        Some("#action=move direction=right"),
+    ),
+    (
+        "fai un passo indietro",
+        It,
+        Some("#action=move direction=backward"),
+    ),
     ("go back", En, Some("#action=go direction=backward")),
     ("turn around", En, Some("#action=go direction=around")),
     ("go ahead", En, None),
@@ -160,20 +336,52 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     ("girati", It, Some("#action=go direction=around")),
     ("vai avanti", It, None),
     ("go to the kitchen", En, Some("#action=goto place=kitchen")),
-    ("can you go to the living room", En, Some("#action=goto place=living room")),
-    ("take me to the entrance", En, Some("#action=goto place=entrance")),
+    (
+        "can you go to the living room",
+        En,
+        Some("#action=goto place=living room"),
+    ),
+    (
+        "take me to the entrance",
+        En,
+        Some("#action=goto place=entrance"),
+    ),
     ("i'd like to go to the sea", En, None),
     ("go to hell", En, None),
     ("vai in cucina", It, Some("#action=goto place=cucina")),
     ("portami alla porta", It, Some("#action=goto place=porta")),
     ("vai a prendere il caffè", It, None),
     ("vorrei andare al mare", It, None),
-    ("remember this place as the kitchen", En, Some("#action=learnplace place=kitchen")),
-    ("this room is called the library", En, Some("#action=learnplace place=library")),
-    ("memorizza questo posto come cucina", It, Some("#action=learnplace place=cucina")),
-    ("questo posto si chiama sala riunioni", It, Some("#action=learnplace place=sala riunioni")),
-    ("set your position to the kitchen", En, Some("#action=setposition place=kitchen")),
-    ("imposta la tua posizione in cucina", It, Some("#action=setposition place=cucina")),
+    (
+        "remember this place as the kitchen",
+        En,
+        Some("#action=learnplace place=kitchen"),
+    ),
+    (
+        "this room is called the library",
+        En,
+        Some("#action=learnplace place=library"),
+    ),
+    (
+        "memorizza questo posto come cucina",
+        It,
+        Some("#action=learnplace place=cucina"),
+    ),
+    (
+        "questo posto si chiama sala riunioni",
+        It,
+        Some("#action=learnplace place=sala riunioni"),
+    ),
+    (
+        "set your position to the kitchen",
+        En,
+        Some("#action=setposition place=kitchen"),
+    ),
+    (
+        "imposta la tua posizione in cucina",
+        It,
+        Some("#action=setposition place=cucina"),
+    ),
     ("forget the map", En, Some("#action=forgetmap")),
     ("forget all the places", En, Some("#action=forgetmap")),
     ("cancella la mappa", It, Some("#action=forgetmap")),
@@ -203,19 +411,47 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     ("vieni con me", It, Some("#action=followme")),
     ("my brother follows me everywhere", En, None),
     // explanations
-    ("tell me about your privacy policy", En, Some("#action=privacy")),
+    (
+        "tell me about your privacy policy",
+        En,
+        Some("#action=privacy"),
+    ),
     ("what do you do with my data", En, Some("#action=privacy")),
     ("parlami della privacy", It, Some("#action=privacy")),
     ("come usi i miei dati", It, Some("#action=privacy")),
     ("privacy is important to me", En, None),
-    ("show me the instructions", En, Some("#action=showinstructions")),
+    (
+        "show me the instructions",
+        En,
+        Some("#action=showinstructions"),
+    ),
     ("how do i use you", En, Some("#action=showinstructions")),
-    ("mostrami le istruzioni", It, Some("#action=showinstructions")),
-    ("show me an exercise for the arms", En, Some("#action=showexercise name=arms")),
-    ("show me the squat exercise", En, Some("#action=showexercise name=squat")),
+    (
+        "mostrami le istruzioni",
+        It,
+        Some("#action=showinstructions"),
+    ),
+    (
+        "show me an exercise for the arms",
+        En,
+        Some("#action=showexercise name=arms"),
+    ),
+    (
+        "show me the squat exercise",
+        En,
+        Some("#action=showexercise name=squat"),
+    ),
     ("show me an exercise", En, None),
-    ("mostrami l'esercizio per le gambe", It, Some("#action=showexercise name=gambe")),
-    ("facciamo un esercizio di respirazione", It, Some("#action=showexercise name=respirazione")),
+    (
+        "mostrami l'esercizio per le gambe",
+        It,
+        Some("#action=showexercise name=gambe"),
+    ),
+    (
+        "facciamo un esercizio di respirazione",
+        It,
+        Some("#action=showexercise name=respirazione"),
+    ),
     // ordinary conversation
     ("i like football", En, None),
     ("my favourite movie is the lion king", En, None),
@@ -309,7 +545,10 @@ fn accents_and_case_are_folded_but_kept_in_parameters() {
     );
     check(("CHE ORE SONO", It), Some("#action=time"));
     check(("che ora e", It), Some("#action=time"));
-    check(("Play, Let It Be!", En), Some("#action=playsong title=let it be"));
+    check(
+        ("Play, Let It Be!", En),
+        Some("#action=playsong title=let it be"),
+    );
     check(("what’s the time", En), Some("#action=time"));
 }
 
@@ -333,10 +572,7 @@ fn language_codes() {
     ] {
         assert_eq!(Language::from_code(code).ok(), expected, "{code:?}");
     }
-    assert_eq!(
-        "it-IT".parse::<Language>().map(Language::code),
-        Ok("it")
-    );
+    assert_eq!("it-IT".parse::<Language>().map(Language::code), Ok("it"));
     let err = Language::from_code("de-DE").unwrap_err();
     assert!(err.to_string().contains("de-DE"));
 }
@@ -357,6 +593,32 @@ fn long_and_odd_input_is_handled() {
     let long = "la ".repeat(5000);
     assert_eq!(recognize(&long, It), None);
     assert_eq!(recognize("#action=hug level=up", En), None);
-    assert_eq!(recognize("🤖 give me a hug 🤗", En).map(|r| r.action), Some(Action::Hug));
+    assert_eq!(
+        recognize("🤖 give me a hug 🤗", En).map(|r| r.action),
+        Some(Action::Hug)
+    );
     assert_eq!(recognize("\u{0}\u{7f}", En), None);
+}
+
+#[test]
+fn time_words_end_requests_but_stay_in_titles() {
+    check(("what time is it now", En), Some("#action=time"));
+    check(("dimmi l'ora adesso", It), Some("#action=time"));
+    check(("wake up now", En), Some("#action=wakeup"));
+    check(
+        ("play don't stop me now", En),
+        Some("#action=playsong title=don't stop me now"),
+    );
+    check(
+        ("play let it be please", En),
+        Some("#action=playsong title=let it be"),
+    );
+}
+
+#[test]
+fn slots_of_articles_only_are_empty() {
+    check(("go to the", En), None);
+    check(("play the", En), None);
+    check(("mostrami l'esercizio", It), None);
+    check(("vai alla", It), None);
 }

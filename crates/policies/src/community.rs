@@ -51,14 +51,34 @@ impl SpeakerPartition {
 fn for_each_edge(
     stats: &DialogueStatistics,
     roster: &Roster<'_>,
-    mut edge: impl FnMut(usize, usize, f64),
+    edge: impl FnMut(usize, usize, f64),
 ) {
     let n = roster.len();
     if n < 2 {
         return;
     }
-    let mut counts = vec![0u32; n * n];
-    let mut out = vec![0u32; n];
+    if n <= MAX_SMALL {
+        // The usual case, a handful of speakers: counts on the stack.
+        let mut counts = [0u32; MAX_SMALL * MAX_SMALL];
+        let mut out = [0u32; MAX_SMALL];
+        weights(stats, roster, &mut counts[..n * n], &mut out[..n], edge);
+    } else {
+        let mut counts = vec![0u32; n * n];
+        let mut out = vec![0u32; n];
+        weights(stats, roster, &mut counts, &mut out, edge);
+    }
+}
+
+/// Counts the transitions into `counts` (n × n, row = from) and `out`, then reports the
+/// weights.
+fn weights(
+    stats: &DialogueStatistics,
+    roster: &Roster<'_>,
+    counts: &mut [u32],
+    out: &mut [u32],
+    mut edge: impl FnMut(usize, usize, f64),
+) {
+    let n = roster.len();
     let mut previous: Option<usize> = None;
     for id in &stats.latest_turns {
         let current = roster.index(id);

@@ -13,8 +13,13 @@
 //!
 //! - [`Graph`], [`louvain`], [`modularity`]: weighted undirected graphs in compressed
 //!   sparse rows and multi-level Louvain with a resolution parameter; [`LouvainResult`]
-//!   keeps each level's modularity. The speakers' graph (≤ 16 nodes) runs the same
-//!   algorithm in fixed arrays, step for step (a test checks both agree).
+//!   keeps each level's partition and modularity. It is networkx's `louvain_communities`
+//!   algorithm (visiting order shuffled once per level by ChaCha8 from the seed, best
+//!   positive gain, levels until the gain is ≤ 1e-7), except that within a level a node is
+//!   re-examined only after a neighbour moved, with a full sweep to confirm convergence.
+//!   The speakers' graph (≤ 16 nodes) runs the same algorithm in fixed arrays, step for
+//!   step (a property test checks both give the same partition).
+//! - [`synthetic`]: seeded planted-partition graphs for the benchmarks.
 //! - [`participation`]: the paper's D_i per registered speaker.
 //! - [`community_graph`], [`speaker_communities`]: the Community policy's graph and its
 //!   partition.
@@ -97,7 +102,9 @@
 //!
 //! **Seeds.** [`ModerationState::seed`] is chosen once per session by the Dialogue
 //! Manager; each turn's seed is [`ModerationState::turn_seed`], the session seed mixed
-//! with the turn count, so decisions need no memory beyond the stored state.
+//! with the turn count, so decisions need no memory beyond the stored state. One ChaCha8
+//! generator seeded with it shuffles Louvain's visiting order and then draws the Community
+//! policy's addressee. [`turn_metrics`] partitions with [`PolicyConfig::metrics_seed`].
 
 mod community;
 mod error;

@@ -14,6 +14,17 @@ const TIE: f64 = 1e-12;
 #[derive(Debug, Clone)]
 pub(crate) struct Roster<'a> {
     ids: Vec<&'a str>,
+    /// The first 8 bytes of each id: profile ids are looked up for every window entry and
+    /// latest turn, and most comparisons fail on this word without a `memcmp`.
+    prefixes: Vec<u64>,
+}
+
+fn prefix(id: &str) -> u64 {
+    let mut word = [0u8; 8];
+    let bytes = id.as_bytes();
+    let len = bytes.len().min(8);
+    word[..len].copy_from_slice(&bytes[..len]);
+    u64::from_le_bytes(word)
 }
 
 impl<'a> Roster<'a> {
@@ -37,7 +48,8 @@ impl<'a> Roster<'a> {
                 return Err(PolicyError::DuplicateSpeaker(w[0].to_owned()));
             }
         }
-        Ok(Self { ids })
+        let prefixes = ids.iter().map(|id| prefix(id)).collect();
+        Ok(Self { ids, prefixes })
     }
 
     pub(crate) fn len(&self) -> usize {
@@ -49,7 +61,11 @@ impl<'a> Roster<'a> {
     }
 
     pub(crate) fn index(&self, id: &str) -> Option<usize> {
-        self.ids.iter().position(|known| *known == id)
+        let key = prefix(id);
+        self.prefixes
+            .iter()
+            .zip(&self.ids)
+            .position(|(&p, known)| p == key && *known == id)
     }
 }
 

@@ -5,8 +5,8 @@ mod common;
 use common::{id, stats};
 use dialogue_state::{DialogueStatistics, GENERIC_SPEAKER, Piece, Turn};
 use policies::{
-    Graph, ModerationState, Moderator, PendingQuestion, Phase, PolicyConfig, PolicyKind,
-    QuestionChoice, louvain, modularity,
+    Addressing, Graph, ModerationState, Moderator, PendingQuestion, Phase, PolicyConfig,
+    PolicyKind, QuestionChoice, TurnEvent, louvain, modularity, speaker_communities,
 };
 use proptest::prelude::*;
 
@@ -133,6 +133,24 @@ fn situations() -> impl Strategy<Value = Situation> {
     })
 }
 
+/// The last registered speaker of the turn (non-blank text), else of `latest_turns`.
+fn last_registered(s: &Situation) -> Option<String> {
+    let of_turn = s
+        .turn
+        .pieces
+        .iter()
+        .rev()
+        .find(|p| !p.text.trim().is_empty() && registered(&s.stats, &p.profile_id));
+    of_turn.map(|p| p.profile_id.clone()).or_else(|| {
+        s.stats
+            .latest_turns
+            .iter()
+            .rev()
+            .find(|id| registered(&s.stats, id))
+            .cloned()
+    })
+}
+
 fn registered(stats: &DialogueStatistics, speaker: &str) -> bool {
     speaker != GENERIC_SPEAKER && stats.mapping_index_speaker.iter().any(|s| s == speaker)
 }
@@ -152,6 +170,16 @@ proptest! {
             if let Some(community) = &a.community {
                 prop_assert!(community.contains(&a.speaker));
                 prop_assert!(community.iter().all(|c| registered(&s.stats, c)));
+            }
+            // A fresh Community choice leaves the last speaker's community when it can.
+            let fresh = matches!(d.event, TurnEvent::Opened | TurnEvent::Answered | TurnEvent::AddresseeLeft);
+            if kind.addressing() == Some(Addressing::Community) && fresh {
+                let communities = speaker_communities(&s.stats, 1.0, s.state.turn_seed()).unwrap();
+                if let Some(last) = last_registered(&s) && communities.len() > 1 {
+                    let theirs = communities.iter().find(|c| c.contains(&last)).unwrap();
+                    prop_assert!(!theirs.contains(&a.speaker), "{} addressed {} in the community of {}", kind, a.speaker, last);
+                    prop_assert_eq!(a.community.as_ref(), communities.iter().find(|c| c.contains(&a.speaker)));
+                }
             }
         }
     }

@@ -1,1 +1,130 @@
-//! Speech-to-text engines: the offline default and an OpenAI-compatible HTTP engine.
+//! Speech-to-text for CAIR-rs: the [`SpeechToText`] trait the Audio Recorder calls for each speech
+//! segment, its engines, and an OpenAI-compatible transcription endpoint built on any engine.
+//!
+//! Owns: the engines, their configuration ([`SttConfig`], [`build_engine`]), the [`Language`]
+//! codes, text normalisation to the form the robot client expects ([`normalise`]: lower case,
+//! punctuation stripped, whitespace collapsed, at most 512 characters cut at a word boundary), the
+//! word error rate used by the benchmark ([`word_error_rate`]), and
+//! [`openai_compatible_router`]. Does not own: audio decoding and resampling (the `speech` crate),
+//! segmentation and the recorder's protocol (the `audio-recorder` crate).
+//!
+//! # Engines
+//!
+//! | `engine` | what | languages | needs |
+//! |---|---|---|---|
+//! | `pocketsphinx` (default) | offline CMU pocketsphinx 0.8+5prealpha through FFI | English; Italian only with a model you configure | `scripts/setup/speech-to-text.sh` (Debian packages); cargo feature `pocketsphinx` (default) |
+//! | `http` | any server implementing OpenAI's `POST /v1/audio/transcriptions` (OpenAI, a local Whisper server, or [`openai_compatible_router`]) | whatever the server knows | a base URL, optionally an API key |
+//!
+//! Italian on pocketsphinx: Debian ships no Italian model, so unless `it_hmm`, `it_lm` and
+//! `it_dict` are configured a request for `it-IT` fails with [`SttError::ModelMissing`], naming
+//! the missing model. It does not fall back to English: the English model turns Italian speech
+//! into unrelated English words that the dialogue would then act on.
+//!
+//! # Choosing and configuring an engine
+//!
+//! [`SttConfig`] is both serde and clap: a service flattens it into its own configuration
+//! (`#[command(flatten)] stt: SttConfig`) and gets these flags and environment variables; every
+//! one has a default, so nothing at all gives offline English pocketsphinx.
+//!
+//! | flag | env | default |
+//! |---|---|---|
+//! | `--stt-engine` | `STT_ENGINE` | `pocketsphinx` (or `http`) |
+//! | `--stt-pocketsphinx-en-hmm`, `-en-lm`, `-en-dict` | `STT_POCKETSPHINX_EN_HMM`, ... | Debian's `/usr/share/pocketsphinx/model/en-us/...` |
+//! | `--stt-pocketsphinx-it-hmm`, `-it-lm`, `-it-dict` | `STT_POCKETSPHINX_IT_HMM`, ... | unset (no Italian) |
+//! | `--stt-pocketsphinx-decoders` | `STT_POCKETSPHINX_DECODERS` | `2` segments in parallel |
+//! | `--stt-http-url` | `STT_HTTP_URL` | `http://127.0.0.1:8000/v1` (base including `/v1`) |
+//! | `--stt-http-model` | `STT_HTTP_MODEL` | `whisper-1` |
+//! | `--stt-http-api-key` | `STT_HTTP_API_KEY` | unset: no `Authorization` header |
+//! | `--stt-http-timeout-secs` | `STT_HTTP_TIMEOUT_SECS` | `30` |
+//!
+//! ```no_run
+//! use speech_to_text::{build_engine, EngineKind, Language, SttConfig};
+//!
+//! let mut config = SttConfig::default();
+//! config.engine = EngineKind::Http;
+//! config.http.base_url = "https://api.openai.com/v1".into();
+//! config.http.api_key = std::env::var("OPENAI_API_KEY").ok();
+//! let engine = build_engine(&config)?;
+//! let audio = speech::audio::load_wav(&std::fs::read("turn.wav")?)?;
+//! let transcript = engine.transcribe(&audio, "it-IT".parse::<Language>()?)?;
+//! println!("{}", transcript.text);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! The trait is synchronous (decoding is CPU-bound, the HTTP engine blocks): async services call
+//! it inside `tokio::task::spawn_blocking`.
+
+mod audio;
+mod config;
+mod error;
+mod http;
+mod language;
+mod normalise;
+#[cfg(feature = "pocketsphinx")]
+mod pocketsphinx;
+mod server;
+mod wer;
+
+pub use audio::MAX_AUDIO_SECONDS;
+pub use config::{DEBIAN_EN_US_MODEL, EngineKind, HttpConfig, PocketsphinxConfig, SttConfig};
+pub use error::SttError;
+pub use http::HttpEngine;
+pub use language::Language;
+pub use normalise::{MAX_TEXT_CHARS, normalise};
+#[cfg(feature = "pocketsphinx")]
+pub use pocketsphinx::PocketsphinxEngine;
+pub use server::{TRANSCRIPTIONS_PATH, openai_compatible_router};
+pub use wer::{WordErrors, word_error_rate};
+
+/// What an engine heard, normalised (see [`normalise`]).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Transcript {
+    /// Lower case, no punctuation, single spaces, at most [`MAX_TEXT_CHARS`] characters; empty
+    /// when nothing was recognised.
+    pub text: String,
+}
+
+impl Transcript {
+    /// Normalises an engine's raw text.
+    pub fn from_raw(raw: &str) -> Self {
+        Self {
+            text: normalise(raw),
+        }
+    }
+
+    /// True when nothing was recognised.
+    pub fn is_empty(&self) -> bool {
+        self.text.is_empty()
+    }
+}
+
+/// A speech-to-text engine. Implementations are shared between threads (`Arc<dyn SpeechToText>`)
+/// and called from blocking tasks.
+pub trait SpeechToText: Send + Sync {
+    /// Transcribes one speech segment, at any sample rate the `speech` crate decodes (engines
+    /// resample themselves).
+    fn transcribe(
+        &self,
+        audio: &speech::audio::Audio,
+        language: Language,
+    ) -> Result<Transcript, SttError>;
+
+    /// A short name for logs and benchmarks.
+    fn name(&self) -> &'static str {
+        "speech-to-text"
+    }
+}
+
+/// Builds the engine `config` selects; fails when its model is missing, its configuration is
+/// inconsistent, or it was not compiled in.
+pub fn build_engine(config: &SttConfig) -> Result<Box<dyn SpeechToText>, SttError> {
+    match config.engine {
+        #[cfg(feature = "pocketsphinx")]
+        EngineKind::Pocketsphinx => Ok(Box::new(PocketsphinxEngine::new(&config.pocketsphinx)?)),
+        #[cfg(not(feature = "pocketsphinx"))]
+        EngineKind::Pocketsphinx => Err(SttError::Config(
+            "the pocketsphinx engine was not compiled in (cargo feature `pocketsphinx`)".into(),
+        )),
+        EngineKind::Http => Ok(Box::new(HttpEngine::new(&config.http)?)),
+    }
+}

@@ -1,0 +1,142 @@
+//! An OpenAI-compatible `POST /v1/audio/transcriptions` endpoint on top of any engine, so that the
+//! Audio Recorder (or a test) can offer its offline engine to HTTP clients.
+//!
+//! Errors answer in OpenAI's shape, `{"error": {"message", "type", "param", "code"}}`, rather than
+//! the house `{"error", "detail"}`, because the clients of this endpoint are OpenAI clients.
+
+use std::sync::Arc;
+
+use axum::Router;
+use axum::extract::multipart::MultipartRejection;
+use axum::extract::{DefaultBodyLimit, Multipart, State};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::routing::post;
+use serde_json::json;
+
+use crate::{Language, SpeechToText, SttError};
+
+/// The route, as OpenAI names it.
+pub const TRANSCRIPTIONS_PATH: &str = "/v1/audio/transcriptions";
+
+/// OpenAI's own upload limit: 25 MB, about 4.5 minutes of 44.1 kHz 16-bit mono.
+const MAX_UPLOAD_BYTES: usize = 25 * 1024 * 1024;
+
+/// A router serving [`TRANSCRIPTIONS_PATH`] with `engine`.
+///
+/// Multipart fields: `file` (a WAV, required), `language` (`en`, `it`, `en-US`, ...; English when
+/// absent, since the engines here do not detect the language), `response_format` (`json`, the
+/// default, or `text`); `model`, `prompt`, `temperature` and any other field are accepted and
+/// ignored. The answer is `{"text": "..."}` with the normalised transcript.
+pub fn openai_compatible_router(engine: Arc<dyn SpeechToText>) -> Router {
+    Router::new()
+        .route(TRANSCRIPTIONS_PATH, post(transcribe))
+        .layer(DefaultBodyLimit::max(MAX_UPLOAD_BYTES))
+        .with_state(engine)
+}
+
+/// An error answer.
+struct ApiError {
+    status: StatusCode,
+    message: String,
+}
+
+impl ApiError {
+    fn bad_request(message: impl Into<String>) -> Self {
+        Self {
+            status: StatusCode::BAD_REQUEST,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<SttError> for ApiError {
+    fn from(e: SttError) -> Self {
+        match e {
+            SttError::UnsupportedLanguage(_)
+            | SttError::ModelMissing { .. }
+            | SttError::InvalidAudio(_)
+            | SttError::Wav(_) => Self::bad_request(e.to_string()),
+            other => {
+                // The engine's own failure: logged, its text kept from the client.
+                tracing::error!(error = %other, "transcription failed");
+                Self {
+                    status: StatusCode::INTERNAL_SERVER_ERROR,
+                    message: "transcription failed".into(),
+                }
+            }
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let kind = if self.status.is_client_error() {
+            "invalid_request_error"
+        } else {
+            "server_error"
+        };
+        let body =
+            json!({"error": {"message": self.message, "type": kind, "param": null, "code": null}});
+        (self.status, axum::Json(body)).into_response()
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Format {
+    Json,
+    Text,
+}
+
+async fn transcribe(
+    State(engine): State<Arc<dyn SpeechToText>>,
+    multipart: Result<Multipart, MultipartRejection>,
+) -> Result<Response, ApiError> {
+    let mut multipart = multipart.map_err(|e| ApiError::bad_request(e.body_text()))?;
+    let mut file = None;
+    let mut language = Language::English;
+    let mut format = Format::Json;
+    while let Some(field) = multipart
+        .next_field()
+        .await
+        .map_err(|e| ApiError::bad_request(format!("malformed multipart body: {e}")))?
+    {
+        let name = field.name().unwrap_or_default().to_owned();
+        let read_error = |e: axum::extract::multipart::MultipartError| {
+            ApiError::bad_request(format!("cannot read field {name:?}: {}", e.body_text()))
+        };
+        match name.as_str() {
+            "file" => file = Some(field.bytes().await.map_err(read_error)?),
+            "language" => language = field.text().await.map_err(read_error)?.parse()?,
+            "response_format" => {
+                format = match field.text().await.map_err(read_error)?.trim() {
+                    "json" | "" => Format::Json,
+                    "text" => Format::Text,
+                    other => {
+                        return Err(ApiError::bad_request(format!(
+                            "response_format {other:?} is not supported (json or text)"
+                        )));
+                    }
+                }
+            }
+            // Drained so that the next field can be read.
+            _ => drop(field.bytes().await.map_err(read_error)?),
+        }
+    }
+    let file =
+        file.ok_or_else(|| ApiError::bad_request("the multipart field `file` is missing"))?;
+    let audio = speech::audio::load_wav(&file).map_err(SttError::from)?;
+    let transcript = tokio::task::spawn_blocking(move || engine.transcribe(&audio, language))
+        .await
+        .map_err(|e| {
+            tracing::error!(error = %e, "transcription task failed");
+            ApiError {
+                status: StatusCode::INTERNAL_SERVER_ERROR,
+                message: "transcription failed".into(),
+            }
+        })??;
+    Ok(match format {
+        Format::Json => axum::Json(json!({"text": transcript.text})).into_response(),
+        Format::Text => transcript.text.into_response(),
+    })
+}

@@ -47,6 +47,8 @@ pub(crate) fn to_engine_rate(audio: &Audio) -> Result<Audio, SttError> {
 }
 
 /// Validates, resamples and quantises to 16-bit PCM (clipping samples outside -1..1).
+// Only the pocketsphinx engine decodes PCM itself; the HTTP engine sends a WAV.
+#[cfg_attr(not(feature = "pocketsphinx"), allow(dead_code))]
 pub(crate) fn to_pcm16(audio: &Audio) -> Result<Vec<i16>, SttError> {
     let audio = to_engine_rate(audio)?;
     Ok(audio

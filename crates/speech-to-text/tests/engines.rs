@@ -2,6 +2,8 @@
 //! against a real loopback server (`openai_compatible_router` serving pocketsphinx, or small
 //! misbehaving servers for the error paths), and the router's request validation.
 
+#![cfg(feature = "pocketsphinx")]
+
 use std::net::SocketAddr;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
@@ -166,8 +168,10 @@ fn pocketsphinx_reports_missing_model_files() {
 fn build_engine_follows_the_configuration() {
     let engine = build_engine(&SttConfig::default()).unwrap();
     assert_eq!(engine.name(), "pocketsphinx");
-    let mut config = SttConfig::default();
-    config.engine = speech_to_text::EngineKind::Http;
+    let mut config = SttConfig {
+        engine: speech_to_text::EngineKind::Http,
+        ..SttConfig::default()
+    };
     assert_eq!(build_engine(&config).unwrap().name(), "http");
     config.http.base_url = "nonsense".into();
     assert!(matches!(build_engine(&config), Err(SttError::Config(_))));

@@ -5,7 +5,7 @@
 //! types: the service layer ([`crate::plan`]) converts at the edge.
 //!
 //! How an utterance is read:
-//! 1. [`tokenize`]: lower case, punctuation dropped, accents folded in the matching key
+//! 1. `tokenize`: lower case, punctuation dropped, accents folded in the matching key
 //!    (the raw form, accents kept, is what parameters are made of); English apostrophes
 //!    are removed (`what's` → `whats`), Italian elisions split (`l'ora` → `l ora`).
 //! 2. The *core*: polite and addressing words are stripped from both ends, repeatedly

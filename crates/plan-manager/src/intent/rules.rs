@@ -150,7 +150,7 @@ fn group(language: Language, name: &str) -> Option<&'static str> {
         (Language::Italian, "when") => {
             "oggi|domani|stasera|stanotte|domattina|questa_settimana|nel_weekend|fuori|qui|qua|adesso|ora|in_questo_momento|oggi_pomeriggio|questo_pomeriggio"
         }
-        (Language::Italian, "incity") => "a|ad|in|per|su|sul|sulla|nel|nella|di|da|dalle_parti_di",
+        (Language::Italian, "incity") => "a|ad|in|per|su|sul|sulla|nel|nella|dalle_parti_di",
         (Language::Italian, "speed") => {
             "la_velocita_della_voce|la_velocita_della_tua_voce|la_velocita_di_voce|la_velocita_della_parlata|la_velocita_del_parlato|la_velocita"
         }
@@ -380,15 +380,84 @@ fn speed_level(found: &Found<'_>) -> Option<Params> {
     number(found, 50..=400)
 }
 
+/// What follows "the weather in" when it is a time, not a place.
+const EN_NOT_CITIES: &[&str] = &[
+    "here",
+    "there",
+    "outside",
+    "summer",
+    "winter",
+    "spring",
+    "autumn",
+    "fall",
+    "general",
+    "the_summer",
+    "the_winter",
+    "the_spring",
+    "the_autumn",
+    "the_fall",
+    "the_morning",
+    "the_evening",
+    "the_afternoon",
+    "the_past",
+    "the_future",
+    "january",
+    "february",
+    "march",
+    "april",
+    "may",
+    "june",
+    "july",
+    "august",
+    "september",
+    "october",
+    "november",
+    "december",
+    "your_country",
+    "your_city",
+    "my_dreams",
+];
+
+const IT_NOT_CITIES: &[&str] = &[
+    "qui",
+    "qua",
+    "li",
+    "la",
+    "fuori",
+    "casa",
+    "estate",
+    "inverno",
+    "primavera",
+    "autunno",
+    "genere",
+    "generale",
+    "solito",
+    "questo_periodo",
+    "quel_periodo",
+    "gennaio",
+    "febbraio",
+    "marzo",
+    "aprile",
+    "maggio",
+    "giugno",
+    "luglio",
+    "agosto",
+    "settembre",
+    "ottobre",
+    "novembre",
+    "dicembre",
+    "vacanza",
+];
+
 fn weather(found: &Found<'_>) -> Option<Params> {
     match found.tokens("city") {
         None => Some(Vec::new()),
         Some(city) => {
             let refused = match found.language {
-                Language::English => &["here", "there", "outside", "the", "my", "your"][..],
-                Language::Italian => &["qui", "qua", "li", "la", "fuori", "casa"][..],
+                Language::English => EN_NOT_CITIES,
+                Language::Italian => IT_NOT_CITIES,
             };
-            if city.len() == 1 && refused.contains(&city[0].key.as_str()) {
+            if starts_with_any(city, refused) {
                 return None;
             }
             Some(p("city", super::join_raw(city)))
@@ -724,7 +793,8 @@ const EN_DEICTIC: &[&str] = &[
 const IT_DEICTIC: &[&str] = &[
     "questo", "questa", "quello", "quella", "questi", "quelle", "quelli", "cio", "lui", "lei",
     "tu", "io", "noi", "voi", "loro", "il_tuo", "la_tua", "il_mio", "la_mia", "tuo", "tua", "mio",
-    "mia", "che", "cosa",
+    "mia", "che", "cosa", "per_te", "per_voi", "per_me", "per_noi", "per_lui", "per_lei", "essere",
+    "avere",
 ];
 
 fn free_text(found: &Found<'_>, slot: &str, key: &'static str) -> Option<Params> {
@@ -1478,7 +1548,7 @@ const ITALIAN: Table = &[
     (Weather, "@tellme? il? meteo|tempo_meteo @when?", weather),
     (
         Weather,
-        "@tellme? il? meteo @when? @incity {city} @when?",
+        "@tellme? il? meteo @when? @incity|di {city} @when?",
         weather,
     ),
     (

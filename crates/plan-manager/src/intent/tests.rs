@@ -107,6 +107,13 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     ),
     ("pioverà domani", It, Some("#action=weather")),
     ("il tempo era bello in vacanza", It, None),
+    ("che tempo fa in estate", It, None),
+    ("what's the weather like in summer", En, None),
+    (
+        "dimmi il meteo di torino",
+        It,
+        Some("#action=weather city=torino"),
+    ),
     // volume
     ("turn the volume up", En, Some("#action=volume level=up")),
     (
@@ -453,6 +460,18 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
         Some("#action=showexercise name=respirazione"),
     ),
     // ordinary conversation
+    ("can you play", En, None),
+    ("i want to go home", En, None),
+    ("tell me about yourself", En, None),
+    ("what is your name", En, None),
+    ("what do you think about the weather", En, None),
+    ("do you like the weather in genoa", En, None),
+    ("turn off the lights", En, None),
+    ("follow me on instagram", En, None),
+    ("what does friendship mean to you", En, None),
+    ("cosa significa per te l'amicizia", It, None),
+    ("che tempo fa di solito in estate da voi", It, None),
+    ("mi piace cantare sotto la doccia", It, None),
     ("i like football", En, None),
     ("my favourite movie is the lion king", En, None),
     ("yes", En, None),

@@ -99,7 +99,7 @@ fn louvain_planted(c: &mut Criterion) {
             r.levels.len()
         );
         let runs = 1_000_000 / nodes as u32;
-        let cpu = cpu_per_call(runs.max(3), || {
+        let cpu = cpu_per_call(runs.max(1), || {
             black_box(louvain(black_box(&graph), 1.0, 0))
         });
         println!("louvain {nodes}: {}", describe_cpu(cpu));
@@ -122,22 +122,25 @@ fn thread_cpu_ns() -> Option<u64> {
     text.split_whitespace().next()?.parse().ok()
 }
 
-/// Mean CPU time of one call of `f` over `calls` calls.
+/// CPU time of one call of `f`: the mean over `calls` calls, the best of 5 such rounds
+/// (the machine is shared: the best round is the least disturbed by other processes).
 fn cpu_per_call<T>(calls: u32, mut f: impl FnMut() -> T) -> Option<Duration> {
-    let start = thread_cpu_ns()?;
-    for _ in 0..calls {
-        black_box(f());
+    let mut best = u64::MAX;
+    for _ in 0..5 {
+        let start = thread_cpu_ns()?;
+        for _ in 0..calls {
+            black_box(f());
+        }
+        let end = thread_cpu_ns()?;
+        best = best.min(end.saturating_sub(start) / u64::from(calls));
     }
-    let end = thread_cpu_ns()?;
-    Some(Duration::from_nanos(
-        end.saturating_sub(start) / u64::from(calls),
-    ))
+    Some(Duration::from_nanos(best))
 }
 
 fn describe_cpu(cpu: Option<Duration>) -> String {
     cpu.map_or_else(
         || "CPU time unavailable".to_owned(),
-        |d| format!("{d:.3?} CPU per call"),
+        |d| format!("{d:.3?} CPU per call (best of 5 rounds)"),
     )
 }
 

@@ -118,7 +118,7 @@ pub fn community_graph(stats: &DialogueStatistics) -> Result<(Vec<String>, Graph
     Ok((speakers, graph))
 }
 
-/// Louvain on the speakers' graph, drawing from `rng`: in fixed arrays for up to 16 speakers (the same
+/// Louvain on the speakers' graph, drawing from `rng`: in fixed arrays for up to 8 speakers (the same
 /// algorithm, see `small`), in sparse rows beyond.
 pub(crate) fn partition(
     stats: &DialogueStatistics,

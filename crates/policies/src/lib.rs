@@ -17,7 +17,7 @@
 //!   algorithm (visiting order shuffled once per level by ChaCha8 from the seed, best
 //!   positive gain, levels until the gain is ≤ 1e-7), except that within a level a node is
 //!   re-examined only after a neighbour moved, with a full sweep to confirm convergence.
-//!   The speakers' graph (≤ 16 nodes) runs the same algorithm in fixed arrays, step for
+//!   The speakers' graph (≤ 8 nodes) runs the same algorithm in fixed arrays, step for
 //!   step (a property test checks both give the same partition).
 //! - [`synthetic`]: seeded planted-partition graphs for the benchmarks.
 //! - [`participation`]: the paper's D_i per registered speaker.

@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::louvain::{LEVEL_THRESHOLD, MIN_MOVE_GAIN};
 
 /// The most nodes [`SmallGraph`] holds.
-pub(crate) const MAX_SMALL: usize = 16;
+pub(crate) const MAX_SMALL: usize = 8;
 
 /// A dense weighted undirected graph of at most [`MAX_SMALL`] nodes.
 #[derive(Debug, Clone, Copy)]

@@ -20,11 +20,15 @@ pub(crate) struct Roster<'a> {
 }
 
 fn prefix(id: &str) -> u64 {
-    let mut word = [0u8; 8];
     let bytes = id.as_bytes();
-    let len = bytes.len().min(8);
-    word[..len].copy_from_slice(&bytes[..len]);
-    u64::from_le_bytes(word)
+    match bytes.first_chunk::<8>() {
+        Some(word) => u64::from_le_bytes(*word),
+        None => {
+            let mut word = [0u8; 8];
+            word[..bytes.len()].copy_from_slice(bytes);
+            u64::from_le_bytes(word)
+        }
+    }
 }
 
 impl<'a> Roster<'a> {
@@ -146,16 +150,9 @@ impl Totals {
         let n = roster.len();
         let mut time = vec![0.0; n];
         let mut words = vec![0u64; n];
-        // Consecutive entries are often the same speaker: try the previous match first.
-        let mut last: Option<(&str, usize)> = None;
         for entry in &stats.moving_window {
             let t = speaking_time(&entry.profile_id, &entry.speaking_time)?;
-            let index = match last {
-                Some((id, i)) if id == entry.profile_id => Some(i),
-                _ => roster.index(&entry.profile_id),
-            };
-            if let Some(i) = index {
-                last = Some((roster.id(i), i));
+            if let Some(i) = roster.index(&entry.profile_id) {
                 time[i] += t;
                 words[i] = words[i].saturating_add(entry.number_of_words);
             }

@@ -311,7 +311,7 @@ impl Bridge {
         let (mut sink, mut stream) = ws.split();
         // 100 ms frames, paced at `wav_speed` times real time.
         let frame = (rate as usize / 10).max(1);
-        let pause = Duration::from_secs_f64(0.1 / self.config.wav_speed.max(0.1));
+        let pause = Duration::from_secs_f64(0.1 / self.config.wav_speed.clamp(0.1, 1000.0));
         let mut frames = samples.chunks(frame);
         let mut sending = true;
         let mut ticker = tokio::time::interval(pause);

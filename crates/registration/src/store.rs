@@ -124,7 +124,7 @@ fn now() -> i64 {
 const COLUMNS: &str =
     "id, name, gender, age, created_at, updated_at, speech_seconds, enrollment_version";
 
-fn record(row: &rusqlite::Row<'_>) -> rusqlite::Result<(String, String, String, Option<i64>, i64, i64, f64, i64)> {
+fn record(row: &rusqlite::Row<'_>) -> rusqlite::Result<RawRecord> {
     Ok((
         row.get(0)?,
         row.get(1)?,

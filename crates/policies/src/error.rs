@@ -25,6 +25,13 @@ pub enum PolicyError {
     /// A partition whose length is not the graph's number of nodes.
     #[error("partition has {found} labels, the graph has {expected} nodes")]
     PartitionSize { expected: usize, found: usize },
+    /// A partition label that is not below the number of nodes.
+    #[error("node {node} has community label {label}, expected a label below {nodes}")]
+    PartitionLabel {
+        node: usize,
+        label: usize,
+        nodes: usize,
+    },
     /// The moderation state stored in the dialogue state is not what [`crate::ModerationState`]
     /// writes.
     #[error("invalid moderation state: {0}")]

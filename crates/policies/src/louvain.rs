@@ -151,16 +151,16 @@ pub fn modularity(
         });
     }
     let mut labels = Vec::with_capacity(n);
-    for &c in membership {
-        match u32::try_from(c) {
-            Ok(c) if (c as usize) < n => labels.push(c),
-            _ => {
-                return Err(PolicyError::PartitionSize {
-                    expected: n,
-                    found: c.saturating_add(1),
-                });
-            }
+    for (node, &label) in membership.iter().enumerate() {
+        if label >= n {
+            return Err(PolicyError::PartitionLabel {
+                node,
+                label,
+                nodes: n,
+            });
         }
+        // Below n, which fits in u32 (checked when the graph was built).
+        labels.push(label as u32);
     }
     Ok(level_modularity(graph, &labels, n, resolution))
 }
@@ -418,6 +418,13 @@ mod tests {
                 found: 2
             })
         );
-        assert!(modularity(&g, &[0, 0, 0, 0, 0, 6], 1.0).is_err());
+        assert_eq!(
+            modularity(&g, &[0, 0, 0, 0, 0, 6], 1.0),
+            Err(PolicyError::PartitionLabel {
+                node: 5,
+                label: 6,
+                nodes: 6
+            })
+        );
     }
 }

@@ -31,19 +31,34 @@ async fn every_answer_has_the_client_shape_and_no_sentence_repeats() {
         let mut said = HashSet::new();
         for t in 0..24 {
             let speaker = session.ids[(t * 3 + t / 4) % 4].clone();
-            let answer = session.say(&[(&speaker, LINES[t % LINES.len()], 2.0 + (t % 5) as f64)]).await;
+            let answer = session
+                .say(&[(&speaker, LINES[t % LINES.len()], 2.0 + (t % 5) as f64)])
+                .await;
             assert!(!answer.pieces.is_empty(), "{policy}: empty answer");
             for piece in &answer.pieces {
-                assert!(["s", "q"].contains(&piece.sentence_type()), "{policy}: type {:?}", piece.sentence_type());
                 assert!(
-                    piece.profile_id() == GENERIC_SPEAKER || session.ids.contains(&piece.profile_id().to_owned()),
+                    ["s", "q"].contains(&piece.sentence_type()),
+                    "{policy}: type {:?}",
+                    piece.sentence_type()
+                );
+                assert!(
+                    piece.profile_id() == GENERIC_SPEAKER
+                        || session.ids.contains(&piece.profile_id().to_owned()),
                     "{policy}: unknown profile id {}",
                     piece.profile_id()
                 );
-                assert!(!answer.dialogue_text.contains('$'), "{policy}: unreplaced name in {:?}", answer.dialogue_text);
+                assert!(
+                    !answer.dialogue_text.contains('$'),
+                    "{policy}: unreplaced name in {:?}",
+                    answer.dialogue_text
+                );
                 // The pending question may be repeated on purpose; anything else is said once.
                 if piece.sentence_type() == "s" {
-                    assert!(said.insert(piece.text().to_owned()), "{policy}: repeated {:?}", piece.text());
+                    assert!(
+                        said.insert(piece.text().to_owned()),
+                        "{policy}: repeated {:?}",
+                        piece.text()
+                    );
                 }
             }
         }
@@ -56,22 +71,39 @@ async fn balancing_addresses_the_least_active_speaker() {
     let system = start_system().await;
     for policy in ["BH", "BS"] {
         let mut session = Session::start(&system.hub_url(), policy, 5).await;
+        let dominant = session.ids[0].clone();
+        let mut addressed: Option<String> = None;
         for t in 0..16 {
-            // Speaker 0 dominates; the others say little.
-            let (speaker, line, seconds) = if t % 2 == 0 {
-                (session.ids[0].clone(), LINES[0], 9.0)
-            } else {
-                (session.ids[1 + t % 3].clone(), LINES[1 + (t % 3) * 2], 1.5 + t as f64 / 10.0)
-            };
-            let answer = session.say(&[(&speaker, line, seconds)]).await;
-            let addressed = answer.addressed_speaker.clone();
-            assert!(session.ids.contains(&addressed), "{policy}: addressed {addressed:?}");
+            // The addressed person answers (so every turn is a fresh choice), briefly; the
+            // dominant speaker talks at length every other turn.
+            let mut pieces: Vec<(String, &str, f64)> = Vec::new();
+            if t % 2 == 0 || addressed.is_none() {
+                pieces.push((dominant.clone(), LINES[0], 9.0));
+            }
+            if let Some(who) = &addressed {
+                pieces.push((who.clone(), LINES[1 + (t % 3) * 2], 1.0 + t as f64 / 10.0));
+            }
+            let refs: Vec<(&str, &str, f64)> = pieces
+                .iter()
+                .map(|(a, b, c)| (a.as_str(), *b, *c))
+                .collect();
+            let answer = session.say(&refs).await;
+            let now = answer.addressed_speaker.clone();
+            assert!(session.ids.contains(&now), "{policy}: addressed {now:?}");
             // argmin D computed here, independently of the policies crate.
             let d = common::dominance(session.client.statistics(), 0.5, 0.5);
             let min = d.iter().map(|(_, v)| *v).fold(f64::INFINITY, f64::min);
-            let ties: Vec<&String> = d.iter().filter(|(_, v)| (v - min).abs() < 1e-9).map(|(id, _)| id).collect();
-            assert!(ties.contains(&&addressed), "{policy} turn {t}: addressed {addressed}, argmin {ties:?} of {d:?}");
-            assert_ne!(addressed, session.ids[0], "{policy}: addressed the dominant speaker");
+            let ties: Vec<&String> = d
+                .iter()
+                .filter(|(_, v)| (v - min).abs() < 1e-9)
+                .map(|(id, _)| id)
+                .collect();
+            assert!(
+                ties.contains(&&now),
+                "{policy} turn {t}: addressed {now}, argmin {ties:?} of {d:?}"
+            );
+            assert_ne!(now, dominant, "{policy}: addressed the dominant speaker");
+            addressed = Some(now);
         }
     }
     system.shutdown().await.unwrap();
@@ -82,24 +114,45 @@ async fn community_addresses_someone_outside_the_last_speakers_community() {
     let system = start_system().await;
     for policy in ["CH", "CS"] {
         let mut session = Session::start(&system.hub_url(), policy, 9).await;
+        // Two pairs of friends: whoever speaks, their friend follows.
+        let friend = |i: usize| [1, 0, 3, 2][i];
+        let mut first = 0;
+        let mut checked = 0;
         for t in 0..20 {
-            // Two pairs of friends who talk right after each other.
-            let pair = if (t / 4) % 2 == 0 { [0, 1] } else { [2, 3] };
-            let a = session.ids[pair[t % 2]].clone();
-            let b = session.ids[pair[(t + 1) % 2]].clone();
-            let answer = session.say(&[(&a, LINES[t % 8], 3.0), (&b, LINES[(t + 3) % 8], 2.0)]).await;
+            let (a, b) = (
+                session.ids[first].clone(),
+                session.ids[friend(first)].clone(),
+            );
+            let answer = session
+                .say(&[(&a, LINES[t % 8], 3.0), (&b, LINES[(t + 3) % 8], 2.0)])
+                .await;
             let addressed = answer.addressed_speaker.clone();
-            assert!(session.ids.contains(&addressed), "{policy}: addressed {addressed:?}");
+            let index = session.ids.iter().position(|id| *id == addressed);
+            assert!(index.is_some(), "{policy}: addressed {addressed:?}");
             let stats = session.client.statistics();
             let communities = policies::speaker_communities(stats, 1.0, 0).unwrap();
             if communities.len() > 1 {
                 let of_last = communities.iter().find(|c| c.contains(&b)).unwrap();
-                assert!(!of_last.contains(&addressed), "{policy} turn {t}: addressed {addressed} in the last speaker's community {of_last:?}");
+                assert!(
+                    !of_last.contains(&addressed),
+                    "{policy} turn {t}: addressed {addressed} in the last speaker's community {of_last:?}"
+                );
                 let community = &session.client.dialogue_state().addressed_community;
-                assert!(community.as_array().is_some_and(|c| c.iter().any(|id| id == &serde_json::Value::from(addressed.as_str()))),
-                    "{policy}: addressed_community {community} lacks {addressed}");
+                assert!(
+                    community.as_array().is_some_and(|c| c
+                        .iter()
+                        .any(|id| id == &serde_json::Value::from(addressed.as_str()))),
+                    "{policy}: addressed_community {community} lacks {addressed}"
+                );
+                checked += 1;
             }
+            // The addressed person answers next, and their friend follows.
+            first = index.unwrap();
         }
+        assert!(
+            checked >= 10,
+            "{policy}: the friends' pairs were seen as communities only {checked} times"
+        );
     }
     system.shutdown().await.unwrap();
 }
@@ -109,23 +162,51 @@ async fn hard_repeats_the_question_and_soft_replies_first() {
     let system = start_system().await;
     for policy in ["BH", "BS"] {
         let mut session = Session::start(&system.hub_url(), policy, 3).await;
-        let answer = session.say(&[(&session.ids[0].clone(), LINES[0], 6.0)]).await;
+        let answer = session
+            .say(&[(&session.ids[0].clone(), LINES[0], 6.0)])
+            .await;
         let intended = answer.addressed_speaker.clone();
         let question = answer.pieces.last().unwrap().text().to_owned();
-        let wrong = session.ids.iter().find(|id| **id != intended && **id != session.ids[0]).unwrap().clone();
-        let answer = session.say(&[(&wrong, "i love football and pizza", 3.0)]).await;
-        assert_eq!(answer.addressed_speaker, intended, "{policy}: the question goes back to the intended person");
-        assert_eq!(answer.pieces.last().unwrap().text(), question, "{policy}: the same question again");
+        let wrong = session
+            .ids
+            .iter()
+            .find(|id| **id != intended && **id != session.ids[0])
+            .unwrap()
+            .clone();
+        let answer = session
+            .say(&[(&wrong, "i love football and pizza", 3.0)])
+            .await;
+        assert_eq!(
+            answer.addressed_speaker, intended,
+            "{policy}: the question goes back to the intended person"
+        );
+        assert_eq!(
+            answer.pieces.last().unwrap().text(),
+            question,
+            "{policy}: the same question again"
+        );
         let replied = answer.pieces.iter().any(|p| p.sentence_type() == "s");
         if policy == "BH" {
-            assert!(!replied, "BH ignores the wrong person's answer: {:?}", answer.pieces);
+            assert!(
+                !replied,
+                "BH ignores the wrong person's answer: {:?}",
+                answer.pieces
+            );
             assert_eq!(answer.pieces.len(), 1);
         } else {
-            assert!(replied, "BS replies to the wrong person first: {:?}", answer.pieces);
+            assert!(
+                replied,
+                "BS replies to the wrong person first: {:?}",
+                answer.pieces
+            );
         }
         // Now the intended person answers: the robot accepts and moves on.
         let answer = session.say(&[(&intended, "yes i do", 2.0)]).await;
-        assert_ne!(answer.pieces.last().unwrap().text(), question, "{policy}: moved on");
+        assert_ne!(
+            answer.pieces.last().unwrap().text(),
+            question,
+            "{policy}: moved on"
+        );
     }
     system.shutdown().await.unwrap();
 }
@@ -135,11 +216,23 @@ async fn a_keyword_switches_the_topic_and_neutral_answers_whoever_spoke() {
     let system = start_system().await;
     let mut session = Session::start(&system.hub_url(), "N", 1).await;
     let speaker = session.ids[2].clone();
-    let answer = session.say(&[(&speaker, "i really love playing basketball", 3.0)]).await;
+    let answer = session
+        .say(&[(&speaker, "i really love playing basketball", 3.0)])
+        .await;
     assert_eq!(answer.topic, "Basketball", "{:?}", answer.pieces);
-    assert!(answer.pieces.iter().all(|p| p.profile_id() == speaker), "neutral answers whoever spoke: {:?}", answer.pieces);
+    assert!(
+        answer.pieces.iter().all(|p| p.profile_id() == speaker),
+        "neutral answers whoever spoke: {:?}",
+        answer.pieces
+    );
     assert_eq!(answer.addressed_speaker, "");
-    let answer = session.say(&[(&speaker, "i also like cooking pasta with my grandmother", 3.0)]).await;
+    let answer = session
+        .say(&[(
+            &speaker,
+            "i also like cooking pasta with my grandmother",
+            3.0,
+        )])
+        .await;
     assert_ne!(answer.topic, "Basketball");
     system.shutdown().await.unwrap();
 }
@@ -152,11 +245,23 @@ async fn plans_come_with_their_parameters() {
     let answer = session.say(&[(&id, "turn the volume up", 1.0)]).await;
     assert_eq!(answer.plan.len(), 1, "{answer:?}");
     assert_eq!(answer.plan[0].action, "volume");
-    assert_eq!(answer.plan[0].parameter("level", false).as_deref(), Some("up"));
+    assert_eq!(
+        answer.plan[0].parameter("level", false).as_deref(),
+        Some("up")
+    );
     assert!(!answer.plan_sentence.is_empty());
-    let answer = session.say(&[(&id, "what is the weather like in genoa", 1.0)]).await;
+    let answer = session
+        .say(&[(&id, "what is the weather like in genoa", 1.0)])
+        .await;
     assert_eq!(answer.plan[0].action, "weather");
-    assert_eq!(answer.plan[0].parameter("city", true).as_deref().map(str::to_lowercase).as_deref(), Some("genoa"));
+    assert_eq!(
+        answer.plan[0]
+            .parameter("city", true)
+            .as_deref()
+            .map(str::to_lowercase)
+            .as_deref(),
+        Some("genoa")
+    );
     let answer = session.say(&[(&id, "i want to register", 1.0)]).await;
     assert_eq!(answer.plan[0].action, "registration");
     system.shutdown().await.unwrap();
@@ -167,7 +272,9 @@ async fn without_a_plan_manager_the_dialogue_still_answers() {
     let split = common::start_split(false).await;
     let mut session = Session::start(&split.hub_url, "BS", 4).await;
     let id = session.ids[0].clone();
-    let answer = session.say(&[(&id, "turn the volume up please", 1.0)]).await;
+    let answer = session
+        .say(&[(&id, "turn the volume up please", 1.0)])
+        .await;
     assert!(answer.plan.is_empty());
     assert!(!answer.pieces.is_empty());
     split.stop().await;
@@ -175,11 +282,15 @@ async fn without_a_plan_manager_the_dialogue_still_answers() {
 
 #[tokio::test]
 async fn without_a_dialogue_manager_the_client_gets_a_503() {
-    let split = common::start_split(true).await;
+    let mut split = common::start_split(true).await;
     let mut session = Session::start(&split.hub_url, "N", 4).await;
     split.stop_dialogue_manager().await;
     let id = session.ids[0].clone();
-    let error = session.client.say(&turn(&[(&id, "hello", 1.0)])).await.unwrap_err();
+    let error = session
+        .client
+        .say(&turn(&[(&id, "hello", 1.0)]))
+        .await
+        .unwrap_err();
     match error {
         pepper_client::ClientError::Status { status, body } => {
             assert_eq!(status, 503);
@@ -195,8 +306,19 @@ async fn without_a_dialogue_manager_the_client_gets_a_503() {
 async fn single_user_clients_get_one_string() {
     let system = start_system().await;
     let http = reqwest::Client::new();
-    let start: serde_json::Value = http.get(format!("{}/CAIR_hub", system.hub_url())).send().await.unwrap().json().await.unwrap();
-    assert!(start["first_sentence"].as_str().is_some_and(|s| !s.is_empty()));
+    let start: serde_json::Value = http
+        .get(format!("{}/CAIR_hub", system.hub_url()))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert!(
+        start["first_sentence"]
+            .as_str()
+            .is_some_and(|s| !s.is_empty())
+    );
     let body = serde_json::json!({"client_sentence": "i like pizza", "dialogue_state": start["dialogue_state"]});
     let response = http
         .put(format!("{}/CAIR_hub", system.hub_url()))
@@ -227,12 +349,48 @@ async fn bad_input_gets_a_named_4xx_and_the_hub_stays_up() {
     wrong_size["same_turn"].as_array_mut().unwrap().pop();
     let stranger = turn(&[("11111111-2222-3333-4444-555555555555", "hello", 1.0)]).to_xml();
     let cases: Vec<(&str, Vec<u8>, u16, &str)> = vec![
-        ("not zlib", b"{\"client_sentence\": 1}".to_vec(), 400, "not_zlib"),
-        ("not json", pepper_client::compress(b"hello"), 400, "bad_json"),
-        ("missing fields", zipped(serde_json::json!({"dialogue_state": good_state})), 422, "invalid_request"),
-        ("unknown speaker", zipped(serde_json::json!({"client_sentence": stranger, "dialogue_state": good_state, "dialogue_statistics": stats})), 422, "unknown_speaker"),
-        ("matrices of the wrong size", zipped(serde_json::json!({"client_sentence": xml, "dialogue_state": good_state, "dialogue_statistics": wrong_size})), 422, "size_mismatch"),
-        ("bad xml", zipped(serde_json::json!({"client_sentence": "<response><profile_id>", "dialogue_state": good_state, "dialogue_statistics": stats})), 422, "bad_turn_xml"),
+        (
+            "not zlib",
+            b"{\"client_sentence\": 1}".to_vec(),
+            400,
+            "not_zlib",
+        ),
+        (
+            "not json",
+            pepper_client::compress(b"hello"),
+            400,
+            "bad_json",
+        ),
+        (
+            "missing fields",
+            zipped(serde_json::json!({"dialogue_state": good_state})),
+            422,
+            "invalid_request",
+        ),
+        (
+            "unknown speaker",
+            zipped(
+                serde_json::json!({"client_sentence": stranger, "dialogue_state": good_state, "dialogue_statistics": stats}),
+            ),
+            422,
+            "unknown_speaker",
+        ),
+        (
+            "matrices of the wrong size",
+            zipped(
+                serde_json::json!({"client_sentence": xml, "dialogue_state": good_state, "dialogue_statistics": wrong_size}),
+            ),
+            422,
+            "size_mismatch",
+        ),
+        (
+            "bad xml",
+            zipped(
+                serde_json::json!({"client_sentence": "<response><profile_id>", "dialogue_state": good_state, "dialogue_statistics": stats}),
+            ),
+            422,
+            "bad_turn_xml",
+        ),
         ("over the size limit", vec![0u8; 2 << 20], 413, ""),
     ];
     for (what, body, status, error) in cases {
@@ -241,7 +399,10 @@ async fn bad_input_gets_a_named_4xx_and_the_hub_stays_up() {
         let body: serde_json::Value = response.json().await.unwrap_or_default();
         if !error.is_empty() {
             assert_eq!(body["error"], error, "{what}: {body}");
-            assert!(body["detail"].as_str().is_some_and(|d| !d.is_empty()), "{what}: {body}");
+            assert!(
+                body["detail"].as_str().is_some_and(|d| !d.is_empty()),
+                "{what}: {body}"
+            );
         }
     }
     // An unknown policy at the start of a session.
@@ -255,7 +416,11 @@ async fn bad_input_gets_a_named_4xx_and_the_hub_stays_up() {
     let body: serde_json::Value = response.json().await.unwrap();
     assert_eq!(body["error"], "unknown_policy");
     // Still up.
-    let health = http.get(format!("{}/health", system.hub_url())).send().await.unwrap();
+    let health = http
+        .get(format!("{}/health", system.hub_url()))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(health.status(), 200);
     system.shutdown().await.unwrap();
 }
@@ -263,8 +428,13 @@ async fn bad_input_gets_a_named_4xx_and_the_hub_stays_up() {
 #[tokio::test]
 async fn cair_serve_answers_the_2023_client() {
     let serve = common::CairServe::spawn("CS");
-    let config = ClientConfig { policy: None, ..ClientConfig::new(serve.hub_url()) };
-    let (mut client, first) = PepperClient::connect(config).await.expect("cair serve answers");
+    let config = ClientConfig {
+        policy: None,
+        ..ClientConfig::new(serve.hub_url())
+    };
+    let (mut client, first) = PepperClient::connect(config)
+        .await
+        .expect("cair serve answers");
     assert!(!first.is_empty());
     let ids: Vec<String> = ["Anna", "Bruno", "Carla", "Dario"]
         .iter()
@@ -272,7 +442,10 @@ async fn cair_serve_answers_the_2023_client() {
         .map(|(name, gender)| client.register_new(name, gender).unwrap())
         .collect();
     for t in 0..6 {
-        let answer = client.say(&turn(&[(&ids[t % 4], LINES[t], 2.5)])).await.unwrap();
+        let answer = client
+            .say(&turn(&[(&ids[t % 4], LINES[t], 2.5)]))
+            .await
+            .unwrap();
         assert!(!answer.dialogue_text.is_empty());
         assert_eq!(client.dialogue_state().extra["policy"], "CS");
     }

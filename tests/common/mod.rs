@@ -58,20 +58,32 @@ impl Session {
         };
         let (mut client, first) = PepperClient::connect(config).await.expect("session starts");
         assert!(!first.is_empty());
-        let ids = [("Anna", Gender::Female), ("Bruno", Gender::Male), ("Carla", Gender::Female), ("Dario", Gender::Male)]
-            .iter()
-            .map(|(name, gender)| client.register_new(name, *gender).unwrap())
-            .collect();
+        let ids = [
+            ("Anna", Gender::Female),
+            ("Bruno", Gender::Male),
+            ("Carla", Gender::Female),
+            ("Dario", Gender::Male),
+        ]
+        .iter()
+        .map(|(name, gender)| client.register_new(name, *gender).unwrap())
+        .collect();
         Session { client, ids }
     }
 
     pub async fn say(&mut self, pieces: &[(&str, &str, f64)]) -> RobotAnswer {
-        self.client.say(&turn(pieces)).await.expect("the hub answers")
+        self.client
+            .say(&turn(pieces))
+            .await
+            .expect("the hub answers")
     }
 }
 
 /// D_i = γ1·T_i + γ2·W_i over the registered speakers, computed from the raw window.
-pub fn dominance(stats: &DialogueStatistics, gamma_time: f64, gamma_words: f64) -> Vec<(String, f64)> {
+pub fn dominance(
+    stats: &DialogueStatistics,
+    gamma_time: f64,
+    gamma_words: f64,
+) -> Vec<(String, f64)> {
     let registered = &stats.mapping_index_speaker[1..];
     let mut time = vec![0.0; registered.len()];
     let mut words = vec![0.0; registered.len()];
@@ -86,8 +98,16 @@ pub fn dominance(stats: &DialogueStatistics, gamma_time: f64, gamma_words: f64) 
         .iter()
         .enumerate()
         .map(|(i, id)| {
-            let t = if total_time > 0.0 { time[i] / total_time } else { 0.0 };
-            let w = if total_words > 0.0 { words[i] / total_words } else { 0.0 };
+            let t = if total_time > 0.0 {
+                time[i] / total_time
+            } else {
+                0.0
+            };
+            let w = if total_words > 0.0 {
+                words[i] / total_words
+            } else {
+                0.0
+            };
             (id.clone(), gamma_time * t + gamma_words * w)
         })
         .collect()
@@ -127,14 +147,23 @@ pub async fn start_split(plan_manager: bool) -> Split {
     let (dm_tx, dm_rx) = oneshot::channel();
     let dm_task = tokio::spawn(dialogue_manager::run(
         dm,
-        dialogue_manager::AppState { engine: Arc::new(engine) },
+        dialogue_manager::AppState {
+            engine: Arc::new(engine),
+        },
         until(dm_rx),
     ));
     let mut others = Vec::new();
     let pm_url = if plan_manager {
         let (pm, pm_addr) = listener().await;
         let (tx, rx) = oneshot::channel();
-        others.push((tx, tokio::spawn(plan_manager::run(pm, plan_manager::AppState::new(), until(rx)))));
+        others.push((
+            tx,
+            tokio::spawn(plan_manager::run(
+                pm,
+                plan_manager::AppState::new(),
+                until(rx),
+            )),
+        ));
         format!("http://{pm_addr}")
     } else {
         // Bound then dropped: nothing listens there.
@@ -150,7 +179,14 @@ pub async fn start_split(plan_manager: bool) -> Split {
         ..hub::HubConfig::default()
     };
     let (tx, rx) = oneshot::channel();
-    others.push((tx, tokio::spawn(hub::run(hub, hub::AppState::new(config).unwrap(), until(rx)))));
+    others.push((
+        tx,
+        tokio::spawn(hub::run(
+            hub,
+            hub::AppState::new(config).unwrap(),
+            until(rx),
+        )),
+    ));
     Split {
         hub_url: format!("http://{hub_addr}"),
         dm_stop: Some(dm_tx),
@@ -183,13 +219,18 @@ pub struct CairServe {
 }
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 impl CairServe {
     pub fn spawn(policy: &str) -> CairServe {
         let hub_port = free_port();
-        let data_dir = std::env::temp_dir().join(format!("cair-serve-test-{}-{hub_port}", std::process::id()));
+        let data_dir =
+            std::env::temp_dir().join(format!("cair-serve-test-{}-{hub_port}", std::process::id()));
         let child = Command::new(env!("CARGO_BIN_EXE_cair"))
             .args(["serve", "--policy", policy, "--no-session-logs"])
             .args(["--hub-port", &hub_port.to_string()])
@@ -206,7 +247,10 @@ impl CairServe {
         let serve = CairServe { child, hub_port };
         let deadline = Instant::now() + Duration::from_secs(30);
         while std::net::TcpStream::connect(("127.0.0.1", hub_port)).is_err() {
-            assert!(Instant::now() < deadline, "cair serve did not listen on {hub_port}");
+            assert!(
+                Instant::now() < deadline,
+                "cair serve did not listen on {hub_port}"
+            );
             std::thread::sleep(Duration::from_millis(50));
         }
         serve

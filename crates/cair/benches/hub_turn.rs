@@ -121,18 +121,29 @@ impl Drop for Processes {
 }
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 fn binary_dir() -> PathBuf {
     // target/<profile>/deps/hub_turn-xxxx → target/<profile>
     let exe = std::env::current_exe().unwrap();
-    exe.parent().and_then(|deps| deps.parent()).unwrap().to_path_buf()
+    exe.parent()
+        .and_then(|deps| deps.parent())
+        .unwrap()
+        .to_path_buf()
 }
 
 fn spawn_separate() -> Option<(Processes, String)> {
     let dir = binary_dir();
-    let (hub, dm, pm) = (dir.join("hub"), dir.join("dialogue-manager"), dir.join("plan-manager"));
+    let (hub, dm, pm) = (
+        dir.join("hub"),
+        dir.join("dialogue-manager"),
+        dir.join("plan-manager"),
+    );
     for binary in [&hub, &dm, &pm] {
         if !binary.exists() {
             println!(
@@ -143,7 +154,13 @@ fn spawn_separate() -> Option<(Processes, String)> {
         }
     }
     let (hub_port, dm_port, pm_port) = (free_port(), free_port(), free_port());
-    let quiet = |mut c: Command| c.env("RUST_LOG", "warn").stdout(Stdio::null()).stderr(Stdio::inherit()).spawn().unwrap();
+    let quiet = |mut c: Command| {
+        c.env("RUST_LOG", "warn")
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap()
+    };
     let mut processes = Processes(Vec::new());
     let mut dm_cmd = Command::new(dm);
     dm_cmd.args(["--port", &dm_port.to_string()]);
@@ -154,13 +171,19 @@ fn spawn_separate() -> Option<(Processes, String)> {
     let mut hub_cmd = Command::new(hub);
     hub_cmd
         .args(["--port", &hub_port.to_string()])
-        .args(["--dialogue-manager-url", &format!("http://127.0.0.1:{dm_port}")])
+        .args([
+            "--dialogue-manager-url",
+            &format!("http://127.0.0.1:{dm_port}"),
+        ])
         .args(["--plan-manager-url", &format!("http://127.0.0.1:{pm_port}")]);
     processes.0.push(quiet(hub_cmd));
     for port in [dm_port, pm_port, hub_port] {
         let deadline = Instant::now() + Duration::from_secs(20);
         while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(Instant::now() < deadline, "a service did not start on port {port}");
+            assert!(
+                Instant::now() < deadline,
+                "a service did not start on port {port}"
+            );
             std::thread::sleep(Duration::from_millis(20));
         }
     }
@@ -190,13 +213,21 @@ fn main() {
         let url = system.hub_url();
         let lat = latencies(&url).await;
         let tps = throughput(&url).await;
-        report("in process (3 services, loopback HTTP between them)", lat, tps);
+        report(
+            "in process (3 services, loopback HTTP between them)",
+            lat,
+            tps,
+        );
         system.shutdown().await.unwrap();
 
         if let Some((processes, url)) = spawn_separate() {
             let lat = latencies(&url).await;
             let tps = throughput(&url).await;
-            report("separate processes (hub, dialogue-manager, plan-manager)", lat, tps);
+            report(
+                "separate processes (hub, dialogue-manager, plan-manager)",
+                lat,
+                tps,
+            );
             drop(processes);
         }
     });

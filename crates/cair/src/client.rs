@@ -52,8 +52,15 @@ pub async fn run(
                         writeln!(output, "({} {:?} {})", s.name, s.gender, s.profile_id)?;
                     }
                 }
-                ["state"] => writeln!(output, "{}", serde_json::to_string_pretty(client.dialogue_state())?)?,
-                _ => writeln!(output, "(unknown command: /{command}; try /register NAME f|m|nb, /speakers, /state, /quit)")?,
+                ["state"] => writeln!(
+                    output,
+                    "{}",
+                    serde_json::to_string_pretty(client.dialogue_state())?
+                )?,
+                _ => writeln!(
+                    output,
+                    "(unknown command: /{command}; try /register NAME f|m|nb, /speakers, /state, /quit)"
+                )?,
             }
             continue;
         }
@@ -82,14 +89,25 @@ pub async fn run(
     Ok(())
 }
 
-fn show(client: &PepperClient, answer: &RobotAnswer, output: &mut impl Write) -> anyhow::Result<()> {
+fn show(
+    client: &PepperClient,
+    answer: &RobotAnswer,
+    output: &mut impl Write,
+) -> anyhow::Result<()> {
     if !answer.plan_sentence.is_empty() {
         writeln!(output, "robot: {}", answer.plan_sentence)?;
     }
     for item in &answer.plan {
-        writeln!(output, "(robot runs #action={} {})", item.action, item.parameters)?;
+        writeln!(
+            output,
+            "(robot runs #action={} {})",
+            item.action, item.parameters
+        )?;
         if item.action == "registration" {
-            writeln!(output, "(register the new participant with /register NAME f|m|nb)")?;
+            writeln!(
+                output,
+                "(register the new participant with /register NAME f|m|nb)"
+            )?;
         }
     }
     let addressed = client
@@ -101,7 +119,11 @@ fn show(client: &PepperClient, answer: &RobotAnswer, output: &mut impl Write) ->
 }
 
 /// `NAME: words | NAME: words`, or bare words by the current speaker.
-fn parse_turn(client: &PepperClient, line: &str, current: &mut Option<String>) -> anyhow::Result<Turn> {
+fn parse_turn(
+    client: &PepperClient,
+    line: &str,
+    current: &mut Option<String>,
+) -> anyhow::Result<Turn> {
     let mut pieces = Vec::new();
     for part in line.split('|') {
         let (name, text) = match part.split_once(':') {
@@ -136,7 +158,13 @@ fn parse_turn(client: &PepperClient, line: &str, current: &mut Option<String>) -
 /// What speech-to-text would give: lower case, no punctuation.
 fn normalise(text: &str) -> String {
     text.chars()
-        .map(|c| if c.is_alphanumeric() || c == '\'' { c.to_lowercase().next().unwrap_or(c) } else { ' ' })
+        .map(|c| {
+            if c.is_alphanumeric() || c == '\'' {
+                c.to_lowercase().next().unwrap_or(c)
+            } else {
+                ' '
+            }
+        })
         .collect::<String>()
         .split_whitespace()
         .collect::<Vec<_>>()

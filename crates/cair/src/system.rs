@@ -75,7 +75,10 @@ impl System {
     }
 
     /// Waits until a service stops on its own (an error) or `signal` resolves, then stops all.
-    pub async fn run_until(mut self, signal: impl std::future::Future<Output = ()>) -> anyhow::Result<()> {
+    pub async fn run_until(
+        mut self,
+        signal: impl std::future::Future<Output = ()>,
+    ) -> anyhow::Result<()> {
         tokio::select! {
             () = signal => {}
             Some(result) = self.tasks.join_next() => {
@@ -87,7 +90,9 @@ impl System {
     }
 }
 
-fn stopped(mut rx: watch::Receiver<bool>) -> impl std::future::Future<Output = ()> + Send + 'static {
+fn stopped(
+    mut rx: watch::Receiver<bool>,
+) -> impl std::future::Future<Output = ()> + Send + 'static {
     async move {
         while !*rx.borrow() {
             if rx.changed().await.is_err() {
@@ -113,7 +118,12 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     let (stop, stop_rx) = watch::channel(false);
     let mut tasks = JoinSet::new();
 
-    let dm_listener = bind(&config.host, config.dialogue_manager_port, "dialogue manager").await?;
+    let dm_listener = bind(
+        &config.host,
+        config.dialogue_manager_port,
+        "dialogue manager",
+    )
+    .await?;
     let pm_listener = bind(&config.host, config.plan_manager_port, "plan manager").await?;
     let hub_listener = bind(&config.host, config.hub_port, "hub").await?;
     let dialogue_manager = dm_listener.local_addr()?;
@@ -128,7 +138,11 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     let dm_state = dialogue_manager::AppState {
         engine: Arc::new(engine),
     };
-    tasks.spawn(dialogue_manager::run(dm_listener, dm_state, stopped(stop_rx.clone())));
+    tasks.spawn(dialogue_manager::run(
+        dm_listener,
+        dm_state,
+        stopped(stop_rx.clone()),
+    ));
     tasks.spawn(plan_manager::run(
         pm_listener,
         plan_manager::AppState::new(),
@@ -139,7 +153,9 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
         dialogue_manager_url: format!("http://{dialogue_manager}"),
         plan_manager_url: format!("http://{plan_manager}"),
         default_policy: Some(config.policy.code().to_owned()),
-        session_log_dir: config.session_logs.then(|| config.data_dir.join("sessions")),
+        session_log_dir: config
+            .session_logs
+            .then(|| config.data_dir.join("sessions")),
         ..hub::HubConfig::default()
     };
     let hub_state = hub::AppState::new(hub_config)?;

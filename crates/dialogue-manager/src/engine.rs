@@ -25,8 +25,7 @@ use std::sync::Arc;
 use dialogue_state::{DialogueState, GENERIC_SPEAKER, Piece, Turn};
 use ontology::{Language, Ontology, Polarity, Sentence, SentenceKind};
 use policies::{
-    Address, ModerationState, Moderator, PendingQuestion, PolicyConfig, PolicyKind,
-    QuestionChoice,
+    Address, ModerationState, Moderator, PendingQuestion, PolicyConfig, PolicyKind, QuestionChoice,
 };
 use serde_json::Value;
 use service_api::SentencePiece;
@@ -130,7 +129,10 @@ impl DialogueEngine {
             .first()
             .map(|t| t.id.clone())
             .unwrap_or_default();
-        if let Some(question) = self.ontology.next_question(&opening_topic, language, |_| false) {
+        if let Some(question) = self
+            .ontology
+            .next_question(&opening_topic, language, |_| false)
+        {
             first.push(' ');
             first.push_str(&question.text);
             said.push(question.id.clone());
@@ -159,12 +161,20 @@ impl DialogueEngine {
         }
         let language = match dialogue_state.extra.get(LANGUAGE_FIELD) {
             Some(Value::String(code)) => parse_language(code)?,
-            Some(other) => return Err(EngineError::InvalidState(format!("language is {other}, not a string"))),
+            Some(other) => {
+                return Err(EngineError::InvalidState(format!(
+                    "language is {other}, not a string"
+                )));
+            }
             None => Language::En,
         };
         let policy = match dialogue_state.extra.get(POLICY_FIELD) {
             Some(Value::String(code)) => code.parse::<PolicyKind>()?,
-            Some(other) => return Err(EngineError::InvalidState(format!("policy is {other}, not a string"))),
+            Some(other) => {
+                return Err(EngineError::InvalidState(format!(
+                    "policy is {other}, not a string"
+                )));
+            }
             None => self.default_policy,
         };
         let mut said = said_sentences(&dialogue_state)?;
@@ -182,7 +192,8 @@ impl DialogueEngine {
         let last_speaker = turn.last_speaker().unwrap_or(GENERIC_SPEAKER).to_owned();
 
         // Single-user clients keep no statistics: they get the Neutral behaviour.
-        let moderation = ModerationState::load(&dialogue_state)?.unwrap_or_else(|| ModerationState::new(0));
+        let moderation =
+            ModerationState::load(&dialogue_state)?.unwrap_or_else(|| ModerationState::new(0));
         let (reply_to_answer, answered_by, address, next_moderation) = match &dialogue_statistics {
             Some(stats) => {
                 stats.validate()?;
@@ -216,7 +227,11 @@ impl DialogueEngine {
             };
             if let Some(reply) = kind.and_then(|k| self.unsaid(&topic, k, language, &said)) {
                 said.push(reply.id.clone());
-                out.push(SentencePiece::new("s", reply.text.clone(), replied_to.clone()));
+                out.push(SentencePiece::new(
+                    "s",
+                    reply.text.clone(),
+                    replied_to.clone(),
+                ));
             }
             if polarity == Some(Polarity::Uncertain) && out.is_empty() {
                 // Nothing in the ontology for "I don't know": move on without a reply.
@@ -261,12 +276,17 @@ impl DialogueEngine {
             Some(ids) => Value::from(ids),
             None => Value::from(""),
         };
-        dialogue_state.sentence_type = out.last().map(|p| p.sentence_type().to_owned()).unwrap_or_default();
+        dialogue_state.sentence_type = out
+            .last()
+            .map(|p| p.sentence_type().to_owned())
+            .unwrap_or_default();
         dialogue_state.dialogue_sentence = out
             .iter()
             .map(|p| vec![p.0.clone(), p.1.clone(), p.2.clone()])
             .collect();
-        dialogue_state.extra.insert(SAID_FIELD.into(), Value::from(said));
+        dialogue_state
+            .extra
+            .insert(SAID_FIELD.into(), Value::from(said));
         dialogue_state
             .extra
             .insert(POLICY_FIELD.into(), Value::from(policy.code()));
@@ -281,7 +301,13 @@ impl DialogueEngine {
     }
 
     /// The first sentence of a kind in a topic not said yet in this session.
-    fn unsaid(&self, topic: &str, kind: SentenceKind, language: Language, said: &[String]) -> Option<&Sentence> {
+    fn unsaid(
+        &self,
+        topic: &str,
+        kind: SentenceKind,
+        language: Language,
+        said: &[String],
+    ) -> Option<&Sentence> {
         self.ontology
             .sentences(topic, kind, language)
             .iter()
@@ -290,13 +316,25 @@ impl DialogueEngine {
 
     /// A question not asked yet, of `topic` or the nearest topic that has one; moves
     /// `topic` there and records the question as said.
-    fn new_question(&self, topic: &mut String, language: Language, said: &mut Vec<String>) -> PendingQuestion {
+    fn new_question(
+        &self,
+        topic: &mut String,
+        language: Language,
+        said: &mut Vec<String>,
+    ) -> PendingQuestion {
         let from = if self.ontology.topic(topic).is_some() {
             topic.clone()
         } else {
-            self.ontology.roots().first().map(|t| t.id.clone()).unwrap_or_default()
+            self.ontology
+                .roots()
+                .first()
+                .map(|t| t.id.clone())
+                .unwrap_or_default()
         };
-        match self.ontology.next_question(&from, language, |id| said.iter().any(|s| s == id)) {
+        match self
+            .ontology
+            .next_question(&from, language, |id| said.iter().any(|s| s == id))
+        {
             Some(question) => {
                 said.push(question.id.clone());
                 *topic = question.topic.clone();
@@ -323,11 +361,13 @@ fn said_sentences(state: &DialogueState) -> Result<Vec<String>, EngineError> {
         Some(Value::Array(items)) => items
             .iter()
             .map(|v| {
-                v.as_str()
-                    .map(str::to_owned)
-                    .ok_or_else(|| EngineError::InvalidState(format!("said holds {v}, not a sentence id")))
+                v.as_str().map(str::to_owned).ok_or_else(|| {
+                    EngineError::InvalidState(format!("said holds {v}, not a sentence id"))
+                })
             })
             .collect(),
-        Some(other) => Err(EngineError::InvalidState(format!("said is {other}, not a list"))),
+        Some(other) => Err(EngineError::InvalidState(format!(
+            "said is {other}, not a list"
+        ))),
     }
 }

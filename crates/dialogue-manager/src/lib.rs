@@ -37,7 +37,9 @@ impl IntoResponse for EngineError {
             }
             EngineError::Policy(_) => (StatusCode::UNPROCESSABLE_ENTITY, "invalid_policy_input"),
             EngineError::Dialogue(_) => (StatusCode::UNPROCESSABLE_ENTITY, "invalid_dialogue"),
-            EngineError::InvalidState(_) => (StatusCode::UNPROCESSABLE_ENTITY, "invalid_dialogue_state"),
+            EngineError::InvalidState(_) => {
+                (StatusCode::UNPROCESSABLE_ENTITY, "invalid_dialogue_state")
+            }
             EngineError::EmptyTurn => (StatusCode::UNPROCESSABLE_ENTITY, "empty_turn"),
         };
         tracing::info!(error = %self, "request rejected");

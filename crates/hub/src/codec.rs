@@ -70,7 +70,10 @@ mod tests {
             inflate(&bomb, 1000),
             Err(HubError::BodyTooLarge { limit: 1000 })
         ));
-        assert!(matches!(inflate(b"{\"a\":1}", 100), Err(HubError::NotZlib(_))));
+        assert!(matches!(
+            inflate(b"{\"a\":1}", 100),
+            Err(HubError::NotZlib(_))
+        ));
     }
 
     #[test]

@@ -6,7 +6,9 @@ use axum::extract::{Query, State};
 use axum::http::HeaderMap;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
-use dialogue_state::{ClientSentence, DialogueState, DialogueStatistics, GENERIC_SPEAKER, Piece, Turn};
+use dialogue_state::{
+    ClientSentence, DialogueState, DialogueStatistics, GENERIC_SPEAKER, Piece, Turn,
+};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use service_api::dialogue::StartRequest;
@@ -73,11 +75,14 @@ pub(crate) async fn start_session(
         language: options
             .language
             .unwrap_or_else(|| state.config.default_language.clone()),
-        policy: options.policy.or_else(|| state.config.default_policy.clone()),
+        policy: options
+            .policy
+            .or_else(|| state.config.default_policy.clone()),
         seed: options.seed,
     };
     let mut start = upstream::start_session(state, &request).await?;
-    SessionInfo::new(options.simulated.unwrap_or(false), options.seed).store(&mut start.dialogue_state);
+    SessionInfo::new(options.simulated.unwrap_or(false), options.seed)
+        .store(&mut start.dialogue_state);
     Ok(start)
 }
 
@@ -144,11 +149,12 @@ async fn put_turn(
             Ok(axum::Json(answer).into_response())
         }
         ClientSentence::Turn(turn) => {
-            let counting = if request.dialogue_statistics.is_none() || hub_counts(&request.dialogue_state) {
-                Counting::ByHub
-            } else {
-                Counting::ByClient
-            };
+            let counting =
+                if request.dialogue_statistics.is_none() || hub_counts(&request.dialogue_state) {
+                    Counting::ByHub
+                } else {
+                    Counting::ByClient
+                };
             let input = TurnInput {
                 turn,
                 counting,

@@ -7,7 +7,9 @@ use dialogue_state::DialogueError;
 pub enum HubError {
     #[error("the body is larger than {limit} bytes")]
     BodyTooLarge { limit: usize },
-    #[error("the body is not zlib-compressed data ({0}); send zlib, or plain JSON with Content-Type: application/json")]
+    #[error(
+        "the body is not zlib-compressed data ({0}); send zlib, or plain JSON with Content-Type: application/json"
+    )]
     NotZlib(String),
     #[error("the body is not valid UTF-8 JSON: {0}")]
     BadJson(String),
@@ -45,7 +47,13 @@ impl HubError {
             Self::MissingOrInvalidField(_) => "invalid_request",
             Self::Dialogue(DialogueError::UnknownSpeaker(_)) => "unknown_speaker",
             Self::Dialogue(DialogueError::SizeMismatch { .. }) => "size_mismatch",
-            Self::Dialogue(DialogueError::Xml(_)) => "bad_turn_xml",
+            Self::Dialogue(
+                DialogueError::Xml(_)
+                | DialogueError::WrongRoot(_)
+                | DialogueError::UnexpectedElement { .. }
+                | DialogueError::MissingProfileId { .. }
+                | DialogueError::MissingSpeakingTime { .. },
+            ) => "bad_turn_xml",
             Self::Dialogue(_) => "invalid_dialogue",
             Self::Rejected { error, .. } => error,
             Self::DialogueManagerUnavailable(_) => "dialogue_manager_unavailable",

@@ -16,10 +16,18 @@ struct Args {
     #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
     port: u16,
     /// Base URL of the Dialogue Manager.
-    #[arg(long, env = "CAIR_DIALOGUE_MANAGER_URL", default_value = "http://127.0.0.1:5001")]
+    #[arg(
+        long,
+        env = "CAIR_DIALOGUE_MANAGER_URL",
+        default_value = "http://127.0.0.1:5001"
+    )]
     dialogue_manager_url: String,
     /// Base URL of the Plan Manager.
-    #[arg(long, env = "CAIR_PLAN_MANAGER_URL", default_value = "http://127.0.0.1:5002")]
+    #[arg(
+        long,
+        env = "CAIR_PLAN_MANAGER_URL",
+        default_value = "http://127.0.0.1:5002"
+    )]
     plan_manager_url: String,
     /// The policy of sessions that name none: N, BH, BS, CH or CS.
     #[arg(long, env = "CAIR_POLICY")]

@@ -146,11 +146,15 @@ pub fn records(info: &SessionInfo, logged: &LoggedTurn<'_>) -> Vec<LogRecord> {
         .collect();
     let (speaking_time_error, word_count_error) = study::log::window_errors(&window_totals);
     let addressed = &logged.answer_state.addressed_speaker;
-    let community = logged.answer_state.addressed_community.as_array().map(|ids| {
-        ids.iter()
-            .filter_map(|v| v.as_str().map(str::to_owned))
-            .collect::<Vec<_>>()
-    });
+    let community = logged
+        .answer_state
+        .addressed_community
+        .as_array()
+        .map(|ids| {
+            ids.iter()
+                .filter_map(|v| v.as_str().map(str::to_owned))
+                .collect::<Vec<_>>()
+        });
     let (communities, number_of_communities) = match metrics {
         Some(m) => (m.communities, m.number_of_communities),
         None => (Vec::new(), 0),

@@ -57,7 +57,11 @@ pub struct TurnOutput {
 
 /// Whether the dialogue state says the Hub counts this session's turns.
 pub fn hub_counts(state: &DialogueState) -> bool {
-    state.extra.get(STATISTICS_OWNER_FIELD).and_then(Value::as_str) == Some("hub")
+    state
+        .extra
+        .get(STATISTICS_OWNER_FIELD)
+        .and_then(Value::as_str)
+        == Some("hub")
 }
 
 /// The session's language, as the Dialogue Manager wrote it into the state at start.
@@ -105,7 +109,9 @@ fn prepare_statistics(
             // A thin client has no registration of its own: a new voice joins the statistics
             // the first time it speaks.
             for piece in &input.turn.pieces {
-                if piece.profile_id != GENERIC_SPEAKER && stats.speaker_index(&piece.profile_id).is_none() {
+                if piece.profile_id != GENERIC_SPEAKER
+                    && stats.speaker_index(&piece.profile_id).is_none()
+                {
                     stats.add_speaker(&piece.profile_id)?;
                 }
             }
@@ -172,7 +178,8 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
 
     let mut dialogue_state = dialogue.dialogue_state;
     if let (Some(dir), Some(stats)) = (&state.config.session_log_dir, &statistics) {
-        let mut info = SessionInfo::load(&dialogue_state).unwrap_or_else(|| SessionInfo::new(false, None));
+        let mut info =
+            SessionInfo::load(&dialogue_state).unwrap_or_else(|| SessionInfo::new(false, None));
         info.turns += 1;
         let logged = LoggedTurn {
             turn: &input.turn,
@@ -184,10 +191,13 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
         };
         let records = session_log::records(&info, &logged);
         let (dir, id) = (dir.clone(), info.id.clone());
-        let written = tokio::task::spawn_blocking(move || session_log::append(&dir, &id, &records)).await;
+        let written =
+            tokio::task::spawn_blocking(move || session_log::append(&dir, &id, &records)).await;
         match written {
             Ok(Ok(_)) => {}
-            Ok(Err(error)) => tracing::error!(%error, session = %info.id, "cannot write the session log"),
+            Ok(Err(error)) => {
+                tracing::error!(%error, session = %info.id, "cannot write the session log")
+            }
             Err(error) => tracing::error!(%error, "session log task failed"),
         }
         info.store(&mut dialogue_state);

@@ -74,6 +74,9 @@ pub struct ClientConfig {
     pub policy: Option<String>,
     /// Seeds the session's random choices (`None`: the server picks).
     pub seed: Option<u64>,
+    /// Marks the session as simulated (its log says so); the group-conversation simulator
+    /// sets it, a real robot never does.
+    pub simulated: bool,
     /// The 2023 client counts turns into the statistics only once this many speakers are
     /// registered.
     pub min_speakers: usize,
@@ -89,6 +92,7 @@ impl ClientConfig {
             language: "en-US".into(),
             policy: None,
             seed: None,
+            simulated: false,
             min_speakers: 4,
             statistics: StatisticsConfig::default(),
             timeout: std::time::Duration::from_secs(30),
@@ -210,6 +214,9 @@ impl PepperClient {
         if let Some(seed) = config.seed {
             body["seed"] = Value::from(seed);
         }
+        if config.simulated {
+            body["simulated"] = Value::from(true);
+        }
         let response = http
             .get(format!("{}/CAIR_hub/start", config.hub_url))
             .body(serde_json::to_vec(&body).map_err(|e| ClientError::BadAnswer(e.to_string()))?)
@@ -221,10 +228,9 @@ impl PepperClient {
             .and_then(Value::as_str)
             .ok_or_else(|| ClientError::BadAnswer("no first_sentence".into()))?
             .to_owned();
-        let dialogue_state: DialogueState = serde_json::from_value(
-            value.get("dialogue_state").cloned().unwrap_or(Value::Null),
-        )
-        .map_err(|e| ClientError::BadAnswer(format!("dialogue_state: {e}")))?;
+        let dialogue_state: DialogueState =
+            serde_json::from_value(value.get("dialogue_state").cloned().unwrap_or(Value::Null))
+                .map_err(|e| ClientError::BadAnswer(format!("dialogue_state: {e}")))?;
         let statistics = DialogueStatistics::new::<&str>(&[])?;
         let client = Self {
             config,
@@ -310,7 +316,9 @@ impl PepperClient {
             "dialogue_statistics": statistics,
             "prev_speaker_info": {"id": self.prev_speaker, "topic": self.prev_topic},
         });
-        let body = compress(&serde_json::to_vec(&request).map_err(|e| ClientError::BadAnswer(e.to_string()))?);
+        let body = compress(
+            &serde_json::to_vec(&request).map_err(|e| ClientError::BadAnswer(e.to_string()))?,
+        );
         let response = self
             .http
             .put(format!("{}/CAIR_hub", self.config.hub_url))
@@ -318,10 +326,11 @@ impl PepperClient {
             .send()
             .await?;
         let answer = read_json(response).await?;
-        let answer: HubAnswer = serde_json::from_value(answer)
-            .map_err(|e| ClientError::BadAnswer(e.to_string()))?;
+        let answer: HubAnswer =
+            serde_json::from_value(answer).map_err(|e| ClientError::BadAnswer(e.to_string()))?;
         for piece in &answer.dialogue_sentence {
-            let known = piece.profile_id() == GENERIC_SPEAKER || self.speaker(piece.profile_id()).is_some();
+            let known =
+                piece.profile_id() == GENERIC_SPEAKER || self.speaker(piece.profile_id()).is_some();
             if !known {
                 return Err(ClientError::BadAnswer(format!(
                     "a sentence piece names profile id {} the client does not know",
@@ -405,7 +414,10 @@ mod tests {
         assert_eq!(items.len(), 2);
         assert_eq!(items[0].action, "volume");
         assert_eq!(items[0].parameter("level", false).as_deref(), Some("up"));
-        assert_eq!(items[1].parameter("title", true).as_deref(), Some("let it be"));
+        assert_eq!(
+            items[1].parameter("title", true).as_deref(),
+            Some("let it be")
+        );
         assert_eq!(items[1].parameter("title", false).as_deref(), Some("let"));
         assert!(parse_plan("").is_empty());
     }

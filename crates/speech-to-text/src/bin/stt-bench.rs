@@ -1,5 +1,6 @@
 //! Speech-to-text benchmark: word error rate (WER) and real-time factor (RTF: processing time over
-//! audio duration, lower is faster) of each engine on the project's espeak-ng fixtures
+//! audio duration, lower is faster; `RTF` is wall-clock, `CPU-RTF` the process's CPU time, which
+//! the other jobs on a shared machine do not inflate) of each engine on the project's espeak-ng fixtures
 //! (`tests/fixtures/sentences.tsv`) and on real speech, the Free Spoken Digit Dataset in
 //! `shared/data/fsdd` (one digit word per recording).
 //!
@@ -127,9 +128,22 @@ fn serve(engine: Arc<dyn SpeechToText>) -> Result<String> {
     Ok(format!("http://{addr}/v1"))
 }
 
+/// CPU time (user + system) this process has used, from `/proc/self/stat`, in seconds; `None`
+/// off Linux. Fields 14 and 15 are in clock ticks, 100 per second on Linux.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The command name (field 2) may hold spaces; the fields after its closing parenthesis don't.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split(' ').collect();
+    let utime: f64 = fields.get(11)?.parse().ok()?;
+    let stime: f64 = fields.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
+
 fn measure(engine: &dyn SpeechToText, label: &str, set: &str, utts: &[Utterance], verbose: bool) {
     let mut errors = WordErrors::default();
     let (mut audio_s, mut busy_s, mut done, mut failed) = (0.0, 0.0, 0usize, Vec::new());
+    let cpu_start = cpu_seconds();
     for u in utts {
         let start = Instant::now();
         let result = engine.transcribe(&u.audio, u.language);
@@ -151,9 +165,11 @@ fn measure(engine: &dyn SpeechToText, label: &str, set: &str, utts: &[Utterance]
             Err(e) => failed.push(e),
         }
     }
+    let cpu = cpu_start.zip(cpu_seconds()).map(|(a, b)| b - a);
     if done > 0 {
+        let cpu_rtf = cpu.map_or("n/a".to_owned(), |c| format!("{:.3}", c / audio_s));
         println!(
-            "{label:<20} {set:<22} {done:>5} {:>6} {:>7.1}% {:>8.3}",
+            "{label:<20} {set:<22} {done:>5} {:>6} {:>7.1}% {:>8.3} {cpu_rtf:>8} {audio_s:>7.1}",
             errors.reference_words,
             100.0 * errors.rate(),
             busy_s / audio_s
@@ -193,8 +209,8 @@ fn main() -> Result<()> {
     }
 
     println!(
-        "{:<20} {:<22} {:>5} {:>6} {:>8} {:>8}",
-        "engine", "set", "utts", "words", "WER", "RTF"
+        "{:<20} {:<22} {:>5} {:>6} {:>8} {:>8} {:>8} {:>7}",
+        "engine", "set", "utts", "words", "WER", "RTF", "CPU-RTF", "audio s"
     );
     for kind in &args.engines {
         let (label, engine): (String, Box<dyn SpeechToText>) = match kind {

@@ -251,7 +251,7 @@ impl DialogueEngine {
                 };
                 out.push(SentencePiece::new(
                     "q",
-                    format!("${speaker}, {}", question.text),
+                    addressed_to(&speaker, &question.text),
                     speaker.clone(),
                 ));
                 moderation = moderation.ask(&speaker, question);
@@ -345,6 +345,20 @@ impl DialogueEngine {
     }
 }
 
+/// `$<profile_id>, question`: the client says the name, then the question, whose first
+/// letter is lowered unless it starts a name or "I" (a second capital, or a one-letter word).
+fn addressed_to(speaker: &str, question: &str) -> String {
+    let mut chars = question.chars();
+    let lowered = match (chars.next(), chars.next()) {
+        (Some(first), Some(second)) if first.is_uppercase() && second.is_lowercase() => first
+            .to_lowercase()
+            .chain(question.chars().skip(1))
+            .collect(),
+        _ => question.to_owned(),
+    };
+    format!("${speaker}, {lowered}")
+}
+
 /// The words a speaker said in this turn, joined; `None` when they said nothing.
 fn words_of(pieces: &[service_api::dialogue::UserPiece], speaker: &str) -> Option<String> {
     let words: Vec<&str> = pieces
@@ -369,5 +383,27 @@ fn said_sentences(state: &DialogueState) -> Result<Vec<String>, EngineError> {
         Some(other) => Err(EngineError::InvalidState(format!(
             "said is {other}, not a list"
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::addressed_to;
+
+    #[test]
+    fn the_question_follows_the_name() {
+        assert_eq!(
+            addressed_to("abc", "Do you like football?"),
+            "$abc, do you like football?"
+        );
+        assert_eq!(
+            addressed_to("abc", "I love pizza, and you?"),
+            "$abc, I love pizza, and you?"
+        );
+        assert_eq!(
+            addressed_to("abc", "NBA or Serie A?"),
+            "$abc, NBA or Serie A?"
+        );
+        assert_eq!(addressed_to("abc", "È bello?"), "$abc, è bello?");
     }
 }

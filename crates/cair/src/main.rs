@@ -27,6 +27,10 @@ enum Command {
     Experiment(cair::experiment::ExperimentArgs),
     /// Analyses session logs (files or directories), simulated or recorded with people.
     Analyze(cair::experiment::AnalyzeArgs),
+    /// The microphone-side bridge for the existing robot clients: serves their TCP recorder
+    /// (9090) and registration (9091) protocols through the Audio Recorder and Registration
+    /// services; audio from `--wav FILE|DIR` or `--device` (feature `microphone`).
+    Mic(cair::mic::MicArgs),
     /// The ontology: check a file.
     Ontology {
         #[command(subcommand)]
@@ -104,6 +108,7 @@ fn main() -> ExitCode {
         Command::Client(args) => client(args),
         Command::Experiment(args) => cair::experiment::experiment_command(&args).map(|()| ExitCode::SUCCESS),
         Command::Analyze(args) => cair::experiment::analyze_command(&args).map(|()| ExitCode::SUCCESS),
+        Command::Mic(args) => cair::mic::mic_command(args).map(|()| ExitCode::SUCCESS),
         Command::Ontology {
             command: OntologyCommand::Check { file },
         } => check_ontology(&file),

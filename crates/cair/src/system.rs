@@ -55,6 +55,10 @@ pub struct System {
     pub hub: SocketAddr,
     pub dialogue_manager: SocketAddr,
     pub plan_manager: SocketAddr,
+    /// The Registration service, when the voice encoder weights are installed.
+    pub registration: Option<SocketAddr>,
+    /// The Audio Recorder, when the Registration service and speech-to-text could start.
+    pub audio_recorder: Option<SocketAddr>,
     stop: watch::Sender<bool>,
     tasks: JoinSet<std::io::Result<()>>,
 }
@@ -160,13 +164,53 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     };
     let hub_state = hub::AppState::new(hub_config)?;
     tasks.spawn(hub::run(hub_listener, hub_state, stopped(stop_rx.clone())));
+    let (registration, audio_recorder) = start_voice(&config, &mut tasks, &stop_rx).await?;
     tracing::info!(%hub, %dialogue_manager, %plan_manager, policy = %config.policy.code(), "cair is serving");
 
     Ok(System {
         hub,
         dialogue_manager,
         plan_manager,
+        registration,
+        audio_recorder,
         stop,
         tasks,
     })
+}
+
+/// Starts the Registration service and the Audio Recorder. Their models (voice encoder weights,
+/// pocketsphinx) are installed by scripts/setup; when one is missing the service is left out with
+/// a warning, since the text conversation does not need it.
+async fn start_voice(
+    config: &SystemConfig,
+    tasks: &mut JoinSet<std::io::Result<()>>,
+    stop_rx: &watch::Receiver<bool>,
+) -> anyhow::Result<(Option<SocketAddr>, Option<SocketAddr>)> {
+    let state = match registration::AppState::new(registration::RegistrationConfig::new(&config.data_dir)) {
+        Ok(state) => state,
+        Err(error) => {
+            tracing::warn!(%error, "registration and audio recorder not started");
+            return Ok((None, None));
+        }
+    };
+    let listener = bind(&config.host, config.registration_port, "registration service").await?;
+    let registration = listener.local_addr()?;
+    tasks.spawn(registration::run(listener, state, stopped(stop_rx.clone())));
+    let engine = match speech_to_text::build_engine(&speech_to_text::SttConfig::default()) {
+        Ok(engine) => engine,
+        Err(error) => {
+            tracing::warn!(%error, "audio recorder not started");
+            return Ok((Some(registration), None));
+        }
+    };
+    let recorder_config = audio_recorder::RecorderConfig {
+        registration_url: format!("http://{registration}"),
+        ..audio_recorder::RecorderConfig::default()
+    };
+    let state = audio_recorder::AppState::new(recorder_config, Arc::from(engine))?;
+    let listener = bind(&config.host, config.audio_recorder_port, "audio recorder").await?;
+    let audio_recorder = listener.local_addr()?;
+    tasks.spawn(audio_recorder::run(listener, state, stopped(stop_rx.clone())));
+    tracing::info!(%registration, %audio_recorder, "voice services serving");
+    Ok((Some(registration), Some(audio_recorder)))
 }

@@ -23,7 +23,10 @@ const RATE: u32 = 16_000;
 
 fn fsdd(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
     let path = format!(
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"),
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
+        ),
         digit, speaker, index
     );
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
@@ -43,7 +46,9 @@ fn noise(seconds: f64, seed: u64) -> Vec<f32> {
     let mut x = seed.wrapping_mul(2654435761).wrapping_add(1);
     (0..(seconds * f64::from(RATE)) as usize)
         .map(|_| {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((x >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * 0.0007
         })
         .collect()
@@ -58,7 +63,9 @@ fn espeak(text: &str) -> Vec<f32> {
         .arg(&out)
         .arg(text)
         .status()
-        .unwrap_or_else(|e| panic!("espeak-ng: {e} (install it with scripts/setup/voice-services.sh)"));
+        .unwrap_or_else(|e| {
+            panic!("espeak-ng: {e} (install it with scripts/setup/voice-services.sh)")
+        });
     assert!(status.success(), "espeak-ng failed");
     resample(&load_wav(&std::fs::read(&out).unwrap()).unwrap(), RATE).samples
 }
@@ -97,12 +104,18 @@ async fn registration(dir: &Path) -> Service {
     let task = tokio::spawn(registration::run(l, state, async move {
         let _ = rx.await;
     }));
-    Service { url, stop: Some(tx), task }
+    Service {
+        url,
+        stop: Some(tx),
+        task,
+    }
 }
 
 async fn recorder(registration_url: &str) -> Service {
     let engine = speech_to_text::build_engine(&speech_to_text::SttConfig::default())
-        .unwrap_or_else(|e| panic!("{e} (install pocketsphinx with scripts/setup/speech-to-text.sh)"));
+        .unwrap_or_else(|e| {
+            panic!("{e} (install pocketsphinx with scripts/setup/speech-to-text.sh)")
+        });
     let config = audio_recorder::RecorderConfig {
         registration_url: registration_url.to_owned(),
         ..audio_recorder::RecorderConfig::default()
@@ -113,7 +126,11 @@ async fn recorder(registration_url: &str) -> Service {
     let task = tokio::spawn(audio_recorder::run(l, state, async move {
         let _ = rx.await;
     }));
-    Service { url, stop: Some(tx), task }
+    Service {
+        url,
+        stop: Some(tx),
+        task,
+    }
 }
 
 async fn post_json(http: &reqwest::Client, url: &str, body: Value) -> (u16, Value) {
@@ -122,10 +139,20 @@ async fn post_json(http: &reqwest::Client, url: &str, body: Value) -> (u16, Valu
 }
 
 async fn post_wav(http: &reqwest::Client, url: &str, bytes: Vec<u8>) -> (u16, Value) {
-    let r = http.post(url).header("content-type", "audio/wav").body(bytes).send().await.unwrap();
+    let r = http
+        .post(url)
+        .header("content-type", "audio/wav")
+        .body(bytes)
+        .send()
+        .await
+        .unwrap();
     let status = r.status().as_u16();
     let text = r.text().await.unwrap();
-    (status, serde_json::from_str(&text).unwrap_or_else(|_| panic!("{url}: not JSON ({status}): {text}")))
+    (
+        status,
+        serde_json::from_str(&text)
+            .unwrap_or_else(|_| panic!("{url}: not JSON ({status}): {text}")),
+    )
 }
 
 async fn get(http: &reqwest::Client, url: &str) -> (u16, Value) {
@@ -135,10 +162,20 @@ async fn get(http: &reqwest::Client, url: &str) -> (u16, Value) {
 
 /// Creates and enrolls a speaker from FSDD indices 5-12 (about 30 s of digits).
 async fn enroll(http: &reqwest::Client, base: &str, speaker: &str) -> String {
-    let (status, created) = post_json(http, &format!("{base}/profiles"), json!({"name": speaker, "gender": "m"})).await;
+    let (status, created) = post_json(
+        http,
+        &format!("{base}/profiles"),
+        json!({"name": speaker, "gender": "m"}),
+    )
+    .await;
     assert_eq!(status, 201, "{created}");
     let id = created["profile_id"].as_str().unwrap().to_owned();
-    let (status, e) = post_wav(http, &format!("{base}/profiles/{id}/enrollment"), wav(&digits(speaker, 5..13))).await;
+    let (status, e) = post_wav(
+        http,
+        &format!("{base}/profiles/{id}/enrollment"),
+        wav(&digits(speaker, 5..13)),
+    )
+    .await;
     assert_eq!(status, 200, "{e}");
     assert_eq!(e["enough"], true, "{speaker}: {e}");
     id
@@ -175,7 +212,9 @@ async fn the_bridge_speaks_the_2023_clients_protocols() {
     let enrollment_seconds = enrollment.len() as f64 / f64::from(RATE) + 1.5;
     audio.extend(enrollment);
     audio.extend(noise(4.0, 8));
-    let test_turn: Vec<f32> = (0..5).flat_map(|j| fsdd((j * 7) % 10, "george", j)).collect();
+    let test_turn: Vec<f32> = (0..5)
+        .flat_map(|j| fsdd((j * 7) % 10, "george", j))
+        .collect();
     audio.extend(test_turn);
     audio.extend(noise(2.5, 9));
     let wav_path = dir.path().join("microphone.wav");
@@ -191,12 +230,19 @@ async fn the_bridge_speaks_the_2023_clients_protocols() {
     let bridge = Arc::new(cair::mic::Bridge::new(config, source).unwrap());
     let recorder_l = TcpListener::bind("127.0.0.1:0").await.unwrap();
     let registration_l = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let (recorder_addr, registration_addr): (SocketAddr, SocketAddr) =
-        (recorder_l.local_addr().unwrap(), registration_l.local_addr().unwrap());
+    let (recorder_addr, registration_addr): (SocketAddr, SocketAddr) = (
+        recorder_l.local_addr().unwrap(),
+        registration_l.local_addr().unwrap(),
+    );
     let (stop_tx, stop_rx) = oneshot::channel::<()>();
-    let bridge_task = tokio::spawn(cair::mic::run(bridge, recorder_l, registration_l, async move {
-        let _ = stop_rx.await;
-    }));
+    let bridge_task = tokio::spawn(cair::mic::run(
+        bridge,
+        recorder_l,
+        registration_l,
+        async move {
+            let _ = stop_rx.await;
+        },
+    ));
 
     // The 2023 client's registration_procedure.
     let mut s = TcpStream::connect(registration_addr).await.unwrap();
@@ -206,14 +252,19 @@ async fn the_bridge_speaks_the_2023_clients_protocols() {
     let gender = exchange(&mut s, "new_profile_gender").await;
     let age = exchange(&mut s, "new_profile_age").await;
     let done = exchange(&mut s, "new_profile_enrollment").await;
-    eprintln!("registration answers: id {id}, name {name:?}, gender {gender:?}, age {age:?}, {done}");
+    eprintln!(
+        "registration answers: id {id}, name {name:?}, gender {gender:?}, age {age:?}, {done}"
+    );
     assert_eq!(done, "enrollment_completed");
     drop(s);
     let (status, profile) = get(&http, &format!("{}/profiles/{id}", reg.url)).await;
     assert_eq!(status, 200);
     assert_eq!(profile["name"], name.as_str());
     assert_eq!(profile["gender"], cair::mic::gender_from_words(&gender));
-    assert_eq!(profile["age"].as_u64().map(|a| a as u32), cair::mic::age_from_words(&age));
+    assert_eq!(
+        profile["age"].as_u64().map(|a| a as u32),
+        cair::mic::age_from_words(&age)
+    );
     assert_eq!(profile["enrollment"]["enough"], true, "{profile}");
 
     // The recorder: the client sends the sentence type, gets the turn XML.
@@ -222,12 +273,18 @@ async fn the_bridge_speaks_the_2023_clients_protocols() {
     eprintln!("recorder answer: {xml}");
     let turn = dialogue_state::Turn::from_xml(&xml).unwrap();
     assert_eq!(turn.pieces.len(), 1, "{xml}");
-    assert_eq!(turn.pieces[0].profile_id, id, "the new speaker, not theo ({theo}) or generic: {xml}");
+    assert_eq!(
+        turn.pieces[0].profile_id, id,
+        "the new speaker, not theo ({theo}) or generic: {xml}"
+    );
     assert!(turn.pieces[0].seconds().unwrap() > 1.0);
     // The audio is used up: the bridge closes the connection instead of answering.
     s.write_all(b"q").await.unwrap();
     let mut buf = [0u8; 64];
-    let n = tokio::time::timeout(std::time::Duration::from_secs(60), s.read(&mut buf)).await.unwrap().unwrap_or(0);
+    let n = tokio::time::timeout(std::time::Duration::from_secs(60), s.read(&mut buf))
+        .await
+        .unwrap()
+        .unwrap_or(0);
     assert_eq!(n, 0);
     let _ = stop_tx.send(());
     bridge_task.await.unwrap().unwrap();

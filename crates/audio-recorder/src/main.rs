@@ -8,7 +8,10 @@ use clap::Parser;
 
 /// The Audio Recorder's configuration.
 #[derive(Debug, Parser)]
-#[command(version, about = "CAIR-rs Audio Recorder: turn segmentation, speech-to-text and speaker identification")]
+#[command(
+    version,
+    about = "CAIR-rs Audio Recorder: turn segmentation, speech-to-text and speaker identification"
+)]
 struct Args {
     /// Address to listen on.
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
@@ -17,7 +20,11 @@ struct Args {
     #[arg(long, env = "CAIR_AUDIO_RECORDER_PORT", default_value_t = 5004)]
     port: u16,
     /// Base URL of the Registration service.
-    #[arg(long, env = "CAIR_REGISTRATION_URL", default_value = "http://127.0.0.1:5003")]
+    #[arg(
+        long,
+        env = "CAIR_REGISTRATION_URL",
+        default_value = "http://127.0.0.1:5003"
+    )]
     registration_url: String,
     /// Data directory (unused by the recorder, accepted so every service takes the same flags).
     #[arg(long, env = "CAIR_DATA_DIR")]

@@ -88,7 +88,9 @@ impl Session {
         for event in events {
             match event {
                 Event::SpeechStarted { speech_start } => {
-                    let _ = self.out.send(json!({"event": "speech started", "at": speech_start}));
+                    let _ = self
+                        .out
+                        .send(json!({"event": "speech started", "at": speech_start}));
                 }
                 Event::Segment(segment) => {
                     let state = self.state.clone();
@@ -117,10 +119,16 @@ impl Session {
             }
             let mut results = Vec::with_capacity(segments.len());
             for s in segments {
-                match s.await.map_err(|e| RecorderError::Task(e.to_string())).and_then(|r| r) {
+                match s
+                    .await
+                    .map_err(|e| RecorderError::Task(e.to_string()))
+                    .and_then(|r| r)
+                {
                     Ok(r) => results.push(r),
                     Err(e) => {
-                        let _ = out.send(json!({"event": "error", "error": e.name(), "detail": e.to_string()}));
+                        let _ = out.send(
+                            json!({"event": "error", "error": e.name(), "detail": e.to_string()}),
+                        );
                         return;
                     }
                 }
@@ -140,7 +148,11 @@ async fn session(socket: WebSocket, state: AppState, settings: TurnSettings, rat
     let (out, mut rx) = mpsc::unbounded_channel::<serde_json::Value>();
     let writer = tokio::spawn(async move {
         while let Some(v) = rx.recv().await {
-            if sink.send(Message::Text(v.to_string().into())).await.is_err() {
+            if sink
+                .send(Message::Text(v.to_string().into()))
+                .await
+                .is_err()
+            {
                 return;
             }
         }
@@ -170,7 +182,8 @@ async fn session(socket: WebSocket, state: AppState, settings: TurnSettings, rat
                 }
                 let pairs = data.chunks_exact(2);
                 odd = pairs.remainder().first().copied().or(odd);
-                samples.extend(pairs.map(|p| f32::from(i16::from_le_bytes([p[0], p[1]])) / 32768.0));
+                samples
+                    .extend(pairs.map(|p| f32::from(i16::from_le_bytes([p[0], p[1]])) / 32768.0));
                 pushed += samples.len();
                 let events = segmenter.push(&samples);
                 s.handle(events);
@@ -196,7 +209,9 @@ async fn session(socket: WebSocket, state: AppState, settings: TurnSettings, rat
     if !s.current.is_empty() {
         // The stream ended inside a turn: what was said so far is the turn.
         let at = pushed as f64 / f64::from(rate);
-        let _ = s.out.send(json!({"event": "user finished talking", "silence_start": at, "at": at}));
+        let _ = s
+            .out
+            .send(json!({"event": "user finished talking", "silence_start": at, "at": at}));
         s.end_turn(at);
     }
     if let Some(p) = s.previous.take() {

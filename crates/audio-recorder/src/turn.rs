@@ -92,14 +92,24 @@ impl TurnParams {
             }
             seg.pre_roll_chunks = n;
         }
-        seg.segment_end_silence =
-            positive("segment_end_silence", self.segment_end_silence, seg.segment_end_silence, 60.0)?;
+        seg.segment_end_silence = positive(
+            "segment_end_silence",
+            self.segment_end_silence,
+            seg.segment_end_silence,
+            60.0,
+        )?;
         seg.max_segment = positive("max_segment", self.max_segment, seg.max_segment, 120.0)?;
-        seg.turn_end_silence =
-            positive("turn_end_silence", self.turn_end_silence, seg.turn_end_silence, 60.0)?;
+        seg.turn_end_silence = positive(
+            "turn_end_silence",
+            self.turn_end_silence,
+            seg.turn_end_silence,
+            60.0,
+        )?;
         let language = match self.language.as_deref() {
             None => default_language,
-            Some(code) => code.parse::<Language>().map_err(RecorderError::SttUnavailable)?,
+            Some(code) => code
+                .parse::<Language>()
+                .map_err(RecorderError::SttUnavailable)?,
         };
         let min_confidence = match self.min_confidence {
             None => 0.3,
@@ -209,7 +219,10 @@ fn round_ms(s: f64) -> f64 {
 
 /// `POST {registration}/identify`; an error is a description for the warnings.
 async fn identify(state: &AppState, audio: &Audio) -> Result<IdentifyAnswer, String> {
-    let url = format!("{}/identify", state.config.registration_url.trim_end_matches('/'));
+    let url = format!(
+        "{}/identify",
+        state.config.registration_url.trim_end_matches('/')
+    );
     let wav = write_wav_16bit(audio);
     let response = state
         .http
@@ -249,12 +262,20 @@ pub fn assemble(results: Vec<SegmentResult>) -> TurnAnswer {
     let unmerged = Turn {
         pieces: spoken
             .iter()
-            .map(|p| Piece::new(p.profile_id.clone(), p.sentence.clone(), format!("{:.3}", p.speaking_time)))
+            .map(|p| {
+                Piece::new(
+                    p.profile_id.clone(),
+                    p.sentence.clone(),
+                    format!("{:.3}", p.speaking_time),
+                )
+            })
             .collect(),
     };
     // Every time is a plain 3-decimal string, so merging cannot fail; if it ever did, the pieces
     // are sent unmerged rather than losing the turn.
-    let merged = unmerged.merge_consecutive().unwrap_or_else(|_| unmerged.clone());
+    let merged = unmerged
+        .merge_consecutive()
+        .unwrap_or_else(|_| unmerged.clone());
     let mut pieces: Vec<PieceOut> = Vec::with_capacity(merged.pieces.len());
     let mut i = 0;
     // Merged pieces are exactly the runs of one speaker among the spoken segments.
@@ -326,7 +347,10 @@ mod tests {
         assert_eq!(answer.pieces[0].sentence, "i like football");
         assert_eq!(answer.pieces[0].speaking_time, 2.0);
         assert_eq!(answer.pieces[0].number_of_words, 3);
-        assert_eq!((answer.pieces[0].start_s, answer.pieces[0].end_s), (0.5, 3.0));
+        assert_eq!(
+            (answer.pieces[0].start_s, answer.pieces[0].end_s),
+            (0.5, 3.0)
+        );
         assert!((answer.pieces[0].confidence - 0.6).abs() < 1e-9);
         assert_eq!(answer.pieces[1].profile_id, GENERIC_SPEAKER);
         let turn = Turn::from_xml(&answer.client_sentence).unwrap();
@@ -356,11 +380,26 @@ mod tests {
         assert_eq!(ok.segmenter.threshold, Threshold::Fixed(40.0));
         assert_eq!(ok.segmenter.turn_end_silence, 1.0);
         for bad in [
-            TurnParams { threshold: Some("loud".into()), ..TurnParams::default() },
-            TurnParams { segment_end_silence: Some(-1.0), ..TurnParams::default() },
-            TurnParams { max_segment: Some(f64::NAN), ..TurnParams::default() },
-            TurnParams { min_confidence: Some(2.0), ..TurnParams::default() },
-            TurnParams { language: Some("xx-YY".into()), ..TurnParams::default() },
+            TurnParams {
+                threshold: Some("loud".into()),
+                ..TurnParams::default()
+            },
+            TurnParams {
+                segment_end_silence: Some(-1.0),
+                ..TurnParams::default()
+            },
+            TurnParams {
+                max_segment: Some(f64::NAN),
+                ..TurnParams::default()
+            },
+            TurnParams {
+                min_confidence: Some(2.0),
+                ..TurnParams::default()
+            },
+            TurnParams {
+                language: Some("xx-YY".into()),
+                ..TurnParams::default()
+            },
         ] {
             assert!(bad.settings(en).is_err(), "{bad:?}");
         }

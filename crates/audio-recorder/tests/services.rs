@@ -20,7 +20,10 @@ const GENERIC: &str = "00000000-0000-0000-0000-000000000000";
 
 fn fsdd(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
     let path = format!(
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"),
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
+        ),
         digit, speaker, index
     );
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
@@ -40,7 +43,9 @@ fn noise(seconds: f64, seed: u64) -> Vec<f32> {
     let mut x = seed.wrapping_mul(2654435761).wrapping_add(1);
     (0..(seconds * f64::from(RATE)) as usize)
         .map(|_| {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((x >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * 0.0007
         })
         .collect()
@@ -80,12 +85,18 @@ async fn registration(dir: &Path) -> Service {
     let task = tokio::spawn(registration::run(l, state, async move {
         let _ = rx.await;
     }));
-    Service { url, stop: Some(tx), task }
+    Service {
+        url,
+        stop: Some(tx),
+        task,
+    }
 }
 
 async fn recorder(registration_url: &str) -> Service {
     let engine = speech_to_text::build_engine(&speech_to_text::SttConfig::default())
-        .unwrap_or_else(|e| panic!("{e} (install pocketsphinx with scripts/setup/speech-to-text.sh)"));
+        .unwrap_or_else(|e| {
+            panic!("{e} (install pocketsphinx with scripts/setup/speech-to-text.sh)")
+        });
     let config = audio_recorder::RecorderConfig {
         registration_url: registration_url.to_owned(),
         ..audio_recorder::RecorderConfig::default()
@@ -96,7 +107,11 @@ async fn recorder(registration_url: &str) -> Service {
     let task = tokio::spawn(audio_recorder::run(l, state, async move {
         let _ = rx.await;
     }));
-    Service { url, stop: Some(tx), task }
+    Service {
+        url,
+        stop: Some(tx),
+        task,
+    }
 }
 
 async fn post_json(http: &reqwest::Client, url: &str, body: Value) -> (u16, Value) {
@@ -105,10 +120,20 @@ async fn post_json(http: &reqwest::Client, url: &str, body: Value) -> (u16, Valu
 }
 
 async fn post_wav(http: &reqwest::Client, url: &str, bytes: Vec<u8>) -> (u16, Value) {
-    let r = http.post(url).header("content-type", "audio/wav").body(bytes).send().await.unwrap();
+    let r = http
+        .post(url)
+        .header("content-type", "audio/wav")
+        .body(bytes)
+        .send()
+        .await
+        .unwrap();
     let status = r.status().as_u16();
     let text = r.text().await.unwrap();
-    (status, serde_json::from_str(&text).unwrap_or_else(|_| panic!("{url}: not JSON ({status}): {text}")))
+    (
+        status,
+        serde_json::from_str(&text)
+            .unwrap_or_else(|_| panic!("{url}: not JSON ({status}): {text}")),
+    )
 }
 
 async fn get(http: &reqwest::Client, url: &str) -> (u16, Value) {
@@ -118,10 +143,20 @@ async fn get(http: &reqwest::Client, url: &str) -> (u16, Value) {
 
 /// Creates and enrolls a speaker from FSDD indices 5-12 (about 30 s of digits).
 async fn enroll(http: &reqwest::Client, base: &str, speaker: &str) -> String {
-    let (status, created) = post_json(http, &format!("{base}/profiles"), json!({"name": speaker, "gender": "m"})).await;
+    let (status, created) = post_json(
+        http,
+        &format!("{base}/profiles"),
+        json!({"name": speaker, "gender": "m"}),
+    )
+    .await;
     assert_eq!(status, 201, "{created}");
     let id = created["profile_id"].as_str().unwrap().to_owned();
-    let (status, e) = post_wav(http, &format!("{base}/profiles/{id}/enrollment"), wav(&digits(speaker, 5..13))).await;
+    let (status, e) = post_wav(
+        http,
+        &format!("{base}/profiles/{id}/enrollment"),
+        wav(&digits(speaker, 5..13)),
+    )
+    .await;
     assert_eq!(status, 200, "{e}");
     assert_eq!(e["enough"], true, "{speaker}: {e}");
     id
@@ -133,7 +168,9 @@ fn three_speaker_turn() -> (Vec<f32>, Vec<(&'static str, f64, f64)>) {
     let mut signal = noise(0.8, 1);
     let mut spans = Vec::new();
     for (k, speaker) in ["george", "jackson", "theo"].into_iter().enumerate() {
-        let speech: Vec<f32> = (0..8).flat_map(|j| fsdd((j * 3 + k) % 10, speaker, j % 5)).collect();
+        let speech: Vec<f32> = (0..8)
+            .flat_map(|j| fsdd((j * 3 + k) % 10, speaker, j % 5))
+            .collect();
         let start = signal.len() as f64 / f64::from(RATE);
         let bed = noise(speech.len() as f64 / f64::from(RATE) + 0.01, 10 + k as u64);
         signal.extend(speech.iter().zip(bed).map(|(s, n)| s + n));
@@ -147,18 +184,40 @@ fn three_speaker_turn() -> (Vec<f32>, Vec<(&'static str, f64, f64)>) {
 fn check_pieces(pieces: &[Value], ids: &[(&str, String)], spans: &[(&str, f64, f64)], what: &str) {
     let summary: Vec<String> = pieces
         .iter()
-        .map(|p| format!("{} {:.2}-{:.2} conf {:.2} {:?}", p["profile_id"], p["start_s"].as_f64().unwrap(), p["end_s"].as_f64().unwrap(), p["confidence"].as_f64().unwrap(), p["sentence"]))
+        .map(|p| {
+            format!(
+                "{} {:.2}-{:.2} conf {:.2} {:?}",
+                p["profile_id"],
+                p["start_s"].as_f64().unwrap(),
+                p["end_s"].as_f64().unwrap(),
+                p["confidence"].as_f64().unwrap(),
+                p["sentence"]
+            )
+        })
         .collect();
     eprintln!("{what}: expected {spans:?}\n{what}: got {summary:#?}");
     assert_eq!(pieces.len(), 3, "{what}: {summary:#?}");
     for ((p, (speaker, start, end)), (_, id)) in pieces.iter().zip(spans).zip(ids) {
-        assert_eq!(p["profile_id"], id.as_str(), "{what}: {speaker} misidentified: {summary:#?}");
+        assert_eq!(
+            p["profile_id"],
+            id.as_str(),
+            "{what}: {speaker} misidentified: {summary:#?}"
+        );
         // FSDD files keep up to ~0.2 s of quiet lead-in and tail; chunks are 23 ms.
         let (s, e) = (p["start_s"].as_f64().unwrap(), p["end_s"].as_f64().unwrap());
-        assert!((s - start).abs() < 0.35 && (e - end).abs() < 0.35, "{what}: {speaker} at {s}-{e}, expected {start}-{end}");
+        assert!(
+            (s - start).abs() < 0.35 && (e - end).abs() < 0.35,
+            "{what}: {speaker} at {s}-{e}, expected {start}-{end}"
+        );
         assert!(p["confidence"].as_f64().unwrap() > 0.3);
-        assert!(!p["sentence"].as_str().unwrap().is_empty(), "{what}: {speaker} said nothing");
-        assert_eq!(p["number_of_words"].as_u64().unwrap() as usize, p["sentence"].as_str().unwrap().split_whitespace().count());
+        assert!(
+            !p["sentence"].as_str().unwrap().is_empty(),
+            "{what}: {speaker} said nothing"
+        );
+        assert_eq!(
+            p["number_of_words"].as_u64().unwrap() as usize,
+            p["sentence"].as_str().unwrap().split_whitespace().count()
+        );
     }
 }
 
@@ -175,9 +234,19 @@ async fn a_three_speaker_turn_is_cut_transcribed_and_identified() {
     let (signal, spans) = three_speaker_turn();
     // The recorder's own rate, 44.1 kHz, as the original recorded.
     let at_44k = resample(&Audio::new(signal.clone(), RATE), 44_100);
-    let (status, answer) = post_wav(&http, &format!("{}/turn", rec.url), write_wav_16bit(&at_44k)).await;
+    let (status, answer) = post_wav(
+        &http,
+        &format!("{}/turn", rec.url),
+        write_wav_16bit(&at_44k),
+    )
+    .await;
     assert_eq!(status, 200, "{answer}");
-    check_pieces(answer["pieces"].as_array().unwrap(), &ids, &spans, "POST /turn");
+    check_pieces(
+        answer["pieces"].as_array().unwrap(),
+        &ids,
+        &spans,
+        "POST /turn",
+    );
     let turn = dialogue_state::Turn::from_xml(answer["client_sentence"].as_str().unwrap()).unwrap();
     assert_eq!(turn.pieces.len(), 3);
     assert_eq!(turn.pieces[1].profile_id, ids[1].1);
@@ -186,14 +255,21 @@ async fn a_three_speaker_turn_is_cut_transcribed_and_identified() {
     let ws_url = format!("{}/stream?rate={RATE}", rec.url.replace("http://", "ws://"));
     let (mut ws, _) = tokio_tungstenite::connect_async(ws_url).await.unwrap();
     for chunk in signal.chunks(RATE as usize / 10) {
-        let bytes: Vec<u8> = chunk.iter().flat_map(|s| ((s * 32767.0).round() as i16).to_le_bytes()).collect();
+        let bytes: Vec<u8> = chunk
+            .iter()
+            .flat_map(|s| ((s * 32767.0).round() as i16).to_le_bytes())
+            .collect();
         ws.send(Message::Binary(bytes.into())).await.unwrap();
     }
-    ws.send(Message::Text(json!({"event": "end"}).to_string().into())).await.unwrap();
+    ws.send(Message::Text(json!({"event": "end"}).to_string().into()))
+        .await
+        .unwrap();
     let mut events = Vec::new();
     let mut turn_message = None;
     while let Some(m) = ws.next().await {
-        let Message::Text(text) = m.unwrap() else { continue };
+        let Message::Text(text) = m.unwrap() else {
+            continue;
+        };
         let v: Value = serde_json::from_str(&text).unwrap();
         let event = v["event"].as_str().unwrap().to_owned();
         if event == "turn" {
@@ -205,18 +281,36 @@ async fn a_three_speaker_turn_is_cut_transcribed_and_identified() {
             break;
         }
     }
-    let finished = events.iter().position(|e| e == "user finished talking").expect("user finished talking sent");
+    let finished = events
+        .iter()
+        .position(|e| e == "user finished talking")
+        .expect("user finished talking sent");
     let turned = events.iter().position(|e| e == "turn").expect("turn sent");
     assert!(finished < turned, "{events:?}");
-    assert_eq!(events.iter().filter(|e| *e == "turn").count(), 1, "{events:?}");
+    assert_eq!(
+        events.iter().filter(|e| *e == "turn").count(),
+        1,
+        "{events:?}"
+    );
     let turn_message = turn_message.unwrap();
-    check_pieces(turn_message["pieces"].as_array().unwrap(), &ids, &spans, "GET /stream");
+    check_pieces(
+        turn_message["pieces"].as_array().unwrap(),
+        &ids,
+        &spans,
+        "GET /stream",
+    );
     assert!(turn_message["turn_end_s"].as_f64().unwrap() > spans[2].2 + 1.9);
 
     // Silence only: a clear empty answer.
     let (status, empty) = post_wav(&http, &format!("{}/turn", rec.url), wav(&noise(3.0, 7))).await;
     assert_eq!(status, 200);
-    assert_eq!((empty["client_sentence"].as_str(), empty["pieces"].as_array().map(Vec::len)), (Some(""), Some(0)));
+    assert_eq!(
+        (
+            empty["client_sentence"].as_str(),
+            empty["pieces"].as_array().map(Vec::len)
+        ),
+        (Some(""), Some(0))
+    );
     rec.stop().await;
     reg.stop().await;
 }
@@ -237,13 +331,20 @@ async fn profiles_survive_a_restart_and_deletion_is_final() {
     let test: Vec<f32> = (0..5).flat_map(|j| fsdd(j, "jackson", j)).collect();
     let (_, who) = post_wav(&http, &format!("{}/identify", reg.url), wav(&test)).await;
     assert_eq!(who["profile_id"], id.as_str(), "{who}");
-    let r = http.delete(format!("{}/profiles/{id}", reg.url)).send().await.unwrap();
+    let r = http
+        .delete(format!("{}/profiles/{id}", reg.url))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status().as_u16(), 200);
     reg.stop().await;
 
     let reg = registration(dir.path()).await;
     let (status, gone) = get(&http, &format!("{}/profiles/{id}", reg.url)).await;
-    assert_eq!((status, gone["error"].as_str()), (404, Some("unknown_profile")));
+    assert_eq!(
+        (status, gone["error"].as_str()),
+        (404, Some("unknown_profile"))
+    );
     let (_, who) = post_wav(&http, &format!("{}/identify", reg.url), wav(&test)).await;
     assert_eq!(who["profile_id"], GENERIC);
     reg.stop().await;
@@ -265,13 +366,20 @@ async fn bad_audio_is_a_4xx_json_error_and_both_services_stay_up() {
         ("empty", Vec::new(), "not_wav"),
         ("zero channels", zero_channels, "zero_channels"),
         ("1 Hz", one_hz, "sample_rate_out_of_range"),
-        ("truncated", good[..good.len() / 3].to_vec(), "truncated_wav"),
+        (
+            "truncated",
+            good[..good.len() / 3].to_vec(),
+            "truncated_wav",
+        ),
         ("too large", vec![1u8; (16 << 20) + 10], "body_too_large"),
     ];
     for (what, bytes, error) in cases {
         for url in [format!("{}/turn", rec.url), format!("{}/identify", reg.url)] {
             let (status, body) = post_wav(&http, &url, bytes.clone()).await;
-            assert!((400..500).contains(&status), "{what} to {url}: {status} {body}");
+            assert!(
+                (400..500).contains(&status),
+                "{what} to {url}: {status} {body}"
+            );
             assert_eq!(body["error"], error, "{what} to {url}: {body}");
         }
         for base in [&rec.url, &reg.url] {
@@ -279,11 +387,22 @@ async fn bad_audio_is_a_4xx_json_error_and_both_services_stay_up() {
             assert_eq!((status, health["status"].as_str()), (200, Some("ok")));
         }
     }
-    let (status, body) = post_wav(&http, &format!("{}/turn?threshold=loud", rec.url), good.clone()).await;
-    assert_eq!((status, body["error"].as_str()), (422, Some("invalid_parameter")));
-    let r = http.get(format!("{}/stream", rec.url)).send().await.unwrap();
+    let (status, body) = post_wav(
+        &http,
+        &format!("{}/turn?threshold=loud", rec.url),
+        good.clone(),
+    )
+    .await;
+    assert_eq!(
+        (status, body["error"].as_str()),
+        (422, Some("invalid_parameter"))
+    );
+    let r = http
+        .get(format!("{}/stream", rec.url))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status().as_u16(), 422, "no rate");
     rec.stop().await;
     reg.stop().await;
 }
-

@@ -443,7 +443,10 @@ impl Bridge {
     }
 
     fn registration(&self, path: &str) -> String {
-        format!("{}{path}", self.config.registration_url.trim_end_matches('/'))
+        format!(
+            "{}{path}",
+            self.config.registration_url.trim_end_matches('/')
+        )
     }
 
     async fn new_profile(&self) -> Result<String, MicError> {
@@ -456,18 +459,28 @@ impl Bridge {
             .await?;
         match v["profile_id"].as_str() {
             Some(id) if status.is_success() => Ok(id.to_owned()),
-            _ => Err(service("registration", format!("POST /profiles answered {status}: {v}"))),
+            _ => Err(service(
+                "registration",
+                format!("POST /profiles answered {status}: {v}"),
+            )),
         }
     }
 
     async fn patch_profile(&self, id: &str, patch: Value) -> Result<(), MicError> {
         let (status, v) = self
-            .registration_json(self.http.patch(self.registration(&format!("/profiles/{id}"))).json(&patch))
+            .registration_json(
+                self.http
+                    .patch(self.registration(&format!("/profiles/{id}")))
+                    .json(&patch),
+            )
             .await?;
         if status.is_success() {
             Ok(())
         } else {
-            Err(service("registration", format!("PATCH /profiles/{id} answered {status}: {v}")))
+            Err(service(
+                "registration",
+                format!("PATCH /profiles/{id} answered {status}: {v}"),
+            ))
         }
     }
 
@@ -488,14 +501,21 @@ impl Bridge {
                 .await?;
             if status.is_success() {
                 enrolled = true;
-                tracing::info!(profile_id = id, seconds = v["speech_seconds"].as_f64(), "enrolled");
+                tracing::info!(
+                    profile_id = id,
+                    seconds = v["speech_seconds"].as_f64(),
+                    "enrolled"
+                );
                 if v["enough"].as_bool() == Some(true) {
                     break;
                 }
             } else if v["error"].as_str() == Some("no_speech") {
                 tracing::info!("enrollment recording held no speech; recording again");
             } else {
-                return Err(service("registration", format!("enrollment answered {status}: {v}")));
+                return Err(service(
+                    "registration",
+                    format!("enrollment answered {status}: {v}"),
+                ));
             }
         }
         Ok(enrolled)
@@ -505,9 +525,15 @@ impl Bridge {
 /// The gender pronoun a spoken answer asks for, with the 2023 client's word lists.
 pub fn gender_from_words(text: &str) -> &'static str {
     let t = text.to_lowercase();
-    if ["female", "femmina", "femminile", "donna"].iter().any(|w| t.contains(w)) {
+    if ["female", "femmina", "femminile", "donna"]
+        .iter()
+        .any(|w| t.contains(w))
+    {
         "f"
-    } else if ["male", "maschio", "maschile", "uomo"].iter().any(|w| t.contains(w)) {
+    } else if ["male", "maschio", "maschile", "uomo"]
+        .iter()
+        .any(|w| t.contains(w))
+    {
         "m"
     } else {
         "nb"
@@ -520,8 +546,25 @@ pub fn age_from_words(text: &str) -> Option<u32> {
         return (n <= 150).then_some(n);
     }
     const UNITS: [&str; 20] = [
-        "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
-        "eleven", "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen",
+        "zero",
+        "one",
+        "two",
+        "three",
+        "four",
+        "five",
+        "six",
+        "seven",
+        "eight",
+        "nine",
+        "ten",
+        "eleven",
+        "twelve",
+        "thirteen",
+        "fourteen",
+        "fifteen",
+        "sixteen",
+        "seventeen",
+        "eighteen",
         "nineteen",
     ];
     const TENS: [&str; 8] = [
@@ -550,7 +593,10 @@ async fn read_command(stream: &mut TcpStream) -> Result<Option<String>, MicError
         return Ok(None);
     }
     let text = String::from_utf8_lossy(&buf[..n]);
-    Ok(Some(text.trim_matches(|c: char| c.is_whitespace() || c == '\0').to_owned()))
+    Ok(Some(
+        text.trim_matches(|c: char| c.is_whitespace() || c == '\0')
+            .to_owned(),
+    ))
 }
 
 async fn send(stream: &mut TcpStream, text: &str) -> Result<(), MicError> {
@@ -602,7 +648,10 @@ async fn recorder_connection(bridge: Arc<Bridge>, mut stream: TcpStream) -> Resu
 }
 
 /// Serves one registration (9091) connection.
-async fn registration_connection(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), MicError> {
+async fn registration_connection(
+    bridge: Arc<Bridge>,
+    mut stream: TcpStream,
+) -> Result<(), MicError> {
     stream.set_nodelay(true)?;
     let mut profile: Option<String> = None;
     while let Some(command) = read_command(&mut stream).await? {
@@ -629,19 +678,33 @@ async fn registration_connection(bridge: Arc<Bridge>, mut stream: TcpStream) -> 
                 let text = turn.text();
                 match command.as_str() {
                     "new_profile_name" => {
-                        let name = if text.is_empty() { "user".to_owned() } else { text };
+                        let name = if text.is_empty() {
+                            "user".to_owned()
+                        } else {
+                            text
+                        };
                         bridge.patch_profile(&id, json!({"name": name})).await?;
                         name
                     }
                     "new_profile_gender" => {
-                        bridge.patch_profile(&id, json!({"gender": gender_from_words(&text)})).await?;
-                        if text.is_empty() { "neutral".to_owned() } else { text }
+                        bridge
+                            .patch_profile(&id, json!({"gender": gender_from_words(&text)}))
+                            .await?;
+                        if text.is_empty() {
+                            "neutral".to_owned()
+                        } else {
+                            text
+                        }
                     }
                     _ => {
                         if let Some(age) = age_from_words(&text) {
                             bridge.patch_profile(&id, json!({"age": age})).await?;
                         }
-                        if text.is_empty() { "nd".to_owned() } else { text }
+                        if text.is_empty() {
+                            "nd".to_owned()
+                        } else {
+                            text
+                        }
                     }
                 }
             }
@@ -717,10 +780,18 @@ pub struct MicArgs {
     #[arg(long, env = "CAIR_MIC_REGISTRATION_PORT", default_value_t = 9091)]
     pub registration_port: u16,
     /// Base URL of the Audio Recorder.
-    #[arg(long, env = "CAIR_AUDIO_RECORDER_URL", default_value = "http://127.0.0.1:5004")]
+    #[arg(
+        long,
+        env = "CAIR_AUDIO_RECORDER_URL",
+        default_value = "http://127.0.0.1:5004"
+    )]
     pub audio_recorder_url: String,
     /// Base URL of the Registration service.
-    #[arg(long, env = "CAIR_REGISTRATION_URL", default_value = "http://127.0.0.1:5003")]
+    #[arg(
+        long,
+        env = "CAIR_REGISTRATION_URL",
+        default_value = "http://127.0.0.1:5003"
+    )]
     pub registration_url: String,
     /// Audio from a WAV file (one turn per request) or a directory of WAVs (one file per
     /// request) instead of a sound device.
@@ -755,7 +826,9 @@ pub fn mic_command(args: MicArgs) -> anyhow::Result<()> {
         (None, true) => anyhow::bail!(
             "this cair was built without the `microphone` feature: rebuild with `--features microphone` (needs libasound2-dev) or use --wav"
         ),
-        (None, false) => anyhow::bail!("say where the audio comes from: --wav FILE|DIR or --device"),
+        (None, false) => {
+            anyhow::bail!("say where the audio comes from: --wav FILE|DIR or --device")
+        }
     };
     let config = MicConfig {
         audio_recorder_url: args.audio_recorder_url,
@@ -770,7 +843,13 @@ pub fn mic_command(args: MicArgs) -> anyhow::Result<()> {
     runtime.block_on(async {
         let recorder = TcpListener::bind((args.host.as_str(), args.recorder_port)).await?;
         let registration = TcpListener::bind((args.host.as_str(), args.registration_port)).await?;
-        run(bridge, recorder, registration, service_kit::shutdown_signal()).await?;
+        run(
+            bridge,
+            recorder,
+            registration,
+            service_kit::shutdown_signal(),
+        )
+        .await?;
         anyhow::Ok(())
     })
 }
@@ -796,7 +875,10 @@ mod tests {
 
     #[test]
     fn pcm_is_16_bit_little_endian() {
-        assert_eq!(pcm_bytes(&[0.0, 1.0, -1.0]), vec![0, 0, 0xff, 0x7f, 0x01, 0x80]);
+        assert_eq!(
+            pcm_bytes(&[0.0, 1.0, -1.0]),
+            vec![0, 0, 0xff, 0x7f, 0x01, 0x80]
+        );
     }
 }
 
@@ -837,7 +919,8 @@ pub mod device {
                     let channels = usize::from(supported.channels());
                     let rate = supported.sample_rate();
                     let config = supported.config();
-                    let on_error = |e: cpal::Error| tracing::warn!(error = %e, "microphone stream error");
+                    let on_error =
+                        |e: cpal::Error| tracing::warn!(error = %e, "microphone stream error");
                     let stream = match supported.sample_format() {
                         cpal::SampleFormat::F32 => device.build_input_stream::<f32, _, _>(
                             config,

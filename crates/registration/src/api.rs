@@ -128,14 +128,20 @@ pub struct IdentifyAnswer {
 pub fn router() -> Router<AppState> {
     Router::new()
         .route("/profiles", post(create).get(list).delete(delete_all))
-        .route("/profiles/{id}", get(get_one).patch(patch).delete(delete_one))
+        .route(
+            "/profiles/{id}",
+            get(get_one).patch(patch).delete(delete_one),
+        )
         .route("/profiles/{id}/enrollment", post(enroll))
         .route("/identify", post(identify))
 }
 
 /// Maps the best score to the confidence scale on which the threshold is 0.3.
 pub fn confidence(score: f32, threshold: f32) -> f64 {
-    let (s, t) = (f64::from(score), f64::from(threshold).clamp(1e-6, 1.0 - 1e-6));
+    let (s, t) = (
+        f64::from(score),
+        f64::from(threshold).clamp(1e-6, 1.0 - 1e-6),
+    );
     let c = if s < t {
         0.3 * s / t
     } else {
@@ -174,7 +180,9 @@ pub fn decode_audio(bytes: &[u8]) -> Result<Audio, RegistrationError> {
 fn valid_name(name: &str) -> Result<String, RegistrationError> {
     let name = name.trim();
     if name.is_empty() {
-        return Err(RegistrationError::InvalidField("name must not be empty".into()));
+        return Err(RegistrationError::InvalidField(
+            "name must not be empty".into(),
+        ));
     }
     if name.chars().count() > MAX_NAME_CHARS {
         return Err(RegistrationError::InvalidField(format!(

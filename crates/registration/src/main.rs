@@ -8,7 +8,10 @@ use clap::Parser;
 
 /// The Registration service's configuration.
 #[derive(Debug, Parser)]
-#[command(version, about = "CAIR-rs Registration: voice profiles, enrollment and identification")]
+#[command(
+    version,
+    about = "CAIR-rs Registration: voice profiles, enrollment and identification"
+)]
 struct Args {
     /// Address to listen on.
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]

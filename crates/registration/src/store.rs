@@ -217,13 +217,21 @@ impl Store {
         &self.path
     }
 
-    fn with<T>(&self, f: impl FnOnce(&mut Connection) -> Result<T, StoreError>) -> Result<T, StoreError> {
+    fn with<T>(
+        &self,
+        f: impl FnOnce(&mut Connection) -> Result<T, StoreError>,
+    ) -> Result<T, StoreError> {
         let mut conn = self.conn.lock().map_err(|_| StoreError::Poisoned)?;
         f(&mut conn)
     }
 
     /// Creates a profile with no voice data.
-    pub fn create(&self, name: &str, gender: Gender, age: Option<u32>) -> Result<ProfileRecord, StoreError> {
+    pub fn create(
+        &self,
+        name: &str,
+        gender: Gender,
+        age: Option<u32>,
+    ) -> Result<ProfileRecord, StoreError> {
         let id = Uuid::new_v4();
         let t = now();
         self.with(|c| {
@@ -271,25 +279,45 @@ impl Store {
     }
 
     /// Changes metadata; `None` when the profile does not exist.
-    pub fn update_metadata(&self, id: Uuid, patch: &MetadataPatch) -> Result<Option<ProfileRecord>, StoreError> {
+    pub fn update_metadata(
+        &self,
+        id: Uuid,
+        patch: &MetadataPatch,
+    ) -> Result<Option<ProfileRecord>, StoreError> {
         let changed = self.with(|c| {
             let tx = c.transaction()?;
             let exists: Option<i64> = tx
-                .query_row("SELECT 1 FROM profiles WHERE id = ?1", [id.to_string()], |r| r.get(0))
+                .query_row(
+                    "SELECT 1 FROM profiles WHERE id = ?1",
+                    [id.to_string()],
+                    |r| r.get(0),
+                )
                 .optional()?;
             if exists.is_none() {
                 return Ok(false);
             }
             if let Some(name) = &patch.name {
-                tx.execute("UPDATE profiles SET name = ?2 WHERE id = ?1", params![id.to_string(), name])?;
+                tx.execute(
+                    "UPDATE profiles SET name = ?2 WHERE id = ?1",
+                    params![id.to_string(), name],
+                )?;
             }
             if let Some(gender) = patch.gender {
-                tx.execute("UPDATE profiles SET gender = ?2 WHERE id = ?1", params![id.to_string(), gender.as_str()])?;
+                tx.execute(
+                    "UPDATE profiles SET gender = ?2 WHERE id = ?1",
+                    params![id.to_string(), gender.as_str()],
+                )?;
             }
             if let Some(age) = patch.age {
-                tx.execute("UPDATE profiles SET age = ?2 WHERE id = ?1", params![id.to_string(), age.map(i64::from)])?;
+                tx.execute(
+                    "UPDATE profiles SET age = ?2 WHERE id = ?1",
+                    params![id.to_string(), age.map(i64::from)],
+                )?;
             }
-            tx.execute("UPDATE profiles SET updated_at = ?2 WHERE id = ?1", params![id.to_string(), now()])?;
+            tx.execute(
+                "UPDATE profiles SET updated_at = ?2 WHERE id = ?1",
+                params![id.to_string(), now()],
+            )?;
             tx.commit()?;
             Ok(true)
         })?;
@@ -310,12 +338,17 @@ impl Store {
         row.map(|(bytes, version)| -> Result<_, StoreError> {
             Ok((decode_voice(&id.to_string(), bytes.as_deref())?, version))
         })
-            .transpose()
+        .transpose()
     }
 
     /// Writes a profile's new voice data if nobody wrote since `expected_version`: one `UPDATE`
     /// of the bytes, the speech seconds and the version, in one transaction.
-    pub fn store_voice(&self, id: Uuid, expected_version: i64, profile: &SpeakerProfile) -> Result<StoreOutcome, StoreError> {
+    pub fn store_voice(
+        &self,
+        id: Uuid,
+        expected_version: i64,
+        profile: &SpeakerProfile,
+    ) -> Result<StoreOutcome, StoreError> {
         let bytes = profile.to_bytes();
         self.with(|c| {
             let tx = c.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
@@ -340,7 +373,9 @@ impl Store {
     /// Every profile that holds voice data, with it.
     pub fn voices(&self) -> Result<Vec<(Uuid, SpeakerProfile)>, StoreError> {
         let rows: Vec<(String, Vec<u8>)> = self.with(|c| {
-            let mut stmt = c.prepare("SELECT id, voice FROM profiles WHERE voice IS NOT NULL ORDER BY created_at, rowid")?;
+            let mut stmt = c.prepare(
+                "SELECT id, voice FROM profiles WHERE voice IS NOT NULL ORDER BY created_at, rowid",
+            )?;
             let rows = stmt
                 .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
                 .collect::<Result<Vec<_>, _>>()?;
@@ -386,7 +421,9 @@ impl Store {
 /// images (see the module docs).
 fn erase(c: &Connection) -> Result<(), StoreError> {
     let (busy, _, _): (i64, i64, i64) =
-        c.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))?;
+        c.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| {
+            Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+        })?;
     if busy != 0 {
         // Another connection (a second process on the same file) is reading: the old images stay
         // in the WAL until the next checkpoint. This service holds a single connection.
@@ -431,26 +468,45 @@ mod tests {
             let (voice, version) = store.voice(id).unwrap().unwrap();
             assert!(voice.is_empty());
             assert_eq!(version, 0);
-            assert_eq!(store.store_voice(id, 0, &profile(12.5, 0.25)).unwrap(), StoreOutcome::Stored);
+            assert_eq!(
+                store.store_voice(id, 0, &profile(12.5, 0.25)).unwrap(),
+                StoreOutcome::Stored
+            );
             // A writer holding the old version loses instead of overwriting.
-            assert_eq!(store.store_voice(id, 0, &profile(1.0, 0.5)).unwrap(), StoreOutcome::Conflict);
+            assert_eq!(
+                store.store_voice(id, 0, &profile(1.0, 0.5)).unwrap(),
+                StoreOutcome::Conflict
+            );
         }
         let store = Store::open_dir(dir.path()).unwrap();
         let rec = store.get(id).unwrap().unwrap();
-        assert_eq!((rec.name.as_str(), rec.gender, rec.age), ("Ada", Gender::Female, Some(36)));
+        assert_eq!(
+            (rec.name.as_str(), rec.gender, rec.age),
+            ("Ada", Gender::Female, Some(36))
+        );
         assert_eq!(rec.speech_seconds, 12.5);
         assert_eq!(rec.enrollment_version, 1);
         assert_eq!(store.voice(id).unwrap().unwrap().0, profile(12.5, 0.25));
         assert_eq!(store.voices().unwrap().len(), 1);
         let patched = store
-            .update_metadata(id, &MetadataPatch { name: Some("Ada L.".into()), gender: None, age: Some(None) })
+            .update_metadata(
+                id,
+                &MetadataPatch {
+                    name: Some("Ada L.".into()),
+                    gender: None,
+                    age: Some(None),
+                },
+            )
             .unwrap()
             .unwrap();
         assert_eq!((patched.name.as_str(), patched.age), ("Ada L.", None));
         assert!(store.delete(id).unwrap());
         assert!(!store.delete(id).unwrap());
         assert!(store.get(id).unwrap().is_none());
-        assert_eq!(store.store_voice(id, 1, &profile(1.0, 0.5)).unwrap(), StoreOutcome::Missing);
+        assert_eq!(
+            store.store_voice(id, 1, &profile(1.0, 0.5)).unwrap(),
+            StoreOutcome::Missing
+        );
         assert_eq!(store.integrity_check().unwrap(), "ok");
     }
 
@@ -474,17 +530,29 @@ mod tests {
         let a = profile(20.0, 0.123_456_7);
         let b = profile(21.0, 0.765_432_1);
         let keep = store.create("Keep", Gender::Male, None).unwrap().profile_id;
-        let gone = store.create("Gone", Gender::NonBinary, None).unwrap().profile_id;
+        let gone = store
+            .create("Gone", Gender::NonBinary, None)
+            .unwrap()
+            .profile_id;
         store.store_voice(keep, 0, &a).unwrap();
         // Two enrollment writes: the first version must be erased too.
         store.store_voice(gone, 0, &profile(5.0, 0.5)).unwrap();
         store.store_voice(gone, 1, &b).unwrap();
         let needle = |p: &SpeakerProfile| p.to_bytes()[24..24 + 64].to_vec();
-        assert!(contains(&file_bytes(store.path()), &needle(&b)), "the test must see the bytes before deleting");
+        assert!(
+            contains(&file_bytes(store.path()), &needle(&b)),
+            "the test must see the bytes before deleting"
+        );
         assert!(store.delete(gone).unwrap());
         let bytes = file_bytes(store.path());
-        assert!(!contains(&bytes, &needle(&b)), "deleted voice data still in the files");
-        assert!(!contains(&bytes, &needle(&profile(5.0, 0.5))), "an older version lingers");
+        assert!(
+            !contains(&bytes, &needle(&b)),
+            "deleted voice data still in the files"
+        );
+        assert!(
+            !contains(&bytes, &needle(&profile(5.0, 0.5))),
+            "an older version lingers"
+        );
         assert!(!contains(&bytes, b"Gone"), "deleted name lingers");
         assert!(contains(&bytes, &needle(&a)));
         assert_eq!(store.delete_all().unwrap(), 1);

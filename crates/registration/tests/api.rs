@@ -11,7 +11,10 @@ use tower::ServiceExt;
 
 fn recording(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
     let path = format!(
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"),
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
+        ),
         digit, speaker, index
     );
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
@@ -35,16 +38,31 @@ fn app(dir: &std::path::Path) -> Router {
     registration::app(state)
 }
 
-async fn call(app: &Router, method: &str, uri: &str, body: Body, json_body: bool) -> (StatusCode, Value) {
+async fn call(
+    app: &Router,
+    method: &str,
+    uri: &str,
+    body: Body,
+    json_body: bool,
+) -> (StatusCode, Value) {
     let mut request = Request::builder().method(method).uri(uri);
     if json_body {
         request = request.header("content-type", "application/json");
     }
-    let response = app.clone().oneshot(request.body(body).unwrap()).await.unwrap();
+    let response = app
+        .clone()
+        .oneshot(request.body(body).unwrap())
+        .await
+        .unwrap();
     let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), 1 << 20).await.unwrap();
+    let bytes = axum::body::to_bytes(response.into_body(), 1 << 20)
+        .await
+        .unwrap();
     let value = serde_json::from_slice(&bytes).unwrap_or_else(|_| {
-        panic!("{method} {uri}: not JSON ({status}): {}", String::from_utf8_lossy(&bytes))
+        panic!(
+            "{method} {uri}: not JSON ({status}): {}",
+            String::from_utf8_lossy(&bytes)
+        )
     });
     (status, value)
 }
@@ -63,21 +81,43 @@ async fn enroll_identify_delete() {
     let app = app(dir.path());
     let mut ids = Vec::new();
     for (name, gender) in [("george", "m"), ("jackson", "m"), ("theo", "nb")] {
-        let (status, created) = json_call(&app, "POST", "/profiles", json!({"name": name, "gender": gender, "age": 30})).await;
+        let (status, created) = json_call(
+            &app,
+            "POST",
+            "/profiles",
+            json!({"name": name, "gender": gender, "age": 30}),
+        )
+        .await;
         assert_eq!(status, StatusCode::CREATED, "{created}");
         let id = created["profile_id"].as_str().unwrap().to_owned();
         assert_eq!(uuid::Uuid::parse_str(&id).unwrap().get_version_num(), 4);
         assert_eq!(created["enrollment"]["enough"], false);
         // Two uploads of ~10 s each: the first is not enough, the second completes it.
-        let (status, first) = wav_call(&app, &format!("/profiles/{id}/enrollment"), wav(name, 5..8)).await;
+        let (status, first) =
+            wav_call(&app, &format!("/profiles/{id}/enrollment"), wav(name, 5..8)).await;
         assert_eq!(status, StatusCode::OK, "{first}");
         assert_eq!(first["enough"], false, "{first}");
-        let (_, second) = wav_call(&app, &format!("/profiles/{id}/enrollment"), wav(name, 8..12)).await;
-        assert!(second["speech_seconds"].as_f64().unwrap() > first["speech_seconds"].as_f64().unwrap() + 4.0);
+        let (_, second) = wav_call(
+            &app,
+            &format!("/profiles/{id}/enrollment"),
+            wav(name, 8..12),
+        )
+        .await;
+        assert!(
+            second["speech_seconds"].as_f64().unwrap()
+                > first["speech_seconds"].as_f64().unwrap() + 4.0
+        );
         assert_eq!(second["enough"], true, "{second}");
         ids.push(id);
     }
-    let (_, one) = call(&app, "GET", &format!("/profiles/{}", ids[0]), Body::empty(), false).await;
+    let (_, one) = call(
+        &app,
+        "GET",
+        &format!("/profiles/{}", ids[0]),
+        Body::empty(),
+        false,
+    )
+    .await;
     assert_eq!(one["name"], "george");
     assert_eq!(one["enrollment"]["enough"], true);
     assert!(one.get("voice").is_none());
@@ -86,8 +126,15 @@ async fn enroll_identify_delete() {
 
     // Test utterances (indices 0-4, never enrolled).
     for (k, name) in ["george", "jackson", "theo"].iter().enumerate() {
-        let samples: Vec<f32> = (0..5).flat_map(|j| recording((j * 3 + k) % 10, name, j)).collect();
-        let (status, answer) = wav_call(&app, "/identify", write_wav_16bit(&Audio::new(samples, 8000))).await;
+        let samples: Vec<f32> = (0..5)
+            .flat_map(|j| recording((j * 3 + k) % 10, name, j))
+            .collect();
+        let (status, answer) = wav_call(
+            &app,
+            "/identify",
+            write_wav_16bit(&Audio::new(samples, 8000)),
+        )
+        .await;
         assert_eq!(status, StatusCode::OK);
         assert_eq!(answer["profile_id"], ids[k].as_str(), "{name}: {answer}");
         assert!(answer["confidence"].as_f64().unwrap() > 0.3, "{answer}");
@@ -97,22 +144,51 @@ async fn enroll_identify_delete() {
     // A stranger (nicolas) mostly comes out generic, below 0.3.
     let mut generic = 0;
     for k in 0..3 {
-        let samples: Vec<f32> = (0..5).flat_map(|j| recording((j * 3 + k) % 10, "nicolas", j)).collect();
-        let (_, answer) = wav_call(&app, "/identify", write_wav_16bit(&Audio::new(samples, 8000))).await;
+        let samples: Vec<f32> = (0..5)
+            .flat_map(|j| recording((j * 3 + k) % 10, "nicolas", j))
+            .collect();
+        let (_, answer) = wav_call(
+            &app,
+            "/identify",
+            write_wav_16bit(&Audio::new(samples, 8000)),
+        )
+        .await;
         if answer["profile_id"] == registration::GENERIC_SPEAKER {
             assert!(answer["confidence"].as_f64().unwrap() <= 0.3);
             generic += 1;
         }
     }
-    assert!(generic >= 2, "only {generic} of 3 stranger utterances generic");
+    assert!(
+        generic >= 2,
+        "only {generic} of 3 stranger utterances generic"
+    );
 
-    let (status, _) = call(&app, "DELETE", &format!("/profiles/{}", ids[0]), Body::empty(), false).await;
+    let (status, _) = call(
+        &app,
+        "DELETE",
+        &format!("/profiles/{}", ids[0]),
+        Body::empty(),
+        false,
+    )
+    .await;
     assert_eq!(status, StatusCode::OK);
-    let (status, gone) = call(&app, "GET", &format!("/profiles/{}", ids[0]), Body::empty(), false).await;
+    let (status, gone) = call(
+        &app,
+        "GET",
+        &format!("/profiles/{}", ids[0]),
+        Body::empty(),
+        false,
+    )
+    .await;
     assert_eq!(status, StatusCode::NOT_FOUND);
     assert_eq!(gone["error"], "unknown_profile");
     let samples: Vec<f32> = (0..5).flat_map(|j| recording(j, "george", j)).collect();
-    let (_, answer) = wav_call(&app, "/identify", write_wav_16bit(&Audio::new(samples, 8000))).await;
+    let (_, answer) = wav_call(
+        &app,
+        "/identify",
+        write_wav_16bit(&Audio::new(samples, 8000)),
+    )
+    .await;
     assert_ne!(answer["profile_id"], ids[0].as_str());
     let (_, all) = call(&app, "DELETE", "/profiles", Body::empty(), false).await;
     assert_eq!(all["deleted"], 2);
@@ -135,7 +211,13 @@ fn with_u32(mut bytes: Vec<u8>, at: usize, v: u32) -> Vec<u8> {
 async fn bad_requests_answer_4xx_json_and_the_service_stays_up() {
     let dir = tempfile::tempdir().unwrap();
     let app = app(dir.path());
-    let (_, created) = json_call(&app, "POST", "/profiles", json!({"name": "ada", "gender": "f"})).await;
+    let (_, created) = json_call(
+        &app,
+        "POST",
+        "/profiles",
+        json!({"name": "ada", "gender": "f"}),
+    )
+    .await;
     let id = created["profile_id"].as_str().unwrap().to_owned();
     let good = write_wav_16bit(&Audio::new(recording(3, "theo", 1), 8000));
     // Offsets of write_wav_16bit's canonical 44-byte header.
@@ -144,12 +226,32 @@ async fn bad_requests_answer_4xx_json_and_the_service_stays_up() {
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
         ("not a wav", b"hello, this is text".to_vec(), "not_wav"),
         ("empty", Vec::new(), "not_wav"),
-        ("zero channels", with_u16(good.clone(), 22, 0), "zero_channels"),
-        ("zero rate", with_u32(good.clone(), 24, 0), "zero_sample_rate"),
-        ("rate of 1 Hz", with_u32(good.clone(), 24, 1), "sample_rate_out_of_range"),
+        (
+            "zero channels",
+            with_u16(good.clone(), 22, 0),
+            "zero_channels",
+        ),
+        (
+            "zero rate",
+            with_u32(good.clone(), 24, 0),
+            "zero_sample_rate",
+        ),
+        (
+            "rate of 1 Hz",
+            with_u32(good.clone(), 24, 1),
+            "sample_rate_out_of_range",
+        ),
         ("truncated", good[..half].to_vec(), "truncated_wav"),
-        ("silence", write_wav_16bit(&Audio::new(vec![0.0; 16_000], 16_000)), "no_speech"),
-        ("too large", vec![0u8; registration::DEFAULT_MAX_BODY_BYTES + 1], "body_too_large"),
+        (
+            "silence",
+            write_wav_16bit(&Audio::new(vec![0.0; 16_000], 16_000)),
+            "no_speech",
+        ),
+        (
+            "too large",
+            vec![0u8; registration::DEFAULT_MAX_BODY_BYTES + 1],
+            "body_too_large",
+        ),
     ];
     for (what, bytes, error) in cases {
         for uri in [format!("/profiles/{id}/enrollment"), "/identify".to_owned()] {
@@ -162,21 +264,56 @@ async fn bad_requests_answer_4xx_json_and_the_service_stays_up() {
             assert!(!body["detail"].as_str().unwrap().is_empty());
         }
         let (status, health) = call(&app, "GET", "/health", Body::empty(), false).await;
-        assert_eq!((status, health["status"].as_str()), (StatusCode::OK, Some("ok")));
+        assert_eq!(
+            (status, health["status"].as_str()),
+            (StatusCode::OK, Some("ok"))
+        );
     }
     let unknown = "5b7c1d2e-0000-4000-8000-000000000000";
-    let (status, body) = wav_call(&app, &format!("/profiles/{unknown}/enrollment"), good.clone()).await;
-    assert_eq!((status, body["error"].as_str()), (StatusCode::NOT_FOUND, Some("unknown_profile")));
-    let (status, _) = call(&app, "DELETE", &format!("/profiles/{unknown}"), Body::empty(), false).await;
+    let (status, body) = wav_call(
+        &app,
+        &format!("/profiles/{unknown}/enrollment"),
+        good.clone(),
+    )
+    .await;
+    assert_eq!(
+        (status, body["error"].as_str()),
+        (StatusCode::NOT_FOUND, Some("unknown_profile"))
+    );
+    let (status, _) = call(
+        &app,
+        "DELETE",
+        &format!("/profiles/{unknown}"),
+        Body::empty(),
+        false,
+    )
+    .await;
     assert_eq!(status, StatusCode::NOT_FOUND);
     let (status, body) = call(&app, "GET", "/profiles/not-a-uuid", Body::empty(), false).await;
-    assert_eq!((status, body["error"].as_str()), (StatusCode::UNPROCESSABLE_ENTITY, Some("bad_profile_id")));
-    for bad in [json!({"name": "", "gender": "f"}), json!({"name": "x", "gender": "x"}), json!({"name": "x", "gender": "m", "age": 400}), json!({"gender": "m"})] {
+    assert_eq!(
+        (status, body["error"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("bad_profile_id"))
+    );
+    for bad in [
+        json!({"name": "", "gender": "f"}),
+        json!({"name": "x", "gender": "x"}),
+        json!({"name": "x", "gender": "m", "age": 400}),
+        json!({"gender": "m"}),
+    ] {
         let (status, body) = json_call(&app, "POST", "/profiles", bad.clone()).await;
         assert!(status.is_client_error(), "{bad}: {status}");
         assert!(body["error"].is_string());
     }
-    let (status, patched) = json_call(&app, "PATCH", &format!("/profiles/{id}"), json!({"name": "Ada L.", "age": 36})).await;
+    let (status, patched) = json_call(
+        &app,
+        "PATCH",
+        &format!("/profiles/{id}"),
+        json!({"name": "Ada L.", "age": 36}),
+    )
+    .await;
     assert_eq!(status, StatusCode::OK);
-    assert_eq!((patched["name"].as_str(), patched["age"].as_u64()), (Some("Ada L."), Some(36)));
+    assert_eq!(
+        (patched["name"].as_str(), patched["age"].as_u64()),
+        (Some("Ada L."), Some(36))
+    );
 }

@@ -33,7 +33,10 @@ fn crash_child_writer() {
     let store = Store::open(std::path::Path::new(&path)).expect("child opens the store");
     loop {
         for record in store.list().expect("list") {
-            let (_, version) = store.voice(record.profile_id).expect("read").expect("exists");
+            let (_, version) = store
+                .voice(record.profile_id)
+                .expect("read")
+                .expect("exists");
             let outcome = store
                 .store_voice(record.profile_id, version, &version_profile(version + 1))
                 .expect("write");
@@ -52,7 +55,12 @@ fn check(store: &Store) -> i64 {
             assert!(voice.is_empty());
             continue;
         }
-        assert_eq!(voice, version_profile(version), "profile {} is a mix of versions", record.profile_id);
+        assert_eq!(
+            voice,
+            version_profile(version),
+            "profile {} is a mix of versions",
+            record.profile_id
+        );
         assert_eq!(record.speech_seconds, version as f64);
         total += version;
     }
@@ -66,7 +74,9 @@ fn killing_the_process_mid_enrollment_loses_nothing_committed() {
     {
         let store = Store::open(&path).unwrap();
         for i in 0..3 {
-            store.create(&format!("speaker {i}"), Gender::NonBinary, None).unwrap();
+            store
+                .create(&format!("speaker {i}"), Gender::NonBinary, None)
+                .unwrap();
         }
     }
     let mut last_total = 0;
@@ -81,7 +91,14 @@ fn killing_the_process_mid_enrollment_loses_nothing_committed() {
         // Wait until the child has committed a few more writes, then a round-dependent extra.
         let observer = Store::open(&path).unwrap();
         let deadline = Instant::now() + Duration::from_secs(30);
-        while observer.list().unwrap().iter().map(|r| r.enrollment_version).sum::<i64>() < last_total + 30 {
+        while observer
+            .list()
+            .unwrap()
+            .iter()
+            .map(|r| r.enrollment_version)
+            .sum::<i64>()
+            < last_total + 30
+        {
             assert!(Instant::now() < deadline, "the child wrote nothing");
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -91,7 +108,11 @@ fn killing_the_process_mid_enrollment_loses_nothing_committed() {
         child.wait().unwrap();
         let store = Store::open(&path).unwrap();
         let total = check(&store);
-        assert!(total >= last_total + 30, "committed writes lost: {total} < {}", last_total + 30);
+        assert!(
+            total >= last_total + 30,
+            "committed writes lost: {total} < {}",
+            last_total + 30
+        );
         last_total = total;
     }
 }

@@ -11,7 +11,10 @@ use serde_json::Value;
 use simulator::{SessionConfig, run_session};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cair-experiment-test-{}-{name}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "cair-experiment-test-{}-{name}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     dir
 }
@@ -35,7 +38,15 @@ fn jsonl_files(dir: &Path) -> Vec<PathBuf> {
 fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
     let out = scratch("small");
     let status = Command::new(env!("CARGO_BIN_EXE_cair"))
-        .args(["experiment", "--policies", "N,BH,BS,CH,CS", "--groups", "3", "--seed", "5"])
+        .args([
+            "experiment",
+            "--policies",
+            "N,BH,BS,CH,CS",
+            "--groups",
+            "3",
+            "--seed",
+            "5",
+        ])
         .args(["--minutes", "2", "--quiet", "--out"])
         .arg(&out)
         .output()
@@ -54,40 +65,97 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
     assert_eq!(logs.len(), 15, "{logs:?}");
     for log in &logs {
         let text = std::fs::read_to_string(log).unwrap();
-        let records: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let records: Vec<Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
         assert_eq!(records[0]["kind"], "session_start", "{}", log.display());
         assert_eq!(records[0]["simulated"], true);
-        assert!(records.len() > 3, "{}: only {} records", log.display(), records.len());
+        assert!(
+            records.len() > 3,
+            "{}: only {} records",
+            log.display(),
+            records.len()
+        );
         assert!(records[1..].iter().all(|r| r["kind"] == "turn"));
     }
 
     let results = read_json(&out.join("results.json"));
-    for key in ["aggregation", "policies", "tests", "shapiro_wilk", "skipped_tests", "sessions", "excluded_sessions"] {
+    for key in [
+        "aggregation",
+        "policies",
+        "tests",
+        "shapiro_wilk",
+        "skipped_tests",
+        "sessions",
+        "excluded_sessions",
+    ] {
         assert!(results.get(key).is_some(), "results.json lacks {key}");
     }
     for policy in ["N", "BH", "BS", "CH", "CS"] {
         let summary = &results["policies"][policy];
         assert_eq!(summary["sessions"], 3, "{policy}: {summary}");
-        for metric in ["speaking_time_error", "word_count_error", "communities", "turns"] {
-            assert!(summary[metric]["mean"].as_f64().is_some_and(f64::is_finite), "{policy} {metric}: {summary}");
+        for metric in [
+            "speaking_time_error",
+            "word_count_error",
+            "communities",
+            "turns",
+        ] {
+            assert!(
+                summary[metric]["mean"].as_f64().is_some_and(f64::is_finite),
+                "{policy} {metric}: {summary}"
+            );
         }
     }
     // With 3 sessions per policy every Mann-Whitney test of the paper runs.
-    assert_eq!(results["tests"].as_array().unwrap().len(), 3 * 14, "{}", results["skipped_tests"]);
+    assert_eq!(
+        results["tests"].as_array().unwrap().len(),
+        3 * 14,
+        "{}",
+        results["skipped_tests"]
+    );
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
-    assert!(table.contains("| Policy | N | BH | BS | CH | CS |"), "{table}");
-    let figures: Vec<PathBuf> = std::fs::read_dir(out.join("figures")).unwrap().map(|e| e.unwrap().path()).collect();
-    assert!(figures.iter().any(|p| p.extension().is_some_and(|e| e == "svg")), "{figures:?}");
-    assert!(figures.iter().any(|p| p.extension().is_some_and(|e| e == "png")), "{figures:?}");
+    assert!(
+        table.contains("| Policy | N | BH | BS | CH | CS |"),
+        "{table}"
+    );
+    let figures: Vec<PathBuf> = std::fs::read_dir(out.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(
+        figures
+            .iter()
+            .any(|p| p.extension().is_some_and(|e| e == "svg")),
+        "{figures:?}"
+    );
+    assert!(
+        figures
+            .iter()
+            .any(|p| p.extension().is_some_and(|e| e == "png")),
+        "{figures:?}"
+    );
     for figure in &figures {
-        assert!(std::fs::metadata(figure).unwrap().len() > 100, "{} is empty", figure.display());
+        assert!(
+            std::fs::metadata(figure).unwrap().len() > 100,
+            "{} is empty",
+            figure.display()
+        );
     }
     let experiment = read_json(&out.join("experiment.json"));
     assert_eq!(experiment["sessions"].as_array().unwrap().len(), 15);
 
     // A second run into the same directory is refused rather than mixed in.
     let again = Command::new(env!("CARGO_BIN_EXE_cair"))
-        .args(["experiment", "--groups", "1", "--minutes", "1", "--quiet", "--out"])
+        .args([
+            "experiment",
+            "--groups",
+            "1",
+            "--minutes",
+            "1",
+            "--quiet",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
@@ -103,7 +171,11 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
         .arg(&analyzed)
         .output()
         .unwrap();
-    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
     let reanalyzed = read_json(&analyzed.join("results.json"));
     assert_eq!(reanalyzed["policies"], results["policies"]);
     assert_eq!(reanalyzed["tests"], results["tests"]);
@@ -112,7 +184,11 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
     // A path with no logs is an error, not an empty table.
     let empty = scratch("empty");
     std::fs::create_dir_all(&empty).unwrap();
-    let status = Command::new(env!("CARGO_BIN_EXE_cair")).arg("analyze").arg(&empty).output().unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_cair"))
+        .arg("analyze")
+        .arg(&empty)
+        .output()
+        .unwrap();
     assert!(!status.status.success());
     std::fs::remove_dir_all(&empty).unwrap();
     std::fs::remove_dir_all(&out).unwrap();
@@ -146,14 +222,20 @@ async fn a_simulated_session_is_reproducible_from_its_seed() {
     })
     .await
     .unwrap();
-    let config = |seed| SessionConfig { duration_s: 180.0, ..SessionConfig::new(system.hub_url(), "BS", seed) };
+    let config = |seed| SessionConfig {
+        duration_s: 180.0,
+        ..SessionConfig::new(system.hub_url(), "BS", seed)
+    };
     let a = run_session(&config(42)).await.unwrap();
     let b = run_session(&config(42)).await.unwrap();
     let c = run_session(&config(43)).await.unwrap();
     system.shutdown().await.unwrap();
 
     assert!(a.turns.len() >= 5, "{} turns in 3 minutes", a.turns.len());
-    assert_ne!(a.session_id, b.session_id, "the Hub gives every session its own id");
+    assert_ne!(
+        a.session_id, b.session_id,
+        "the Hub gives every session its own id"
+    );
     let strip = |mut r: simulator::SessionReport| {
         r.session_id = None;
         r
@@ -164,7 +246,10 @@ async fn a_simulated_session_is_reproducible_from_its_seed() {
 
     // The Hub's logs agree too: same records but for the session id.
     let log = |id: &str| data.join("sessions").join(format!("{id}.jsonl"));
-    let (la, lb) = (without_session_id(&log(&a_id)), without_session_id(&log(&b_id)));
+    let (la, lb) = (
+        without_session_id(&log(&a_id)),
+        without_session_id(&log(&b_id)),
+    );
     assert_eq!(la.len(), a.turns.len() + 1);
     assert_eq!(la, lb);
 
@@ -172,10 +257,18 @@ async fn a_simulated_session_is_reproducible_from_its_seed() {
     // person they think was named is the one the Hub logged as addressed.
     let mut named = 0;
     for (i, record) in la.iter().skip(1).enumerate() {
-        let Some(next) = a.turns.get(i + 1) else { break };
+        let Some(next) = a.turns.get(i + 1) else {
+            break;
+        };
         let heard = next.addressed.map(|p| a.participants[p].profile_id.clone());
         let logged = record["addressed_speaker"].as_str().map(str::to_owned);
-        assert_eq!(heard, logged, "turn {}: robot said {:?}", i + 1, a.turns[i].robot);
+        assert_eq!(
+            heard,
+            logged,
+            "turn {}: robot said {:?}",
+            i + 1,
+            a.turns[i].robot
+        );
         named += usize::from(heard.is_some());
     }
     assert!(named > 0, "BS never addressed anyone");

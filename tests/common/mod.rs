@@ -128,10 +128,8 @@ async fn listener() -> (TcpListener, SocketAddr) {
     (listener, addr)
 }
 
-fn until(rx: oneshot::Receiver<()>) -> impl std::future::Future<Output = ()> + Send + 'static {
-    async move {
-        let _ = rx.await;
-    }
+async fn until(rx: oneshot::Receiver<()>) {
+    let _ = rx.await;
 }
 
 /// Starts DM, Hub and (with `plan_manager`) PM separately; without it the Hub's Plan

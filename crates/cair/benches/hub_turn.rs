@@ -50,7 +50,7 @@ fn turn(ids: &[String], t: usize) -> Turn {
     let a = &ids[(t * 7 + t / 3) % 4];
     let b = &ids[(t * 3 + 1) % 4];
     let mut pieces = vec![Piece::from_seconds(a, LINES[t % 6], 2.0 + (t % 7) as f64).unwrap()];
-    if t % 3 == 0 && a != b {
+    if t.is_multiple_of(3) && a != b {
         pieces.push(Piece::from_seconds(b, LINES[(t + 2) % 6], 1.5).unwrap());
     }
     Turn { pieces }

@@ -95,7 +95,11 @@ pub fn session_seed(seed: u64, policy: PolicyKind, group: usize, paired: bool) -
     let policy_index = if paired {
         0
     } else {
-        PolicyKind::ALL.iter().position(|p| *p == policy).unwrap_or(0) as u64 + 1
+        PolicyKind::ALL
+            .iter()
+            .position(|p| *p == policy)
+            .unwrap_or(0) as u64
+            + 1
     };
     simulator::mix_seed(seed, (policy_index << 32) | group as u64)
 }
@@ -140,14 +144,16 @@ pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
     }
     let params = match &args.params {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
             SimulationParams::from_json(&text).with_context(|| format!("{}", path.display()))?
         }
         None => SimulationParams::default(),
     };
     let sessions_dir = args.out.join("sessions");
     prepare_sessions_dir(&sessions_dir, args.overwrite)?;
-    std::fs::create_dir_all(&sessions_dir).with_context(|| format!("creating {}", sessions_dir.display()))?;
+    std::fs::create_dir_all(&sessions_dir)
+        .with_context(|| format!("creating {}", sessions_dir.display()))?;
 
     let system = system::start(SystemConfig {
         hub_port: 0,
@@ -184,8 +190,10 @@ pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
         ProgressBar::new(plan.len() as u64)
     };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} sessions  {msg}")
-            .context("the progress bar's template")?,
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} sessions  {msg}",
+        )
+        .context("the progress bar's template")?,
     );
     bar.enable_steady_tick(Duration::from_millis(200));
 
@@ -207,7 +215,12 @@ pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
         let (index, result) = joined.context("a session task panicked")?;
         match result {
             Ok(report) => {
-                bar.set_message(format!("{} #{}: {} turns", report.policy, plan[index].1 + 1, report.turns.len()));
+                bar.set_message(format!(
+                    "{} #{}: {} turns",
+                    report.policy,
+                    plan[index].1 + 1,
+                    report.turns.len()
+                ));
                 reports[index] = Some(report);
                 bar.inc(1);
             }
@@ -228,20 +241,33 @@ pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
     // Exactly this run's logs, even if other files share the directory.
     let mut logs = Vec::with_capacity(reports.len());
     for report in &reports {
-        let id = report
-            .session_id
-            .as_deref()
-            .with_context(|| format!("the Hub gave session {} (seed {}) no id", report.policy, report.seed))?;
+        let id = report.session_id.as_deref().with_context(|| {
+            format!(
+                "the Hub gave session {} (seed {}) no id",
+                report.policy, report.seed
+            )
+        })?;
         let path = sessions_dir.join(format!("{id}.jsonl"));
         if !path.is_file() {
-            bail!("the Hub wrote no log {} for session {} (seed {})", path.display(), report.policy, report.seed);
+            bail!(
+                "the Hub wrote no log {} for session {} (seed {})",
+                path.display(),
+                report.policy,
+                report.seed
+            );
         }
         logs.push(path);
     }
     let analysis = study::analyze_paths(&logs)?;
     let outputs = analysis.write_outputs(&args.out)?;
     write_experiment_json(args, &params, &reports, sessions_elapsed)?;
-    Ok(ExperimentOutcome { reports, analysis, outputs, sessions_elapsed, elapsed: started.elapsed() })
+    Ok(ExperimentOutcome {
+        reports,
+        analysis,
+        outputs,
+        sessions_elapsed,
+        elapsed: started.elapsed(),
+    })
 }
 
 fn write_experiment_json(

@@ -9,7 +9,11 @@ use clap::{Args, Parser, Subcommand};
 use policies::PolicyKind;
 
 #[derive(Debug, Parser)]
-#[command(name = "cair", version, about = "CAIR-rs: a conversation server for social robots that moderates group conversations")]
+#[command(
+    name = "cair",
+    version,
+    about = "CAIR-rs: a conversation server for social robots that moderates group conversations"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -106,8 +110,12 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Serve(args) => serve(args),
         Command::Client(args) => client(args),
-        Command::Experiment(args) => cair::experiment::experiment_command(&args).map(|()| ExitCode::SUCCESS),
-        Command::Analyze(args) => cair::experiment::analyze_command(&args).map(|()| ExitCode::SUCCESS),
+        Command::Experiment(args) => {
+            cair::experiment::experiment_command(&args).map(|()| ExitCode::SUCCESS)
+        }
+        Command::Analyze(args) => {
+            cair::experiment::analyze_command(&args).map(|()| ExitCode::SUCCESS)
+        }
         Command::Mic(args) => cair::mic::mic_command(args).map(|()| ExitCode::SUCCESS),
         Command::Ontology {
             command: OntologyCommand::Check { file },
@@ -154,9 +162,9 @@ fn client(args: ClientArgs) -> anyhow::Result<ExitCode> {
     // Registrations given as flags run as the first typed lines.
     let mut preamble = String::new();
     for speaker in &args.speakers {
-        let (name, gender) = speaker
-            .split_once(':')
-            .ok_or_else(|| anyhow::anyhow!("--speaker {speaker:?}: use NAME:GENDER, e.g. Anna:f"))?;
+        let (name, gender) = speaker.split_once(':').ok_or_else(|| {
+            anyhow::anyhow!("--speaker {speaker:?}: use NAME:GENDER, e.g. Anna:f")
+        })?;
         preamble.push_str(&format!("/register {name} {gender}\n"));
     }
     let stdin = std::io::stdin();

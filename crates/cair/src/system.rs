@@ -94,14 +94,11 @@ impl System {
     }
 }
 
-fn stopped(
-    mut rx: watch::Receiver<bool>,
-) -> impl std::future::Future<Output = ()> + Send + 'static {
-    async move {
-        while !*rx.borrow() {
-            if rx.changed().await.is_err() {
-                return;
-            }
+/// Resolves once the stop flag is set (or its sender is gone).
+async fn stopped(mut rx: watch::Receiver<bool>) {
+    while !*rx.borrow() {
+        if rx.changed().await.is_err() {
+            return;
         }
     }
 }
@@ -186,14 +183,21 @@ async fn start_voice(
     tasks: &mut JoinSet<std::io::Result<()>>,
     stop_rx: &watch::Receiver<bool>,
 ) -> anyhow::Result<(Option<SocketAddr>, Option<SocketAddr>)> {
-    let state = match registration::AppState::new(registration::RegistrationConfig::new(&config.data_dir)) {
+    let state = match registration::AppState::new(registration::RegistrationConfig::new(
+        &config.data_dir,
+    )) {
         Ok(state) => state,
         Err(error) => {
             tracing::warn!(%error, "registration and audio recorder not started");
             return Ok((None, None));
         }
     };
-    let listener = bind(&config.host, config.registration_port, "registration service").await?;
+    let listener = bind(
+        &config.host,
+        config.registration_port,
+        "registration service",
+    )
+    .await?;
     let registration = listener.local_addr()?;
     tasks.spawn(registration::run(listener, state, stopped(stop_rx.clone())));
     let engine = match speech_to_text::build_engine(&speech_to_text::SttConfig::default()) {
@@ -210,7 +214,11 @@ async fn start_voice(
     let state = audio_recorder::AppState::new(recorder_config, Arc::from(engine))?;
     let listener = bind(&config.host, config.audio_recorder_port, "audio recorder").await?;
     let audio_recorder = listener.local_addr()?;
-    tasks.spawn(audio_recorder::run(listener, state, stopped(stop_rx.clone())));
+    tasks.spawn(audio_recorder::run(
+        listener,
+        state,
+        stopped(stop_rx.clone()),
+    ));
     tracing::info!(%registration, %audio_recorder, "voice services serving");
     Ok((Some(registration), Some(audio_recorder)))
 }

@@ -24,6 +24,25 @@ fn read_json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// Equal JSON, numbers to 1e-9 relative.
+fn assert_close(a: &Value, b: &Value) {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1.0), "{x} vs {y}");
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len());
+            x.iter().zip(y).for_each(|(x, y)| assert_close(x, y));
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>());
+            x.iter().for_each(|(k, v)| assert_close(v, &y[k]));
+        }
+        _ => assert_eq!(a, b),
+    }
+}
+
 fn jsonl_files(dir: &Path) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap()
@@ -107,7 +126,8 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
             );
         }
     }
-    // With 3 sessions per policy every Mann-Whitney test of the paper runs.
+    // With 3 sessions per policy the Mann-Whitney tests of the paper run (a test whose
+    // values are all equal, possible in 2-minute sessions, is listed as skipped).
     assert_eq!(
         results["tests"].as_array().unwrap().len(),
         3 * 14,
@@ -177,8 +197,9 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
         String::from_utf8_lossy(&status.stderr)
     );
     let reanalyzed = read_json(&analyzed.join("results.json"));
-    assert_eq!(reanalyzed["policies"], results["policies"]);
-    assert_eq!(reanalyzed["tests"], results["tests"]);
+    // The same numbers, up to the order in which sessions are summed.
+    assert_close(&reanalyzed["policies"], &results["policies"]);
+    assert_close(&reanalyzed["tests"], &results["tests"]);
     assert!(analyzed.join("table.md").is_file());
 
     // A path with no logs is an error, not an empty table.

@@ -29,7 +29,10 @@ fn assert_close(a: &Value, b: &Value) {
     match (a, b) {
         (Value::Number(x), Value::Number(y)) => {
             let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-            assert!((x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1.0), "{x} vs {y}");
+            assert!(
+                (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1.0),
+                "{x} vs {y}"
+            );
         }
         (Value::Array(x), Value::Array(y)) => {
             assert_eq!(x.len(), y.len());
@@ -130,7 +133,10 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
     // values are all equal, possible in 2-minute sessions, is listed as skipped).
     let run = results["tests"].as_array().unwrap().len();
     let skipped = results["skipped_tests"].as_array().unwrap().len();
-    assert!(run > 0 && run + skipped >= 3 * 10, "{run} tests run, {skipped} skipped");
+    assert!(
+        run > 0 && run + skipped >= 3 * 10,
+        "{run} tests run, {skipped} skipped"
+    );
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(
         table.contains("| Policy | N | BH | BS | CH | CS |"),

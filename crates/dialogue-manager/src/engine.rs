@@ -404,6 +404,9 @@ mod tests {
             addressed_to("abc", "NBA or Serie A?"),
             "$abc, NBA or Serie A?"
         );
-        assert_eq!(addressed_to("abc", "Ti piace il calcio?"), "$abc, ti piace il calcio?");
+        assert_eq!(
+            addressed_to("abc", "Ti piace il calcio?"),
+            "$abc, ti piace il calcio?"
+        );
     }
 }

@@ -147,6 +147,7 @@ pub async fn start_split(plan_manager: bool) -> Split {
         dm,
         dialogue_manager::AppState {
             engine: Arc::new(engine),
+            llm: None,
         },
         until(dm_rx),
     ));

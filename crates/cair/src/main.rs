@@ -21,7 +21,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Starts every service in one process: hub, dialogue manager, plan manager.
+    /// Starts every service in one process: hub, dialogue manager, plan manager,
+    /// registration and audio recorder.
     Serve(ServeArgs),
     /// Chat with a running server from the terminal, as a Pepper would (typed text stands
     /// in for speech; `NAME: words`, `/register NAME f|m|nb`, `/quit`).
@@ -103,6 +104,21 @@ struct ServeArgs {
     /// Do not write session logs.
     #[arg(long, env = "CAIR_NO_SESSION_LOGS")]
     no_session_logs: bool,
+    /// More ports the Hub answers on (comma-separated; empty for none): the 2024 client
+    /// calls 5005 when its shipped `openai = True` is on.
+    #[arg(
+        long,
+        env = "CAIR_HUB_EXTRA_PORTS",
+        value_delimiter = ',',
+        default_value = "5005"
+    )]
+    hub_extra_ports: Vec<u16>,
+    /// The language of sessions whose client names none (it-IT, en-US, or any spelling of
+    /// them); the first turns' words may still switch a session to the other.
+    #[arg(long, env = "CAIR_LANGUAGE", default_value = "it-IT")]
+    language: dialogue_state::Language,
+    #[command(flatten)]
+    llm: dialogue_manager::llm::LlmArgs,
 }
 
 fn main() -> ExitCode {
@@ -143,6 +159,9 @@ fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
         data_dir: args.data_dir,
         ontology: args.ontology,
         session_logs: !args.no_session_logs,
+        hub_extra_ports: args.hub_extra_ports,
+        language: args.language,
+        llm: args.llm.config().map_err(anyhow::Error::msg)?,
     };
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(async {

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::Context;
+use dialogue_state::Language;
 use ontology::Ontology;
 use policies::{PolicyConfig, PolicyKind};
 use tokio::net::TcpListener;
@@ -19,6 +20,9 @@ pub struct SystemConfig {
     /// Address every service listens on.
     pub host: String,
     pub hub_port: u16,
+    /// More ports the Hub also answers on: the 2024 client calls 5005 when its shipped
+    /// `openai = True` is on (the original LLM server's port).
+    pub hub_extra_ports: Vec<u16>,
     pub dialogue_manager_port: u16,
     pub plan_manager_port: u16,
     pub registration_port: u16,
@@ -31,6 +35,10 @@ pub struct SystemConfig {
     pub ontology: Option<PathBuf>,
     /// Whether the Hub writes session logs under `data_dir/sessions`.
     pub session_logs: bool,
+    /// The language of sessions whose client names none, until their words say otherwise.
+    pub language: Language,
+    /// The LLM that phrases sentences, when configured.
+    pub llm: Option<dialogue_manager::LlmConfig>,
 }
 
 impl Default for SystemConfig {
@@ -38,6 +46,7 @@ impl Default for SystemConfig {
         Self {
             host: "127.0.0.1".into(),
             hub_port: 5000,
+            hub_extra_ports: Vec::new(),
             dialogue_manager_port: 5001,
             plan_manager_port: 5002,
             registration_port: 5003,
@@ -46,6 +55,8 @@ impl Default for SystemConfig {
             data_dir: PathBuf::from("data"),
             ontology: None,
             session_logs: true,
+            language: Language::It,
+            llm: None,
         }
     }
 }
@@ -53,6 +64,8 @@ impl Default for SystemConfig {
 /// The running system: the bound addresses, and the handle that stops it.
 pub struct System {
     pub hub: SocketAddr,
+    /// The Hub's other addresses (`hub_extra_ports`).
+    pub hub_extra: Vec<SocketAddr>,
     pub dialogue_manager: SocketAddr,
     pub plan_manager: SocketAddr,
     /// The Registration service, when the voice encoder weights are installed.
@@ -130,14 +143,27 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     let dialogue_manager = dm_listener.local_addr()?;
     let plan_manager = pm_listener.local_addr()?;
     let hub = hub_listener.local_addr()?;
+    let mut hub_extra_listeners = Vec::new();
+    for &port in &config.hub_extra_ports {
+        hub_extra_listeners.push(bind(&config.host, port, "hub (extra port)").await?);
+    }
+    let hub_extra = hub_extra_listeners
+        .iter()
+        .map(TcpListener::local_addr)
+        .collect::<Result<Vec<_>, _>>()?;
 
     let engine = dialogue_manager::DialogueEngine::new(
         Arc::new(ontology),
         config.policy,
         PolicyConfig::default(),
     )?;
+    let llm = match &config.llm {
+        Some(llm) => Some(Arc::new(dialogue_manager::LlmClient::new(llm.clone())?)),
+        None => None,
+    };
     let dm_state = dialogue_manager::AppState {
         engine: Arc::new(engine),
+        llm,
     };
     tasks.spawn(dialogue_manager::run(
         dm_listener,
@@ -154,18 +180,27 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
         dialogue_manager_url: format!("http://{dialogue_manager}"),
         plan_manager_url: format!("http://{plan_manager}"),
         default_policy: Some(config.policy.code().to_owned()),
+        default_language: config.language,
         session_log_dir: config
             .session_logs
             .then(|| config.data_dir.join("sessions")),
         ..hub::HubConfig::default()
     };
     let hub_state = hub::AppState::new(hub_config)?;
+    for listener in hub_extra_listeners {
+        tasks.spawn(hub::run(
+            listener,
+            hub_state.clone(),
+            stopped(stop_rx.clone()),
+        ));
+    }
     tasks.spawn(hub::run(hub_listener, hub_state, stopped(stop_rx.clone())));
     let (registration, audio_recorder) = start_voice(&config, &mut tasks, &stop_rx).await?;
     tracing::info!(%hub, %dialogue_manager, %plan_manager, policy = %config.policy.code(), "cair is serving");
 
     Ok(System {
         hub,
+        hub_extra,
         dialogue_manager,
         plan_manager,
         registration,

@@ -29,12 +29,13 @@ use policies::{
 };
 use serde_json::Value;
 use service_api::SentencePiece;
-use service_api::dialogue::{StartResponse, TurnRequest, TurnResponse};
+use service_api::dialogue::{ContinueResponse, StartResponse, TurnRequest, TurnResponse};
+use service_api::state_keys;
 
 /// Keys of our fields in `DialogueState.extra`.
-pub const LANGUAGE_FIELD: &str = "language";
-pub const POLICY_FIELD: &str = "policy";
-pub const SAID_FIELD: &str = "said";
+pub const LANGUAGE_FIELD: &str = state_keys::LANGUAGE;
+pub const POLICY_FIELD: &str = state_keys::POLICY;
+pub const SAID_FIELD: &str = state_keys::SAID;
 
 /// Everything that can be wrong with a dialogue request.
 #[derive(Debug, thiserror::Error)]
@@ -113,10 +114,10 @@ impl DialogueEngine {
             Some(code) => code.parse::<PolicyKind>()?,
             None => self.default_policy,
         };
-        let mut state = DialogueState::default();
+        let mut state = DialogueState::new_session();
         state
             .extra
-            .insert(LANGUAGE_FIELD.into(), Value::from(language_code));
+            .insert(LANGUAGE_FIELD.into(), Value::from(language.code()));
         state
             .extra
             .insert(POLICY_FIELD.into(), Value::from(policy.code()));
@@ -155,7 +156,10 @@ impl DialogueEngine {
             mut dialogue_state,
             dialogue_statistics,
             prev_topic,
+            two_part,
+            speakers: _,
         } = request;
+        dialogue_state.fill_client_fields();
         if pieces.is_empty() {
             return Err(EngineError::EmptyTurn);
         }
@@ -211,6 +215,8 @@ impl DialogueEngine {
 
         let mut topic = dialogue_state.topic.clone();
         let mut out: Vec<SentencePiece> = Vec::new();
+        // Everything from `out[reply_len]` on is what follows the reply (the question).
+        let mut reply_len = 0;
         if reply_to_answer {
             let replied_to = answered_by.clone().unwrap_or_else(|| last_speaker.clone());
             // Only the replied-to speaker's words choose the topic and the polarity.
@@ -236,6 +242,7 @@ impl DialogueEngine {
             if polarity == Some(Polarity::Uncertain) && out.is_empty() {
                 // Nothing in the ontology for "I don't know": move on without a reply.
             }
+            reply_len = out.len();
         }
 
         let mut moderation = next_moderation;
@@ -276,14 +283,20 @@ impl DialogueEngine {
             Some(ids) => Value::from(ids),
             None => Value::from(""),
         };
+        // A 2024 client asks for the rest of the turn with a second request: keep it here.
+        let continuation = if two_part {
+            out.split_off(reply_len)
+        } else {
+            Vec::new()
+        };
+        dialogue_state
+            .extra
+            .insert(state_keys::CONTINUATION.into(), pieces_value(&continuation));
         dialogue_state.sentence_type = out
             .last()
             .map(|p| p.sentence_type().to_owned())
-            .unwrap_or_default();
-        dialogue_state.dialogue_sentence = out
-            .iter()
-            .map(|p| vec![p.0.clone(), p.1.clone(), p.2.clone()])
-            .collect();
+            .unwrap_or_else(|| "s".to_owned());
+        dialogue_state.dialogue_sentence = triples(&out);
         dialogue_state
             .extra
             .insert(SAID_FIELD.into(), Value::from(said));
@@ -297,6 +310,58 @@ impl DialogueEngine {
             dialogue_state,
             topic,
             topic_distance,
+        })
+    }
+
+    /// The rest of a turn a 2024 client asked in two requests (`req_type` 2): the reply
+    /// of the first answer as piece 0 (the client skips it), then what was kept for now.
+    /// Asked again, or with nothing kept, piece 0 alone: the robot says nothing more.
+    pub fn continuation(
+        &self,
+        mut dialogue_state: DialogueState,
+    ) -> Result<ContinueResponse, EngineError> {
+        dialogue_state.fill_client_fields();
+        let continuation = match dialogue_state.extra.get(state_keys::CONTINUATION) {
+            None | Some(Value::Null) => Vec::new(),
+            Some(value) => {
+                serde_json::from_value::<Vec<SentencePiece>>(value.clone()).map_err(|e| {
+                    EngineError::InvalidState(format!(
+                        "{} is not a list of [type, text, profile_id]: {e}",
+                        state_keys::CONTINUATION
+                    ))
+                })?
+            }
+        };
+        let reply: Vec<SentencePiece> = dialogue_state
+            .dialogue_sentence
+            .iter()
+            .filter_map(|p| match p.as_slice() {
+                [kind, text, id] => Some(SentencePiece::new(kind, text, id)),
+                _ => None,
+            })
+            .collect();
+        let lead = SentencePiece::new(
+            "s",
+            service_api::join_texts(&reply),
+            reply
+                .first()
+                .map(|p| p.profile_id().to_owned())
+                .unwrap_or_else(|| GENERIC_SPEAKER.to_owned()),
+        );
+        let mut answer = vec![lead];
+        answer.extend(continuation.iter().cloned());
+        let mut said = reply;
+        said.extend(continuation);
+        if let Some(last) = said.last() {
+            dialogue_state.sentence_type = last.sentence_type().to_owned();
+        }
+        dialogue_state.dialogue_sentence = triples(&said);
+        dialogue_state
+            .extra
+            .insert(state_keys::CONTINUATION.into(), Value::Array(Vec::new()));
+        Ok(ContinueResponse {
+            dialogue_sentence: answer,
+            dialogue_state,
         })
     }
 
@@ -367,6 +432,22 @@ fn words_of(pieces: &[service_api::dialogue::UserPiece], speaker: &str) -> Optio
         .map(|p| p.text.as_str())
         .collect();
     (!words.is_empty()).then(|| words.join(" "))
+}
+
+fn triples(pieces: &[SentencePiece]) -> Vec<Vec<String>> {
+    pieces
+        .iter()
+        .map(|p| vec![p.0.clone(), p.1.clone(), p.2.clone()])
+        .collect()
+}
+
+fn pieces_value(pieces: &[SentencePiece]) -> Value {
+    Value::Array(
+        pieces
+            .iter()
+            .map(|p| Value::from(vec![p.0.clone(), p.1.clone(), p.2.clone()]))
+            .collect(),
+    )
 }
 
 fn said_sentences(state: &DialogueState) -> Result<Vec<String>, EngineError> {

@@ -2,8 +2,10 @@
 //! whom to address, by the session's policy.
 //!
 //! - [`engine`]: the dialogue logic, pure (no I/O): topic, reply, question, addressing.
-//! - this module: the thin HTTP layer (`POST /start`, `POST /turn`, `GET /health`),
-//!   called by the Hub with the contracts of `service_api::dialogue`.
+//! - [`llm`]: the optional OpenAI-compatible LLM that phrases replies and questions, with
+//!   the ontology's sentence as the fall-back.
+//! - this module: the thin HTTP layer (`POST /start`, `POST /turn`, `POST /continue`,
+//!   `GET /health`), called by the Hub with the contracts of `service_api::dialogue`.
 
 use std::future::Future;
 use std::sync::Arc;
@@ -13,19 +15,77 @@ use axum::extract::{DefaultBodyLimit, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::post;
-use service_api::dialogue::{StartRequest, StartResponse, TurnRequest, TurnResponse};
+use dialogue_state::{DialogueState, Language};
+use service_api::SentencePiece;
+use service_api::dialogue::{
+    ContinueRequest, ContinueResponse, StartRequest, StartResponse, TurnRequest, TurnResponse,
+};
+use service_api::state_keys;
 use service_kit::Json;
 use tokio::net::TcpListener;
 
 pub mod engine;
+pub mod llm;
 
 pub use engine::{DialogueEngine, EngineError};
+pub use llm::{LlmClient, LlmConfig};
 
 /// The Dialogue Manager's shared state.
 #[derive(Clone)]
 pub struct AppState {
     /// Read-only: the ontology and the policy configuration.
     pub engine: Arc<DialogueEngine>,
+    /// The LLM that phrases the sentences, when configured.
+    pub llm: Option<Arc<LlmClient>>,
+}
+
+/// The session's language as the engine wrote it into the state.
+fn session_language(state: &DialogueState) -> Language {
+    state
+        .extra
+        .get(state_keys::LANGUAGE)
+        .and_then(|v| v.as_str())
+        .and_then(Language::from_tag)
+        .unwrap_or(Language::En)
+}
+
+/// `$<id>, question` → (`<id>`, `question`); a question addressed to nobody → (None, text).
+fn split_addressee(text: &str) -> (Option<&str>, &str) {
+    if let Some(rest) = text.strip_prefix('$')
+        && let Some((id, question)) = rest.split_once(", ")
+        && !id.contains(' ')
+    {
+        return (Some(id), question);
+    }
+    (None, text)
+}
+
+/// The LLM's version of `piece` (a question), or `piece` itself when the LLM fails.
+async fn phrase_question(
+    llm: &LlmClient,
+    state: &DialogueState,
+    piece: &SentencePiece,
+) -> SentencePiece {
+    let (addressee, question) = split_addressee(piece.text());
+    let messages = llm::question_prompt(
+        session_language(state),
+        &state.topic,
+        &llm::history(state),
+        question,
+    );
+    match llm.complete(&messages).await {
+        Ok(text) => {
+            let text = match addressee {
+                Some(id) => format!("${id}, {text}"),
+                None => text,
+            };
+            SentencePiece::new(piece.sentence_type(), text, piece.profile_id())
+        }
+        Err(error) => {
+            tracing::warn!(%error, "LLM unavailable; the ontology's question is used");
+            piece.clone()
+        }
+    }
 }
 
 impl IntoResponse for EngineError {
@@ -65,7 +125,75 @@ async fn turn(
     State(state): State<AppState>,
     Json(request): Json<TurnRequest>,
 ) -> Result<Json<TurnResponse>, EngineError> {
-    Ok(Json(state.engine.turn(request)?))
+    let user_turn = request
+        .pieces
+        .iter()
+        .map(|p| p.text.as_str())
+        .collect::<Vec<_>>()
+        .join(" ");
+    let mut response = state.engine.turn(request)?;
+    let Some(llm) = &state.llm else {
+        return Ok(Json(response));
+    };
+    // The reply (the answer's leading statement) is the LLM's when it answers in time.
+    if let Some(reply) = response
+        .dialogue_sentence
+        .first_mut()
+        .filter(|p| p.sentence_type() == "s")
+    {
+        let messages = llm::reply_prompt(
+            session_language(&response.dialogue_state),
+            &response.dialogue_state.topic,
+            &llm::history(&response.dialogue_state),
+            &user_turn,
+            reply.text(),
+        );
+        match llm.complete(&messages).await {
+            Ok(text) => {
+                reply.1 = text;
+                if let Some(first) = response.dialogue_state.dialogue_sentence.first_mut()
+                    && first.len() == 3
+                {
+                    first[1] = reply.1.clone();
+                }
+            }
+            Err(error) => tracing::warn!(%error, "LLM unavailable; the ontology's reply is used"),
+        }
+    }
+    Ok(Json(response))
+}
+
+async fn continuation(
+    State(state): State<AppState>,
+    Json(request): Json<ContinueRequest>,
+) -> Result<Json<ContinueResponse>, EngineError> {
+    let mut response = state.engine.continuation(request.dialogue_state)?;
+    if let Some(llm) = &state.llm {
+        for i in 1..response.dialogue_sentence.len() {
+            if response.dialogue_sentence[i].sentence_type() == "q" {
+                let phrased = phrase_question(
+                    llm,
+                    &response.dialogue_state,
+                    &response.dialogue_sentence[i],
+                )
+                .await;
+                response.dialogue_sentence[i] = phrased;
+            }
+        }
+        // What the state says was said is what the robot says.
+        let lead_len = response
+            .dialogue_state
+            .dialogue_sentence
+            .len()
+            .saturating_sub(response.dialogue_sentence.len() - 1);
+        for (slot, piece) in response.dialogue_state.dialogue_sentence[lead_len..]
+            .iter_mut()
+            .zip(&response.dialogue_sentence[1..])
+        {
+            *slot = vec![piece.0.clone(), piece.1.clone(), piece.2.clone()];
+        }
+    }
+    Ok(Json(response))
 }
 
 /// The Dialogue Manager's routes.
@@ -73,6 +201,7 @@ pub fn app(state: AppState) -> Router {
     Router::new()
         .route("/start", post(start))
         .route("/turn", post(turn))
+        .route("/continue", post(continuation))
         .merge(service_kit::health_router("dialogue-manager"))
         .layer(DefaultBodyLimit::max(8 << 20))
         .with_state(state)

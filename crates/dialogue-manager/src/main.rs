@@ -25,6 +25,8 @@ struct Args {
     /// The ontology file (Turtle or RDF/XML); the shipped one when absent.
     #[arg(long, env = "CAIR_ONTOLOGY")]
     ontology: Option<PathBuf>,
+    #[command(flatten)]
+    llm: dialogue_manager::llm::LlmArgs,
 }
 
 #[tokio::main]
@@ -42,8 +44,13 @@ async fn main() -> ExitCode {
             args.policy,
             PolicyConfig::default(),
         )?;
+        let llm = match args.llm.config().map_err(anyhow::Error::msg)? {
+            Some(config) => Some(Arc::new(dialogue_manager::LlmClient::new(config)?)),
+            None => None,
+        };
         let state = dialogue_manager::AppState {
             engine: Arc::new(engine),
+            llm,
         };
         let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
         dialogue_manager::run(listener, state, service_kit::shutdown_signal()).await?;

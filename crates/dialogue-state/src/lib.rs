@@ -30,11 +30,16 @@
 //! *without its oldest entry* by M, so the whole window may hold a little more than M.
 
 mod error;
+mod language;
 mod state;
 mod statistics;
 mod turn;
 
 pub use error::DialogueError;
+pub use language::{
+    Language, MIN_DETECTION_CONFIDENCE, MIN_DETECTION_WORDS, UnknownLanguage, detect_language,
+    fold_text, is_combining_mark, push_folded,
+};
 pub use state::DialogueState;
 pub use statistics::{
     DialogueStatistics, SpeakingTime, StatisticsConfig, WindowEntry, WindowTotal,

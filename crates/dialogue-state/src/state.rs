@@ -42,7 +42,41 @@ pub struct DialogueState {
     pub extra: Map<String, Value>,
 }
 
+/// Fields the 2024 client (CAIRclient_multiparty, `libs/cairlib/DialogueState.py`) reads or
+/// changes in place, with the empty value of their type: it replaces its whole state with
+/// the server's and then appends to `conversation_history`, sets `prev_dialogue_sentence`,
+/// `prev_topic` and `dialogue_nuances`, so each must exist, with its type, in every answer.
+fn client_fields() -> [(&'static str, Value); 4] {
+    [
+        ("prev_dialogue_sentence", Value::Array(Vec::new())),
+        ("prev_topic", Value::String(String::new())),
+        (
+            "dialogue_nuances",
+            serde_json::json!({"flags": {}, "values": {}}),
+        ),
+        ("conversation_history", Value::Array(Vec::new())),
+    ]
+}
+
 impl DialogueState {
+    /// A new session's state: every field a client touches present, with its type.
+    pub fn new_session() -> Self {
+        let mut state = Self::default();
+        state.fill_client_fields();
+        state
+    }
+
+    /// Adds each field a client touches that is absent or `null` (a client never sends it
+    /// `null` on purpose: its own code would crash on it next turn). Present values are kept.
+    pub fn fill_client_fields(&mut self) {
+        for (key, empty) in client_fields() {
+            let slot = self.extra.entry(key).or_insert(Value::Null);
+            if slot.is_null() {
+                *slot = empty;
+            }
+        }
+    }
+
     /// Parses the wire JSON of a dialogue state.
     pub fn from_json(json: &str) -> Result<Self, DialogueError> {
         Ok(serde_json::from_str(json)?)
@@ -93,6 +127,27 @@ mod tests {
             json!({"topic": "x", "our_own": 1}),
             json!({"dialogue_sentence": [], "addressed_speaker": "", "topic": "x", "sentence_type": "", "our_own": 1}),
         );
+    }
+
+    #[test]
+    fn a_new_session_has_every_field_the_2024_client_touches() {
+        let state = serde_json::to_value(DialogueState::new_session()).unwrap();
+        assert_eq!(state["conversation_history"], json!([]));
+        assert_eq!(state["prev_dialogue_sentence"], json!([]));
+        assert_eq!(state["prev_topic"], json!(""));
+        assert!(state["dialogue_nuances"].is_object());
+        assert_eq!(state["sentence_type"], json!(""));
+        assert_eq!(state["topic"], json!(""));
+        // What the client put there survives; a null is repaired.
+        let mut kept = DialogueState::from_value(json!({
+            "conversation_history": [{"role": "user", "content": "ciao"}],
+            "prev_topic": null
+        }))
+        .unwrap();
+        kept.fill_client_fields();
+        let kept = serde_json::to_value(kept).unwrap();
+        assert_eq!(kept["conversation_history"][0]["content"], json!("ciao"));
+        assert_eq!(kept["prev_topic"], json!(""));
     }
 
     #[test]

@@ -9,9 +9,13 @@ use axum::routing::get;
 use dialogue_state::{
     ClientSentence, DialogueState, DialogueStatistics, GENERIC_SPEAKER, Piece, Turn,
 };
-use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{Value, json};
+use service_api::SpeakerTraits;
 use service_api::dialogue::StartRequest;
+use service_api::state_keys;
 
 use crate::session_log::SessionInfo;
 use crate::turn::{Counting, TurnInput, hub_counts};
@@ -46,6 +50,36 @@ pub struct PrevSpeakerInfo {
     pub topic: String,
 }
 
+/// The 2024 client's `req_type`: it asks each turn in two requests, the reply first and
+/// then, while the robot says it, the rest (see ARCHITECTURE.md, "The two protocols").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RequestKind {
+    /// `1` (newer clients: `"reply"`): the turn itself, decided, counted and logged.
+    Reply,
+    /// `2` (`"continuation"`): what follows the reply of the same turn; nothing is decided,
+    /// counted or logged again.
+    Continuation,
+}
+
+fn request_kind<'de, D: Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<RequestKind>, D::Error> {
+    let value = Option::<Value>::deserialize(deserializer)?;
+    let kind = match &value {
+        None | Some(Value::Null) => return Ok(None),
+        Some(Value::Number(n)) if n.as_u64() == Some(1) => RequestKind::Reply,
+        Some(Value::Number(n)) if n.as_u64() == Some(2) => RequestKind::Continuation,
+        Some(Value::String(s)) if s == "1" || s == "reply" => RequestKind::Reply,
+        Some(Value::String(s)) if s == "2" || s == "continuation" => RequestKind::Continuation,
+        Some(other) => {
+            return Err(serde::de::Error::custom(format!(
+                "req_type {other} is not 1 (reply) or 2 (continuation)"
+            )));
+        }
+    };
+    Ok(Some(kind))
+}
+
 /// The body of `PUT /CAIR_hub`.
 #[derive(Debug, Deserialize)]
 pub struct PutRequest {
@@ -55,6 +89,16 @@ pub struct PutRequest {
     pub dialogue_statistics: Option<DialogueStatistics>,
     #[serde(default)]
     pub prev_speaker_info: Option<PrevSpeakerInfo>,
+    /// 2024 client: absent for the 2023 one.
+    #[serde(default, deserialize_with = "request_kind")]
+    pub req_type: Option<RequestKind>,
+    /// 2024 client: gender and age of each registered speaker (no names).
+    #[serde(default)]
+    pub speakers_info: Option<BTreeMap<String, SpeakerTraits>>,
+    /// 2024 client: what its camera's dense captioning saw (kept out of the dialogue).
+    #[serde(default)]
+    #[allow(dead_code)]
+    pub dense_cap_result: Option<Value>,
 }
 
 /// The answer to a multi-party client's PUT.
@@ -71,16 +115,26 @@ pub(crate) async fn start_session(
     state: &AppState,
     options: StartOptions,
 ) -> Result<service_api::dialogue::StartResponse, HubError> {
+    // A client that names no language gets the server's default until its words say otherwise.
+    let source = if options.language.is_some() {
+        "client"
+    } else {
+        "default"
+    };
     let request = StartRequest {
         language: options
             .language
-            .unwrap_or_else(|| state.config.default_language.clone()),
+            .unwrap_or_else(|| state.config.default_language.bcp47().to_owned()),
         policy: options
             .policy
             .or_else(|| state.config.default_policy.clone()),
         seed: options.seed,
     };
     let mut start = upstream::start_session(state, &request).await?;
+    start
+        .dialogue_state
+        .extra
+        .insert(state_keys::LANGUAGE_SOURCE.into(), Value::from(source));
     SessionInfo::new(options.simulated.unwrap_or(false), options.seed)
         .store(&mut start.dialogue_state);
     Ok(start)
@@ -122,6 +176,21 @@ async fn put_turn(
     body: Bytes,
 ) -> Result<Response, HubError> {
     let request: PutRequest = codec::decode(&headers, &body, state.config.max_inflated_bytes)?;
+    let speakers = request.speakers_info.clone().unwrap_or_default();
+    if request.req_type == Some(RequestKind::Continuation) {
+        // The rest of a turn already decided, counted and logged by its `req_type` 1.
+        let statistics = request.dialogue_statistics;
+        let output = turn::continuation(&state, request.dialogue_state, speakers).await?;
+        return Ok(axum::Json(MultiPartyAnswer {
+            dialogue_state: output.dialogue_state,
+            dialogue_statistics: statistics,
+            plan_sentence: String::new(),
+            plan: String::new(),
+            dialogue_sentence: output.dialogue_sentence,
+        })
+        .into_response());
+    }
+    let two_part = request.req_type == Some(RequestKind::Reply);
     let prev = request.prev_speaker_info.unwrap_or_default();
     match ClientSentence::parse(&request.client_sentence)? {
         ClientSentence::PlainText(text) => {
@@ -135,6 +204,8 @@ async fn put_turn(
                 statistics: request.dialogue_statistics,
                 prev_speaker: None,
                 prev_topic: None,
+                two_part: false,
+                speakers: BTreeMap::new(),
             };
             let output = turn::process(&state, input).await?;
             let mut answer = json!({
@@ -162,6 +233,8 @@ async fn put_turn(
                 statistics: request.dialogue_statistics,
                 prev_speaker: Some(prev.id).filter(|id| !id.is_empty()),
                 prev_topic: Some(prev.topic).filter(|t| !t.is_empty()),
+                two_part,
+                speakers,
             };
             let output = turn::process(&state, input).await?;
             Ok(axum::Json(MultiPartyAnswer {

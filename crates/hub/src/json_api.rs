@@ -90,6 +90,8 @@ async fn take_turn(
         statistics: request.dialogue_statistics,
         prev_speaker: request.prev_speaker,
         prev_topic: request.prev_topic,
+        two_part: false,
+        speakers: Default::default(),
     };
     let output = turn::process(&state, input).await?;
     Ok(Json(ApiTurnResponse {

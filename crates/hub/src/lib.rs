@@ -20,7 +20,7 @@ use std::time::Duration;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
-use dialogue_state::StatisticsConfig;
+use dialogue_state::{Language, StatisticsConfig};
 use tokio::net::TcpListener;
 
 pub mod codec;
@@ -41,8 +41,8 @@ pub struct HubConfig {
     pub dialogue_manager_url: String,
     /// Base URL of the Plan Manager (`http://127.0.0.1:5002`).
     pub plan_manager_url: String,
-    /// The language of a session whose client names none.
-    pub default_language: String,
+    /// The language of a session whose client names none (until its words say otherwise).
+    pub default_language: Language,
     /// The policy of a session that names none (`None`: the Dialogue Manager's default).
     pub default_policy: Option<String>,
     /// How long one call to a service behind the Hub may take.
@@ -62,7 +62,7 @@ impl Default for HubConfig {
         Self {
             dialogue_manager_url: "http://127.0.0.1:5001".into(),
             plan_manager_url: "http://127.0.0.1:5002".into(),
-            default_language: "en-US".into(),
+            default_language: Language::It,
             default_policy: None,
             upstream_timeout: Duration::from_secs(10),
             max_body_bytes: 1 << 20,

@@ -2,11 +2,15 @@
 //! ask the Dialogue Manager and the Plan Manager at the same time, update the topic
 //! distance, merge.
 
-use dialogue_state::{DialogueState, DialogueStatistics, GENERIC_SPEAKER, Turn};
+use std::collections::BTreeMap;
+
+use dialogue_state::{
+    DialogueState, DialogueStatistics, GENERIC_SPEAKER, Language, Turn, detect_language,
+};
 use serde_json::Value;
-use service_api::SentencePiece;
-use service_api::dialogue::{TurnRequest, UserPiece};
+use service_api::dialogue::{ContinueRequest, TurnRequest, UserPiece};
 use service_api::plan::{PlanRequest, Utterance};
+use service_api::{SentencePiece, SpeakerTraits, state_keys};
 
 use crate::session_log::{self, LoggedTurn, SessionInfo};
 use crate::{AppState, HubError, upstream};
@@ -43,6 +47,17 @@ pub struct TurnInput {
     pub prev_speaker: Option<String>,
     /// The topic of the previous turn.
     pub prev_topic: Option<String>,
+    /// A 2024 client that asks the rest of the turn with `req_type` 2.
+    pub two_part: bool,
+    /// What the client says of its speakers (2024 client: gender, age).
+    pub speakers: BTreeMap<String, SpeakerTraits>,
+}
+
+/// The rest of a two-request turn.
+#[derive(Debug, Clone)]
+pub struct ContinuationOutput {
+    pub dialogue_sentence: Vec<SentencePiece>,
+    pub dialogue_state: DialogueState,
 }
 
 /// The merged answer.
@@ -65,13 +80,140 @@ pub fn hub_counts(state: &DialogueState) -> bool {
 }
 
 /// The session's language, as the Dialogue Manager wrote it into the state at start.
-fn language_of(state: &AppState, dialogue_state: &DialogueState) -> String {
+fn language_of(state: &AppState, dialogue_state: &DialogueState) -> Language {
     dialogue_state
         .extra
-        .get("language")
+        .get(state_keys::LANGUAGE)
         .and_then(Value::as_str)
-        .map(str::to_owned)
-        .unwrap_or_else(|| state.config.default_language.clone())
+        .and_then(Language::from_tag)
+        .unwrap_or(state.config.default_language)
+}
+
+/// Turns whose words may still change a session's default language.
+const LANGUAGE_CHECK_TURNS: u64 = 3;
+
+/// For a session whose client named no language (`language_source: "default"`), the
+/// first turns' words decide it: the first one clearly Italian or English sets the
+/// session's language (`language_source: "detected"`); after [`LANGUAGE_CHECK_TURNS`]
+/// turns the default stays.
+fn settle_language(state: &AppState, dialogue_state: &mut DialogueState, turn: &Turn) {
+    let extra = &mut dialogue_state.extra;
+    if extra
+        .get(state_keys::LANGUAGE_SOURCE)
+        .and_then(Value::as_str)
+        != Some("default")
+    {
+        return;
+    }
+    let checks = extra
+        .get(state_keys::LANGUAGE_CHECKS)
+        .and_then(Value::as_u64)
+        .unwrap_or(0);
+    if checks >= LANGUAGE_CHECK_TURNS {
+        return;
+    }
+    let words = turn
+        .pieces
+        .iter()
+        .map(|p| p.text.as_str())
+        .collect::<Vec<_>>()
+        .join(" ");
+    extra.insert(state_keys::LANGUAGE_CHECKS.into(), Value::from(checks + 1));
+    if let Some(language) = detect_language(&words) {
+        let before = extra
+            .get(state_keys::LANGUAGE)
+            .and_then(Value::as_str)
+            .and_then(Language::from_tag)
+            .unwrap_or(state.config.default_language);
+        extra.insert(state_keys::LANGUAGE.into(), Value::from(language.code()));
+        extra.insert(state_keys::LANGUAGE_SOURCE.into(), Value::from("detected"));
+        tracing::info!(from = %before, to = %language, "session language detected from the words");
+    }
+}
+
+/// Puts the Italian gender endings in where the client told the speaker's gender (`ə` →
+/// `a` for f, `o` for m); a piece for someone else keeps `ə` for the client. A piece for
+/// a speaker the client does not know goes to the generic speaker: the 2024 client looks
+/// every piece's speaker up and would stop on an unknown one.
+fn fit_to_speakers(pieces: &mut [SentencePiece], speakers: &BTreeMap<String, SpeakerTraits>) {
+    if speakers.is_empty() {
+        return;
+    }
+    for piece in pieces {
+        match speakers.get(piece.profile_id()) {
+            Some(traits) => {
+                let ending = match traits.gender.as_str() {
+                    "f" => Some("a"),
+                    "m" => Some("o"),
+                    _ => None,
+                };
+                if let Some(ending) = ending {
+                    piece.1 = piece.1.replace('ə', ending);
+                }
+            }
+            None if piece.profile_id() != GENERIC_SPEAKER => piece.2 = GENERIC_SPEAKER.into(),
+            None => {}
+        }
+    }
+}
+
+/// `plan_sentence` must never hold `ə`: the 2024 client would look up the gender of an
+/// XML element and stop. The requester's gender decides, else the neutral form is dropped.
+fn fit_plan_sentence(
+    sentence: &str,
+    speaker: Option<&str>,
+    speakers: &BTreeMap<String, SpeakerTraits>,
+) -> String {
+    if !sentence.contains('ə') {
+        return sentence.to_owned();
+    }
+    let ending = match speaker
+        .and_then(|s| speakers.get(s))
+        .map(|t| t.gender.as_str())
+    {
+        Some("f") => "a",
+        Some("m") => "o",
+        _ => "",
+    };
+    sentence.replace('ə', ending)
+}
+
+fn triples(pieces: &[SentencePiece]) -> Vec<Vec<String>> {
+    pieces
+        .iter()
+        .map(|p| vec![p.0.clone(), p.1.clone(), p.2.clone()])
+        .collect()
+}
+
+/// The rest of a two-request turn (`req_type` 2): nothing is counted or logged.
+pub async fn continuation(
+    state: &AppState,
+    dialogue_state: DialogueState,
+    speakers: BTreeMap<String, SpeakerTraits>,
+) -> Result<ContinuationOutput, HubError> {
+    let request = ContinueRequest {
+        dialogue_state,
+        speakers,
+    };
+    let mut answer = upstream::continue_turn(state, &request).await?;
+    fit_to_speakers(&mut answer.dialogue_sentence, &request.speakers);
+    let mut dialogue_state = answer.dialogue_state;
+    if !request.speakers.is_empty() {
+        let mut said: Vec<SentencePiece> = dialogue_state
+            .dialogue_sentence
+            .iter()
+            .filter_map(|p| match p.as_slice() {
+                [kind, text, id] => Some(SentencePiece::new(kind, text, id)),
+                _ => None,
+            })
+            .collect();
+        fit_to_speakers(&mut said, &request.speakers);
+        dialogue_state.dialogue_sentence = triples(&said);
+    }
+    Ok(ContinuationOutput {
+        dialogue_sentence: answer.dialogue_sentence,
+        dialogue_state,
+    })
 }
 
 /// Checks and counts the turn into the statistics, as `input.counting` says.
@@ -131,6 +273,7 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
         return Err(dialogue_state::DialogueError::EmptyTurn.into());
     }
     let mut statistics = prepare_statistics(state, &mut input)?;
+    settle_language(state, &mut input.dialogue_state, &input.turn);
     let language = language_of(state, &input.dialogue_state);
 
     let pieces = input
@@ -146,7 +289,7 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
         })
         .collect::<Result<Vec<_>, dialogue_state::DialogueError>>()?;
     let plan_request = PlanRequest {
-        language,
+        language: language.bcp47().to_owned(),
         utterances: pieces
             .iter()
             .map(|p| Utterance {
@@ -160,12 +303,18 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
         dialogue_state: input.dialogue_state,
         dialogue_statistics: statistics.clone(),
         prev_topic: input.prev_topic.clone().filter(|t| !t.is_empty()),
+        two_part: input.two_part,
+        speakers: input.speakers.clone(),
     };
     let (dialogue, plan) = tokio::join!(
         upstream::dialogue_turn(state, &dialogue_request),
         upstream::plan(state, &plan_request)
     );
-    let dialogue = dialogue?;
+    let mut dialogue = dialogue?;
+    fit_to_speakers(&mut dialogue.dialogue_sentence, &input.speakers);
+    if !input.speakers.is_empty() {
+        dialogue.dialogue_state.dialogue_sentence = triples(&dialogue.dialogue_sentence);
+    }
 
     if let (Some(stats), Some(prev), Some(distance), Some(current)) = (
         statistics.as_mut(),
@@ -186,7 +335,7 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
             statistics: stats,
             answer_state: &dialogue_state,
             answer: &dialogue.dialogue_sentence,
-            language: &plan_request.language,
+            language: language.bcp47(),
             moving_window_s: state.config.statistics.moving_window_s,
         };
         let records = session_log::records(&info, &logged);
@@ -203,11 +352,16 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
         info.store(&mut dialogue_state);
     }
 
+    let plan_sentence = fit_plan_sentence(
+        &plan.plan_sentence,
+        plan.profile_id.as_deref().or(input.turn.first_speaker()),
+        &input.speakers,
+    );
     Ok(TurnOutput {
         dialogue_sentence: dialogue.dialogue_sentence,
         dialogue_state,
         statistics,
         plan: plan.plan,
-        plan_sentence: plan.plan_sentence,
+        plan_sentence,
     })
 }

@@ -3,7 +3,9 @@
 use reqwest::StatusCode;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
-use service_api::dialogue::{StartRequest, StartResponse, TurnRequest, TurnResponse};
+use service_api::dialogue::{
+    ContinueRequest, ContinueResponse, StartRequest, StartResponse, TurnRequest, TurnResponse,
+};
 use service_api::plan::{PlanRequest, PlanResponse};
 use service_kit::ErrorBody;
 
@@ -72,6 +74,14 @@ pub(crate) async fn dialogue_turn(
     request: &TurnRequest,
 ) -> Result<TurnResponse, HubError> {
     let url = format!("{}/turn", state.config.dialogue_manager_url);
+    post_json(state, url, request).await.map_err(dialogue_error)
+}
+
+pub(crate) async fn continue_turn(
+    state: &AppState,
+    request: &ContinueRequest,
+) -> Result<ContinueResponse, HubError> {
+    let url = format!("{}/continue", state.config.dialogue_manager_url);
     post_json(state, url, request).await.map_err(dialogue_error)
 }
 

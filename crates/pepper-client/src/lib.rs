@@ -9,6 +9,14 @@
 //! `$<profile_id>` by names and `ə` by the speaker's gender ending, splits the plan into
 //! its items, and says `plan_sentence`, then runs the plan, then says the dialogue sentence.
 //!
+//! With [`Protocol::Client2024`] it behaves as the current public client (2024,
+//! `CAIRclient_multiparty`): it never names its language, keeps `conversation_history`,
+//! counts turns once one speaker is registered, sends `speakers_info` (gender and age, no
+//! names) and `dense_cap_result`, and, with its shipped `openai = True`, asks each turn in
+//! two requests (`req_type` 1, then 2 with the state carrying the reply) and says the
+//! first answer's sentence, then the second answer's `dialogue_sentence[1:]`. It stops on
+//! "stop talking" and repeats on "ripeti" without asking the server, as the real one does.
+//!
 //! It owns no server logic; it is a client library (HTTP through reqwest).
 
 use std::io::{Read, Write};
@@ -63,9 +71,41 @@ pub struct Speaker {
     pub gender: Gender,
 }
 
+/// Which public client to behave as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Protocol {
+    /// The 2023 multi-party client: one request a turn, `GET /CAIR_hub/start` with its language.
+    #[default]
+    Client2023,
+    /// The 2024 client (`CAIRclient_multiparty`); `openai` as its shipped flag (true: two
+    /// requests a turn).
+    Client2024 { openai: bool },
+}
+
+/// The 2024 client's exit phrases (checked as substrings of the first piece).
+pub const EXIT_KEYWORDS: [&str; 4] = [
+    "stop talking",
+    "esci dallapp",
+    "esci dallapplicazione",
+    "quit the application",
+];
+/// The 2024 client's repeat phrases (the whole first piece).
+pub const REPEAT_KEYWORDS: [&str; 6] = [
+    "repeat",
+    "can you repeat",
+    "say it again",
+    "puoi ripetere",
+    "ripeti",
+    "non ho capito",
+];
+/// Entries of `conversation_history` the 2024 client keeps.
+pub const MAX_HISTORY_TURNS: usize = 6;
+
 /// How the client behaves.
 #[derive(Debug, Clone)]
 pub struct ClientConfig {
+    /// Which public client to behave as.
+    pub protocol: Protocol,
     /// The Hub's base URL.
     pub hub_url: String,
     /// `en-US`, `it-IT`, ...
@@ -88,6 +128,7 @@ pub struct ClientConfig {
 impl ClientConfig {
     pub fn new(hub_url: impl Into<String>) -> Self {
         Self {
+            protocol: Protocol::Client2023,
             hub_url: hub_url.into(),
             language: "en-US".into(),
             policy: None,
@@ -176,6 +217,10 @@ pub struct RobotAnswer {
     pub addressed_speaker: String,
     /// The topic the conversation is on.
     pub topic: String,
+    /// HTTP requests this turn took (0: handled by the client alone, 2: a 2024 two-part turn).
+    pub requests: usize,
+    /// The client stopped the session ("stop talking").
+    pub ended: bool,
 }
 
 impl RobotAnswer {
@@ -200,6 +245,10 @@ pub struct PepperClient {
     prev_speaker: String,
     /// The topic of the previous turn, `""` before the first.
     prev_topic: String,
+    /// Ages of the registered speakers (2024 client), as heard.
+    ages: std::collections::HashMap<String, String>,
+    /// What the robot said last, for "repeat".
+    previous_sentence: String,
 }
 
 impl PepperClient {
@@ -207,6 +256,9 @@ impl PepperClient {
     /// and seed) and returns the client with the robot's first sentence.
     pub async fn connect(config: ClientConfig) -> Result<(Self, String), ClientError> {
         let http = reqwest::Client::builder().timeout(config.timeout).build()?;
+        if let Protocol::Client2024 { .. } = config.protocol {
+            return Self::connect_2024(config, http).await;
+        }
         let mut body = json!({"language": config.language});
         if let Some(policy) = &config.policy {
             body["policy"] = Value::from(policy.as_str());
@@ -240,9 +292,69 @@ impl PepperClient {
             statistics,
             prev_speaker: String::new(),
             prev_topic: String::new(),
+            ages: Default::default(),
+            previous_sentence: String::new(),
         };
         let first = client.render(&first_sentence, GENERIC_SPEAKER);
         Ok((client, first))
+    }
+
+    /// The 2024 client's start (`acquire_initial_state`): `GET /CAIR_hub` with no language,
+    /// then the welcome goes into `conversation_history` and `prev_dialogue_sentence`, and
+    /// the nuance vectors into `dialogue_nuances`.
+    async fn connect_2024(
+        config: ClientConfig,
+        http: reqwest::Client,
+    ) -> Result<(Self, String), ClientError> {
+        let response = http
+            .get(format!("{}/CAIR_hub", config.hub_url))
+            .send()
+            .await?;
+        let value = read_json(response).await?;
+        let first_sentence = value
+            .get("first_sentence")
+            .and_then(Value::as_str)
+            .ok_or_else(|| ClientError::BadAnswer("no first_sentence".into()))?
+            .to_owned();
+        let mut state = value
+            .get("dialogue_state")
+            .and_then(Value::as_object)
+            .cloned()
+            .ok_or_else(|| ClientError::BadAnswer("no dialogue_state object".into()))?;
+        // What the client's own code does next; a missing field would crash it here.
+        state.insert(
+            "dialogue_nuances".into(),
+            json!({"flags": {"tone": [1, 0]}, "values": {"tone": ["neutral"]}}),
+        );
+        state
+            .get_mut("conversation_history")
+            .and_then(Value::as_array_mut)
+            .ok_or_else(|| ClientError::BadAnswer("no conversation_history list".into()))?
+            .push(json!({"role": "assistant", "content": first_sentence}));
+        state.insert(
+            "prev_dialogue_sentence".into(),
+            json!([["s", first_sentence]]),
+        );
+        let dialogue_state: DialogueState = serde_json::from_value(Value::Object(state))
+            .map_err(|e| ClientError::BadAnswer(format!("dialogue_state: {e}")))?;
+        let client = Self {
+            config,
+            http,
+            speakers: Vec::new(),
+            dialogue_state,
+            statistics: DialogueStatistics::new::<&str>(&[])?,
+            prev_speaker: String::new(),
+            prev_topic: String::new(),
+            ages: Default::default(),
+            previous_sentence: first_sentence.clone(),
+        };
+        Ok((client, first_sentence))
+    }
+
+    /// Registers a participant with the age the 2024 client's registration heard.
+    pub fn register_with_age(&mut self, speaker: Speaker, age: &str) -> Result<(), ClientError> {
+        self.ages.insert(speaker.profile_id.clone(), age.to_owned());
+        self.register(speaker)
     }
 
     /// Registers a participant: the client remembers their name and gender and grows the
@@ -288,12 +400,17 @@ impl PepperClient {
         for speaker in &self.speakers {
             out = out.replace(&format!("${}", speaker.profile_id), &speaker.name);
         }
-        // The generic speaker has no gender: the client defaults to the masculine form.
-        let gender = self
-            .speaker(profile_id)
-            .map(|s| s.gender)
-            .unwrap_or(Gender::Male);
-        out.replace('ə', gender.schwa())
+        let gender = self.speaker(profile_id).map(|s| s.gender);
+        let ending = match (self.config.protocol, gender) {
+            (_, Some(Gender::Female)) => "a",
+            (_, Some(Gender::Male)) => "o",
+            // The 2024 client drops the ending for nb and the generic speaker.
+            (Protocol::Client2024 { .. }, _) => "",
+            // The 2023 one keeps it for nb and defaults the generic speaker to masculine.
+            (Protocol::Client2023, Some(g)) => g.schwa(),
+            (Protocol::Client2023, None) => Gender::Male.schwa(),
+        };
+        out.replace('ə', ending)
     }
 
     /// One turn: counts it into the statistics (as the 2023 client does), sends it, and
@@ -304,6 +421,9 @@ impl PepperClient {
             if piece.profile_id != GENERIC_SPEAKER && self.speaker(&piece.profile_id).is_none() {
                 return Err(ClientError::UnknownSpeaker(piece.profile_id.clone()));
             }
+        }
+        if let Protocol::Client2024 { openai } = self.config.protocol {
+            return self.say_2024(turn, openai).await;
         }
         let mut statistics = self.statistics.clone();
         if self.speakers.len() >= self.config.min_speakers {
@@ -358,6 +478,208 @@ impl PepperClient {
             pieces: answer.dialogue_sentence,
             addressed_speaker: self.dialogue_state.addressed_speaker.clone(),
             topic: self.dialogue_state.topic.clone(),
+            requests: 1,
+            ended: false,
+        })
+    }
+
+    /// What the 2024 client says for a turn it handles alone.
+    fn local_answer(&self, text: String, ended: bool) -> RobotAnswer {
+        RobotAnswer {
+            plan_sentence: String::new(),
+            plan: Vec::new(),
+            dialogue_text: text,
+            pieces: Vec::new(),
+            addressed_speaker: self.dialogue_state.addressed_speaker.clone(),
+            topic: self.dialogue_state.topic.clone(),
+            requests: 0,
+            ended,
+        }
+    }
+
+    fn italian(&self) -> bool {
+        // The 2024 client's own phrases follow its `language` setting.
+        self.config.language.to_ascii_lowercase().starts_with("it")
+    }
+
+    fn push_history(&mut self, role: &str, content: &str) -> Result<(), ClientError> {
+        let history = self
+            .dialogue_state
+            .extra
+            .get_mut("conversation_history")
+            .and_then(Value::as_array_mut)
+            .ok_or_else(|| {
+                ClientError::BadAnswer("conversation_history is missing or not a list".into())
+            })?;
+        if history.len() >= MAX_HISTORY_TURNS {
+            history.remove(0);
+        }
+        history.push(json!({"role": role, "content": content}));
+        Ok(())
+    }
+
+    /// `speakers_info` without names, as the 2024 client sends it.
+    fn speakers_info(&self) -> Value {
+        let mut info = serde_json::Map::new();
+        info.insert(GENERIC_SPEAKER.into(), json!({"gender": "nb", "age": "nd"}));
+        for speaker in &self.speakers {
+            let gender = match speaker.gender {
+                Gender::Female => "f",
+                Gender::Male => "m",
+                Gender::NonBinary => "nb",
+            };
+            let age = self
+                .ages
+                .get(&speaker.profile_id)
+                .map_or("nd", String::as_str);
+            info.insert(
+                speaker.profile_id.clone(),
+                json!({"gender": gender, "age": age}),
+            );
+        }
+        Value::Object(info)
+    }
+
+    async fn put(&self, request: &Value) -> Result<HubAnswer, ClientError> {
+        let body = compress(
+            &serde_json::to_vec(request).map_err(|e| ClientError::BadAnswer(e.to_string()))?,
+        );
+        let response = self
+            .http
+            .put(format!("{}/CAIR_hub", self.config.hub_url))
+            .body(body)
+            .send()
+            .await?;
+        let answer = read_json(response).await?;
+        let answer: HubAnswer =
+            serde_json::from_value(answer).map_err(|e| ClientError::BadAnswer(e.to_string()))?;
+        for piece in &answer.dialogue_sentence {
+            let known =
+                piece.profile_id() == GENERIC_SPEAKER || self.speaker(piece.profile_id()).is_some();
+            if !known {
+                // The real client's `speakers_info[elem[2]]` would raise KeyError here.
+                return Err(ClientError::BadAnswer(format!(
+                    "a sentence piece names profile id {} the client does not know",
+                    piece.profile_id()
+                )));
+            }
+        }
+        Ok(answer)
+    }
+
+    fn render_pieces(&self, pieces: &[SentencePiece]) -> String {
+        pieces
+            .iter()
+            .map(|p| self.render(p.text(), p.profile_id()))
+            .filter(|t| !t.is_empty())
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
+    /// One turn as the 2024 client takes it (the box's main loop, robot calls left out).
+    async fn say_2024(&mut self, turn: &Turn, openai: bool) -> Result<RobotAnswer, ClientError> {
+        // It counts the turn once one speaker is registered (`len(mapping) > 1`).
+        if !self.speakers.is_empty() {
+            let prev = (!self.prev_speaker.is_empty()).then_some(self.prev_speaker.as_str());
+            self.statistics
+                .update(turn, prev, &self.config.statistics)?;
+        }
+        let first = turn
+            .pieces
+            .first()
+            .map(|p| p.text.trim_matches(['.', ',', '!', '?']).replace('.', ""))
+            .unwrap_or_default();
+        if EXIT_KEYWORDS.iter().any(|k| first.contains(k)) {
+            let goodbye = if self.italian() {
+                "Ok, è stato bello passare del tempo insieme! A presto!"
+            } else {
+                "Ok, it was a pleasure talking with you! Goodbye."
+            };
+            return Ok(self.local_answer(goodbye.into(), true));
+        }
+        if REPEAT_KEYWORDS.contains(&first.to_lowercase().as_str()) {
+            let lead = if self.italian() {
+                "Certamente. Ho detto:"
+            } else {
+                "Sure! I said:"
+            };
+            return Ok(self.local_answer(format!("{lead} {}", self.previous_sentence), false));
+        }
+        self.push_history("user", &first)?;
+        self.dialogue_state.extra.insert(
+            "prev_topic".into(),
+            Value::from(self.dialogue_state.topic.clone()),
+        );
+        let mut request = json!({
+            "req_type": 1,
+            "client_sentence": turn.to_xml(),
+            "dialogue_state": self.dialogue_state,
+            "dialogue_statistics": self.statistics,
+            "speakers_info": self.speakers_info(),
+            "prev_speaker_info": {"id": self.prev_speaker, "topic": self.prev_topic},
+            "dense_cap_result": [],
+        });
+        if let Some(last) = turn.last_speaker() {
+            self.prev_speaker = last.to_owned();
+        }
+        self.prev_topic = self.dialogue_state.topic.clone();
+        let first_answer = self.put(&request).await?;
+        if first_answer.plan_sentence.contains('ə') {
+            // `replace_schwa_in_string` would look up an XML element's gender and raise.
+            return Err(ClientError::BadAnswer(
+                "plan_sentence holds ə: the 2024 client would stop".into(),
+            ));
+        }
+        self.dialogue_state = first_answer.dialogue_state.clone();
+        if let Some(stats) = &first_answer.dialogue_statistics {
+            self.statistics = stats.clone();
+        }
+        let mut current = first_answer.dialogue_sentence.clone();
+        let sentence1 = self.render_pieces(&current);
+        self.push_history("assistant", &sentence1)?;
+        let mut requests = 1;
+        if openai {
+            request["req_type"] = Value::from(2);
+            request["dialogue_state"] = serde_json::to_value(&self.dialogue_state)
+                .map_err(|e| ClientError::BadAnswer(e.to_string()))?;
+            let second = self.put(&request).await?;
+            requests = 2;
+            self.dialogue_state = second.dialogue_state;
+            current = second.dialogue_sentence;
+        }
+        // `dialogue_sentence[1:]` of the latest answer (the first one's again without openai,
+        // exactly as the shipped client does).
+        let rest: Vec<SentencePiece> = current.iter().skip(1).cloned().collect();
+        let sentence2 = self.render_pieces(&rest);
+        let history = self
+            .dialogue_state
+            .extra
+            .get_mut("conversation_history")
+            .and_then(Value::as_array_mut)
+            .ok_or_else(|| ClientError::BadAnswer("conversation_history lost".into()))?;
+        history.pop();
+        history.push(json!({"role": "assistant", "content": format!("{sentence1} {sentence2}")}));
+        self.dialogue_state.extra.insert(
+            "prev_dialogue_sentence".into(),
+            serde_json::to_value(&current).map_err(|e| ClientError::BadAnswer(e.to_string()))?,
+        );
+        let spoken = [sentence1, sentence2]
+            .into_iter()
+            .filter(|s| !s.is_empty())
+            .collect::<Vec<_>>()
+            .join(" ");
+        self.previous_sentence = spoken.clone();
+        let mut pieces = first_answer.dialogue_sentence;
+        pieces.extend(rest);
+        Ok(RobotAnswer {
+            plan_sentence: first_answer.plan_sentence,
+            plan: parse_plan(&first_answer.plan),
+            dialogue_text: spoken,
+            pieces,
+            addressed_speaker: self.dialogue_state.addressed_speaker.clone(),
+            topic: self.dialogue_state.topic.clone(),
+            requests,
+            ended: false,
         })
     }
 }

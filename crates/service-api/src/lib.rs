@@ -47,12 +47,56 @@ pub fn join_texts(pieces: &[SentencePiece]) -> String {
         .join(" ")
 }
 
+/// Keys of the fields our services keep in the dialogue state (`DialogueState.extra`): the
+/// client carries them from answer to request without reading them.
+pub mod state_keys {
+    /// The session's language (`it`, `en`).
+    pub const LANGUAGE: &str = "language";
+    /// Where the language came from: `client` (it said), `default` (the server's, until the
+    /// first turns' words say otherwise) or `detected`.
+    pub const LANGUAGE_SOURCE: &str = "language_source";
+    /// Turns whose words were checked for the language while its source is `default`.
+    pub const LANGUAGE_CHECKS: &str = "language_checks";
+    /// The session's policy code.
+    pub const POLICY: &str = "policy";
+    /// Ids of the sentences said in this session.
+    pub const SAID: &str = "said";
+    /// What the robot says after the reply when a 2024 client asks for it with
+    /// `req_type: 2`: `[[type, text, profile_id], ...]`, empty once said.
+    pub const CONTINUATION: &str = "continuation";
+    /// The 2024 client's chat history: `[{"role": "user"|"assistant", "content": ...}]`.
+    pub const CONVERSATION_HISTORY: &str = "conversation_history";
+}
+
+/// What a 2024 client tells about a registered speaker (`speakers_info`, names left out).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SpeakerTraits {
+    /// `f`, `m` or `nb`, as the client's registration wrote it.
+    #[serde(default)]
+    pub gender: String,
+    /// The age as the person said it (digits, or `nd` when unknown).
+    #[serde(default, deserialize_with = "age_as_text")]
+    pub age: String,
+}
+
+/// The client sends the age as it was heard: a string, or a number from other clients.
+fn age_as_text<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<String, D::Error> {
+    let value = serde_json::Value::deserialize(deserializer)?;
+    Ok(match value {
+        serde_json::Value::String(text) => text,
+        serde_json::Value::Number(n) => n.to_string(),
+        _ => String::new(),
+    })
+}
+
 /// Hub ↔ Dialogue Manager.
 pub mod dialogue {
+    use std::collections::BTreeMap;
+
     use dialogue_state::{DialogueState, DialogueStatistics};
     use serde::{Deserialize, Serialize};
 
-    use crate::SentencePiece;
+    use crate::{SentencePiece, SpeakerTraits};
 
     /// `POST /start`: a new session.
     #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,6 +139,29 @@ pub mod dialogue {
         /// The topic of the previous turn, for the topic distance (`prev_speaker_info.topic`).
         #[serde(default)]
         pub prev_topic: Option<String>,
+        /// A 2024 client (`req_type` 1): answer only the reply now and keep what follows
+        /// (the policy's question) in the state for its `req_type` 2 request.
+        #[serde(default)]
+        pub two_part: bool,
+        /// Gender and age of the registered speakers, when the client says them.
+        #[serde(default)]
+        pub speakers: BTreeMap<String, SpeakerTraits>,
+    }
+
+    /// `POST /continue`: the rest of a turn a 2024 client asked in two requests.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    pub struct ContinueRequest {
+        pub dialogue_state: DialogueState,
+        #[serde(default)]
+        pub speakers: BTreeMap<String, SpeakerTraits>,
+    }
+
+    /// The answer to `POST /continue`: `dialogue_sentence[1..]` is what the robot says
+    /// after the reply (`dialogue_sentence[0]` repeats the reply, as the client skips it).
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    pub struct ContinueResponse {
+        pub dialogue_sentence: Vec<SentencePiece>,
+        pub dialogue_state: DialogueState,
     }
 
     /// The answer to `POST /turn`.

@@ -113,10 +113,13 @@ async fn forty_turns(policy: PolicyKind) {
         let who = [0, 1, 0, 2, 1, 0, 1, 3, 0, 1][i % 10];
         let mut pieces = vec![(ids[who].as_str(), ITALIAN_LINES[i % 10], 3.5)];
         if i % 3 == 0 {
-            pieces.push((ids[(who + 1) % 4].as_str(), ITALIAN_LINES[(i + 3) % 10], 2.0));
+            pieces.push((
+                ids[(who + 1) % 4].as_str(),
+                ITALIAN_LINES[(i + 3) % 10],
+                2.0,
+            ));
         }
         pieces_sent += pieces.len();
-        let before = client.dialogue_state().clone();
         let answer = client.say(&turn(&pieces)).await.expect("the hub answers");
         assert_eq!(answer.requests, 2, "turn {i}: two requests");
         assert!(!answer.ended);
@@ -146,10 +149,12 @@ async fn forty_turns(policy: PolicyKind) {
         assert!(state["prev_dialogue_sentence"].is_array());
         assert!(state["dialogue_nuances"].is_object());
         assert!(state["sentence_type"].is_string());
-        assert_ne!(
-            serde_json::to_value(&before).unwrap()["said"],
-            state["said"],
-            "turn {i}: nothing new said"
+        // The second request decided nothing: the question it gave is the one the first
+        // answer's state kept for it.
+        assert_eq!(
+            state["continuation"],
+            json!([]),
+            "turn {i}: continuation not consumed"
         );
     }
     // One count per turn: every piece sent is in the statistics exactly once.
@@ -161,7 +166,10 @@ async fn forty_turns(policy: PolicyKind) {
     for (i, record) in records.iter().enumerate() {
         assert_eq!(record["turn"], json!(i + 1), "{record}");
     }
-    assert!(addressed_turns >= 20, "{addressed_turns} addressed turns of 40");
+    assert!(
+        addressed_turns >= 20,
+        "{addressed_turns} addressed turns of 40"
+    );
     system.shutdown().await.unwrap();
 }
 
@@ -209,7 +217,10 @@ async fn stop_talking_and_repeat_are_the_clients_own() {
         .say(&turn(&[(&ids[0], ITALIAN_LINES[0], 3.0)]))
         .await
         .unwrap();
-    let again = client.say(&turn(&[(&ids[1], "ripeti", 0.8)])).await.unwrap();
+    let again = client
+        .say(&turn(&[(&ids[1], "ripeti", 0.8)]))
+        .await
+        .unwrap();
     assert_eq!(again.requests, 0);
     assert!(again.dialogue_text.ends_with(&said.dialogue_text));
     let bye = client
@@ -283,7 +294,10 @@ async fn a_bad_req_type_is_a_clear_error() {
         .unwrap();
     assert_eq!(response.status().as_u16(), 422);
     let error: Value = response.json().await.unwrap();
-    assert!(error["detail"].as_str().unwrap().contains("req_type"), "{error}");
+    assert!(
+        error["detail"].as_str().unwrap().contains("req_type"),
+        "{error}"
+    );
     system.shutdown().await.unwrap();
 }
 
@@ -371,7 +385,11 @@ async fn the_llm_phrases_reply_and_question_fed_the_history() {
         if answer.dialogue_text.contains("LLM ha sentito: ") {
             llm_replies += 1;
             // The reply was fed the user's words from conversation_history.
-            assert!(answer.dialogue_text.contains(ITALIAN_LINES[i]), "{}", answer.dialogue_text);
+            assert!(
+                answer.dialogue_text.contains(ITALIAN_LINES[i]),
+                "{}",
+                answer.dialogue_text
+            );
         }
         if !answer.addressed_speaker.is_empty() {
             let question = answer
@@ -405,11 +423,101 @@ async fn a_slow_or_failing_llm_falls_back_to_the_ontology() {
             .say(&turn(&[(&ids[0], ITALIAN_LINES[0], 3.0)]))
             .await
             .unwrap();
-        assert!(!answer.dialogue_text.contains("LLM"), "{}", answer.dialogue_text);
+        assert!(
+            !answer.dialogue_text.contains("LLM"),
+            "{}",
+            answer.dialogue_text
+        );
         assert!(!answer.dialogue_text.is_empty());
         // Two requests, each waiting at most the timeout (plus slack for a loaded machine).
-        assert!(started.elapsed() < Duration::from_secs(5), "{:?}", started.elapsed());
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "{:?}",
+            started.elapsed()
+        );
         system.shutdown().await.unwrap();
         server.abort();
     }
+}
+
+async fn put(hub: &str, body: &Value) -> Value {
+    let response = reqwest::Client::new()
+        .put(format!("{hub}/CAIR_hub"))
+        .body(pepper_client::compress(&serde_json::to_vec(body).unwrap()))
+        .send()
+        .await
+        .unwrap();
+    assert!(response.status().is_success(), "{}", response.status());
+    response.json().await.unwrap()
+}
+
+#[tokio::test]
+async fn the_second_request_decides_counts_and_logs_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = start(PolicyKind::BalancingHard, Language::It, dir.path()).await;
+    let hub = system.hub_url();
+    let first: Value = reqwest::get(format!("{hub}/CAIR_hub"))
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let ids: Vec<String> = (0..4).map(|_| uuid::Uuid::new_v4().to_string()).collect();
+    let mut statistics = dialogue_state::DialogueStatistics::new(&ids).unwrap();
+    let spoken = turn(&[(&ids[0], ITALIAN_LINES[0], 4.0)]);
+    statistics
+        .update(&spoken, None, &dialogue_state::StatisticsConfig::default())
+        .unwrap();
+    let speakers_info: serde_json::Map<String, Value> = ids
+        .iter()
+        .map(|id| (id.clone(), json!({"gender": "f", "age": "12"})))
+        .collect();
+    let mut body = json!({
+        "req_type": 1,
+        "client_sentence": spoken.to_xml(),
+        "dialogue_state": first["dialogue_state"],
+        "dialogue_statistics": statistics,
+        "speakers_info": speakers_info,
+        "prev_speaker_info": {"id": "", "topic": ""},
+        "dense_cap_result": ["a person sitting at a table"],
+    });
+    let one = put(&hub, &body).await;
+    assert!(
+        one["dialogue_state"]["continuation"]
+            .as_array()
+            .unwrap()
+            .len()
+            == 1
+    );
+    body["req_type"] = json!(2);
+    body["dialogue_state"] = one["dialogue_state"].clone();
+    let two = put(&hub, &body).await;
+    let three = put(&hub, &body).await; // a retried second request
+    for answer in [&two, &three] {
+        let state = &answer["dialogue_state"];
+        for key in [
+            "moderation",
+            "said",
+            "addressed_speaker",
+            "topic",
+            "session",
+        ] {
+            assert_eq!(state[key], one["dialogue_state"][key], "{key}");
+        }
+        assert_eq!(answer["dialogue_statistics"], body["dialogue_statistics"]);
+        let pieces = answer["dialogue_sentence"].as_array().unwrap();
+        // Piece 0 is the reply again (the client skips it), then the kept question.
+        assert_eq!(pieces[0][1], one["dialogue_sentence"][0][1]);
+        assert_eq!(
+            pieces[1..],
+            one["dialogue_state"]["continuation"].as_array().unwrap()[..]
+        );
+        assert!(!pieces[1][1].as_str().unwrap().contains('ə'), "{pieces:?}");
+    }
+    assert_eq!(
+        turn_records(dir.path()).len(),
+        1,
+        "one log line for the turn"
+    );
+    system.shutdown().await.unwrap();
 }

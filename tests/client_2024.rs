@@ -240,11 +240,8 @@ async fn without_openai_one_request_a_turn() {
         .await
         .unwrap();
     let ids = register_four(&mut client);
-    for i in 0..5 {
-        let answer = client
-            .say(&turn(&[(&ids[0], ITALIAN_LINES[i], 3.0)]))
-            .await
-            .unwrap();
+    for line in &ITALIAN_LINES[..5] {
+        let answer = client.say(&turn(&[(&ids[0], line, 3.0)])).await.unwrap();
         assert_eq!(answer.requests, 1);
     }
     assert_eq!(turn_records(dir.path()).len(), 5);

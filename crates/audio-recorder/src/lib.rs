@@ -57,7 +57,7 @@ impl Default for RecorderConfig {
     fn default() -> Self {
         Self {
             registration_url: "http://127.0.0.1:5003".into(),
-            default_language: Language::English,
+            default_language: Language::En,
             max_body_bytes: DEFAULT_MAX_BODY_BYTES,
         }
     }

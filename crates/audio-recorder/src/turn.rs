@@ -109,7 +109,7 @@ impl TurnParams {
             None => default_language,
             Some(code) => code
                 .parse::<Language>()
-                .map_err(RecorderError::SttUnavailable)?,
+                .map_err(|e| RecorderError::SttUnavailable(e.into()))?,
         };
         let min_confidence = match self.min_confidence {
             None => 0.3,

@@ -10,7 +10,7 @@ pub enum SttError {
     UnsupportedLanguage(String),
     /// The engine has no model for the requested language (e.g. Debian ships no Italian
     /// pocketsphinx model).
-    #[error("the {engine} engine has no model for {language}: {hint}")]
+    #[error("the {engine} engine has no model for {}: {hint}", language.bcp47())]
     ModelMissing {
         /// Engine name as in [`crate::EngineKind`].
         engine: &'static str,

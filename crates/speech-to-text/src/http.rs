@@ -119,7 +119,7 @@ impl SpeechToText for HttpEngine {
         let form = multipart::Form::new()
             .part("file", file)
             .text("model", self.model.clone())
-            .text("language", language.iso639_1())
+            .text("language", language.code())
             .text("response_format", "json");
         let mut request = self.client.post(&self.url).multipart(form);
         if let Some(key) = &self.api_key {

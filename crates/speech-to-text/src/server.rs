@@ -94,7 +94,7 @@ async fn transcribe(
 ) -> Result<Response, ApiError> {
     let mut multipart = multipart.map_err(|e| ApiError::bad_request(e.body_text()))?;
     let mut file = None;
-    let mut language = Language::English;
+    let mut language = Language::En;
     let mut format = Format::Json;
     while let Some(field) = multipart
         .next_field()
@@ -107,7 +107,14 @@ async fn transcribe(
         };
         match name.as_str() {
             "file" => file = Some(field.bytes().await.map_err(read_error)?),
-            "language" => language = field.text().await.map_err(read_error)?.parse()?,
+            "language" => {
+                language = field
+                    .text()
+                    .await
+                    .map_err(read_error)?
+                    .parse::<Language>()
+                    .map_err(SttError::from)?
+            }
             "response_format" => {
                 format = match field.text().await.map_err(read_error)?.trim() {
                     "json" | "" => Format::Json,

@@ -80,9 +80,7 @@ fn pocketsphinx_hears_key_words() {
         ("en-02.wav", &["weather"][..]),
     ];
     for (file, words) in cases {
-        let t = engine
-            .transcribe(&fixture(file), Language::English)
-            .unwrap();
+        let t = engine.transcribe(&fixture(file), Language::En).unwrap();
         assert_words(&t.text, words);
         assert_eq!(t.text, speech_to_text::normalise(&t.text), "not normalised");
     }
@@ -94,17 +92,17 @@ fn pocketsphinx_transcribes_any_sample_rate() {
     let engine = pocketsphinx();
     let audio = fixture("en-05.wav");
     let up = speech::audio::resample(&audio, 44_100);
-    let t = engine.transcribe(&up, Language::English).unwrap();
+    let t = engine.transcribe(&up, Language::En).unwrap();
     assert_words(&t.text, &["brothers", "sisters"]);
 }
 
 #[test]
 fn pocketsphinx_refuses_italian_naming_the_missing_model() {
     let err = pocketsphinx()
-        .transcribe(&fixture("it-01.wav"), Language::Italian)
+        .transcribe(&fixture("it-01.wav"), Language::It)
         .unwrap_err();
     match &err {
-        SttError::ModelMissing { language, .. } => assert_eq!(*language, Language::Italian),
+        SttError::ModelMissing { language, .. } => assert_eq!(*language, Language::It),
         other => panic!("expected ModelMissing, got {other:?}"),
     }
     let message = err.to_string();
@@ -122,7 +120,7 @@ fn pocketsphinx_refuses_bad_audio() {
         Audio::new(vec![0.1; 1000], 0),
         Audio::new(vec![0.0, f32::NAN], 16_000),
     ] {
-        let err = engine.transcribe(&audio, Language::English).unwrap_err();
+        let err = engine.transcribe(&audio, Language::En).unwrap_err();
         assert!(matches!(err, SttError::InvalidAudio(_)), "{err:?}");
     }
 }
@@ -131,11 +129,11 @@ fn pocketsphinx_refuses_bad_audio() {
 fn pocketsphinx_parallel_calls_agree() {
     let engine = pocketsphinx();
     let audio = Arc::new(fixture("en-07.wav"));
-    let expected = engine.transcribe(&audio, Language::English).unwrap();
+    let expected = engine.transcribe(&audio, Language::En).unwrap();
     let handles: Vec<_> = (0..3)
         .map(|_| {
             let (engine, audio) = (engine.clone(), audio.clone());
-            std::thread::spawn(move || engine.transcribe(&audio, Language::English).unwrap())
+            std::thread::spawn(move || engine.transcribe(&audio, Language::En).unwrap())
         })
         .collect();
     for h in handles {
@@ -184,13 +182,11 @@ fn http_engine_matches_pocketsphinx_through_the_router() {
     let url = serve(openai_compatible_router(pocketsphinx()));
     let engine = http_engine(url, 60.0, None);
     let audio = fixture("en-05.wav");
-    let remote = engine.transcribe(&audio, Language::English).unwrap();
+    let remote = engine.transcribe(&audio, Language::En).unwrap();
     assert_words(&remote.text, &["brothers", "sisters"]);
     // The engine uploads 16 kHz 16-bit audio; pocketsphinx works at that rate, so the remote and
     // the local transcripts agree exactly.
-    let local = pocketsphinx()
-        .transcribe(&audio, Language::English)
-        .unwrap();
+    let local = pocketsphinx().transcribe(&audio, Language::En).unwrap();
     assert_eq!(remote, local);
 }
 
@@ -198,7 +194,7 @@ fn http_engine_matches_pocketsphinx_through_the_router() {
 fn http_engine_reports_the_servers_refusal() {
     let url = serve(openai_compatible_router(pocketsphinx()));
     let err = http_engine(url, 60.0, None)
-        .transcribe(&fixture("it-01.wav"), Language::Italian)
+        .transcribe(&fixture("it-01.wav"), Language::It)
         .unwrap_err();
     match err {
         SttError::Status { status, body } => {
@@ -219,7 +215,7 @@ fn http_engine_reports_an_unreachable_server() {
         .unwrap()
         .port();
     let err = http_engine(format!("http://127.0.0.1:{port}/v1"), 5.0, None)
-        .transcribe(&fixture("en-08.wav"), Language::English)
+        .transcribe(&fixture("en-08.wav"), Language::En)
         .unwrap_err();
     assert!(matches!(err, SttError::Unreachable { .. }), "{err:?}");
 }
@@ -262,11 +258,11 @@ fn http_engine_reports_bad_answers() {
     let audio = fixture("en-08.wav");
     for path in ["bad", "notext"] {
         let err = http_engine(format!("{base}/{path}/v1"), 5.0, None)
-            .transcribe(&audio, Language::English)
+            .transcribe(&audio, Language::En)
             .unwrap_err();
         assert!(matches!(err, SttError::BadResponse(_)), "{path}: {err:?}");
     }
-    match http_engine(format!("{base}/fail/v1"), 5.0, None).transcribe(&audio, Language::English) {
+    match http_engine(format!("{base}/fail/v1"), 5.0, None).transcribe(&audio, Language::En) {
         Err(SttError::Status { status, body }) => {
             assert_eq!(status, 503);
             assert!(body.starts_with("overloaded overloaded"));
@@ -287,7 +283,7 @@ fn http_engine_times_out() {
         }),
     );
     let err = http_engine(serve(router), 0.3, None)
-        .transcribe(&fixture("en-08.wav"), Language::English)
+        .transcribe(&fixture("en-08.wav"), Language::En)
         .unwrap_err();
     assert!(matches!(err, SttError::Timeout { .. }), "{err:?}");
 }
@@ -321,14 +317,14 @@ fn http_engine_sends_the_key_model_and_language() {
     );
     let url = serve(router);
     let t = http_engine(url.clone(), 5.0, Some("sk-test"))
-        .transcribe(&fixture("it-01.wav"), Language::Italian)
+        .transcribe(&fixture("it-01.wav"), Language::It)
         .unwrap();
     assert_eq!(
         t.text,
         "bearer sk test file at 16000 model whisper 1 language it response format json"
     );
     let t = http_engine(url, 5.0, None)
-        .transcribe(&fixture("en-08.wav"), Language::English)
+        .transcribe(&fixture("en-08.wav"), Language::En)
         .unwrap();
     assert!(t.text.starts_with("no key file at 16000"), "{}", t.text);
 }

@@ -88,7 +88,7 @@ fn fsdd(dir: &Path, per: usize) -> Result<Vec<Utterance>> {
                 out.push(Utterance {
                     audio: pad(read_wav(&dir.join(&name))?),
                     name,
-                    language: Language::English,
+                    language: Language::En,
                     reference: (*word).to_owned(),
                 });
             }
@@ -188,7 +188,7 @@ fn main() -> Result<()> {
     let args = Args::parse();
     let mut sets: Vec<(String, Vec<Utterance>)> = Vec::new();
     let all = fixtures(&args.fixtures)?;
-    for lang in [Language::English, Language::Italian] {
+    for lang in [Language::En, Language::It] {
         let utts: Vec<Utterance> = all
             .iter()
             .filter(|u| u.language == lang)

@@ -171,8 +171,8 @@ impl PocketsphinxEngine {
 
     fn pool(&self, language: Language) -> Result<&Pool, SttError> {
         match language {
-            Language::English => Ok(&self.english),
-            Language::Italian => self.italian.as_ref().ok_or_else(|| SttError::ModelMissing {
+            Language::En => Ok(&self.english),
+            Language::It => self.italian.as_ref().ok_or_else(|| SttError::ModelMissing {
                 engine: ENGINE,
                 language,
                 hint: "Debian ships no Italian pocketsphinx model; set --stt-pocketsphinx-it-hmm, \

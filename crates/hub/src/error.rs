@@ -26,6 +26,11 @@ pub enum HubError {
     },
     #[error("the Dialogue Manager is unavailable: {0}")]
     DialogueManagerUnavailable(String),
+    #[error("{0}")]
+    NotFound(String),
+    /// Our own fault; the detail is logged, never sent.
+    #[error("internal error: {0}")]
+    Internal(String),
 }
 
 impl HubError {
@@ -36,6 +41,8 @@ impl HubError {
             Self::MissingOrInvalidField(_) | Self::Dialogue(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::Rejected { status, .. } => *status,
             Self::DialogueManagerUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
+            Self::NotFound(_) => StatusCode::NOT_FOUND,
+            Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
 
@@ -57,6 +64,8 @@ impl HubError {
             Self::Dialogue(_) => "invalid_dialogue",
             Self::Rejected { error, .. } => error,
             Self::DialogueManagerUnavailable(_) => "dialogue_manager_unavailable",
+            Self::NotFound(_) => "not_found",
+            Self::Internal(_) => "internal_error",
         }
     }
 }
@@ -69,6 +78,10 @@ impl IntoResponse for HubError {
         } else {
             tracing::info!(error = %self, "request rejected");
         }
-        service_kit::error_response(status, self.name(), self.to_string())
+        let detail = match &self {
+            Self::Internal(_) => "the server failed; the error is in its log".to_owned(),
+            other => other.to_string(),
+        };
+        service_kit::error_response(status, self.name(), detail)
     }
 }

@@ -25,6 +25,7 @@ use tokio::net::TcpListener;
 
 pub mod codec;
 pub mod compat;
+pub mod dashboard;
 mod error;
 pub mod json_api;
 mod openapi;
@@ -79,6 +80,8 @@ pub struct AppState {
     pub config: Arc<HubConfig>,
     /// One connection pool for every call to the services behind the Hub.
     pub http: reqwest::Client,
+    /// Turns as they happen, for the dashboard.
+    pub live: dashboard::LiveFeed,
 }
 
 impl AppState {
@@ -92,6 +95,7 @@ impl AppState {
         Ok(Self {
             config: Arc::new(config),
             http,
+            live: dashboard::LiveFeed::default(),
         })
     }
 }
@@ -103,6 +107,7 @@ pub fn app(state: AppState) -> Router {
         .merge(compat::router())
         .merge(json_api::router())
         .merge(openapi::router())
+        .merge(dashboard::router())
         .merge(service_kit::health_router("hub"))
         .layer(DefaultBodyLimit::max(limit))
         .with_state(state)

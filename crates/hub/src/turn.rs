@@ -12,6 +12,7 @@ use service_api::dialogue::{ContinueRequest, TurnRequest, UserPiece};
 use service_api::plan::{PlanRequest, Utterance};
 use service_api::{SentencePiece, SpeakerTraits, state_keys};
 
+use crate::dashboard::LiveTurn;
 use crate::session_log::{self, LoggedTurn, SessionInfo};
 use crate::{AppState, HubError, upstream};
 
@@ -326,7 +327,8 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
     }
 
     let mut dialogue_state = dialogue.dialogue_state;
-    if let (Some(dir), Some(stats)) = (&state.config.session_log_dir, &statistics) {
+    let logging = state.config.session_log_dir.is_some();
+    if let (true, Some(stats)) = (logging || state.live.watched(), &statistics) {
         let mut info =
             SessionInfo::load(&dialogue_state).unwrap_or_else(|| SessionInfo::new(false, None));
         info.turns += 1;
@@ -339,15 +341,24 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
             moving_window_s: state.config.statistics.moving_window_s,
         };
         let records = session_log::records(&info, &logged);
-        let (dir, id) = (dir.clone(), info.id.clone());
-        let written =
-            tokio::task::spawn_blocking(move || session_log::append(&dir, &id, &records)).await;
-        match written {
-            Ok(Ok(_)) => {}
-            Ok(Err(error)) => {
-                tracing::error!(%error, session = %info.id, "cannot write the session log")
+        state.live.publish(LiveTurn {
+            session_id: info.id.clone(),
+            records: records
+                .iter()
+                .filter_map(|r| serde_json::to_value(r).ok())
+                .collect(),
+        });
+        if let Some(dir) = state.config.session_log_dir.clone() {
+            let id = info.id.clone();
+            let written =
+                tokio::task::spawn_blocking(move || session_log::append(&dir, &id, &records)).await;
+            match written {
+                Ok(Ok(_)) => {}
+                Ok(Err(error)) => {
+                    tracing::error!(%error, session = %info.id, "cannot write the session log")
+                }
+                Err(error) => tracing::error!(%error, "session log task failed"),
             }
-            Err(error) => tracing::error!(%error, "session log task failed"),
         }
         info.store(&mut dialogue_state);
     }

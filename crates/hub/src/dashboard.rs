@@ -1,0 +1,291 @@
+//! The moderator's view: `/dashboard`, a page served by the Hub (no CDN, one small HTML, JS
+//! and CSS file) that lists the sessions and shows one live: each participant's speaking
+//! time and words in the moving window, turns, when they last spoke, whom the robot
+//! addressed and why, the communities as a graph of who follows whom, and the per-turn
+//! curves; a slider replays a past session from its log.
+//!
+//! Data: past turns come from the session logs (`session_log`), live turns from a
+//! broadcast channel the turn path publishes to ([`LiveFeed`]), sent to the page as
+//! Server-Sent Events. The page computes everything else from those records, so a replay
+//! and a live view show the same numbers.
+
+use std::convert::Infallible;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::sync::Arc;
+
+use axum::Router;
+use axum::extract::{Path as UrlPath, State};
+use axum::http::{StatusCode, header};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use futures_util::stream::{self, Stream};
+use serde::Serialize;
+use serde_json::Value;
+use tokio::sync::broadcast;
+
+use crate::{AppState, HubError};
+
+/// Sessions listed at most (the newest first).
+const MAX_LISTED_SESSIONS: usize = 500;
+/// A log file larger than this is not served to the page.
+const MAX_LOG_BYTES: u64 = 32 << 20;
+/// Live turns buffered per slow page before it skips ahead (it then reloads the log).
+const LIVE_BUFFER: usize = 256;
+
+const PAGE: &str = include_str!("dashboard/index.html");
+const SCRIPT: &str = include_str!("dashboard/app.js");
+const STYLE: &str = include_str!("dashboard/style.css");
+
+/// One turn as it happens, for the pages watching its session.
+#[derive(Debug, Clone, Serialize)]
+pub struct LiveTurn {
+    pub session_id: String,
+    /// The log records of the turn (`session_start` first on the session's first turn),
+    /// exactly as written to the log.
+    pub records: Vec<Value>,
+}
+
+/// The broadcast the turn path publishes to; cheap to clone.
+#[derive(Debug, Clone)]
+pub struct LiveFeed {
+    sender: broadcast::Sender<Arc<LiveTurn>>,
+}
+
+impl Default for LiveFeed {
+    fn default() -> Self {
+        Self {
+            sender: broadcast::channel(LIVE_BUFFER).0,
+        }
+    }
+}
+
+impl LiveFeed {
+    /// Sends a turn to the pages watching; nobody watching costs nothing.
+    pub fn publish(&self, turn: LiveTurn) {
+        if self.sender.receiver_count() > 0 {
+            let _ = self.sender.send(Arc::new(turn));
+        }
+    }
+
+    /// Whether a page is watching (then turns are recorded even with logs off).
+    pub fn watched(&self) -> bool {
+        self.sender.receiver_count() > 0
+    }
+
+    fn subscribe(&self) -> broadcast::Receiver<Arc<LiveTurn>> {
+        self.sender.subscribe()
+    }
+}
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/dashboard", get(page))
+        .route("/dashboard/app.js", get(script))
+        .route("/dashboard/style.css", get(style))
+        .route("/dashboard/api/sessions", get(list_sessions))
+        .route("/dashboard/api/sessions/{id}", get(session))
+        .route("/dashboard/api/sessions/{id}/log", get(session_log_file))
+        .route("/dashboard/api/sessions/{id}/live", get(live))
+}
+
+fn asset(content_type: &'static str, body: &'static str) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, content_type),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        body,
+    )
+        .into_response()
+}
+
+async fn page() -> Response {
+    asset("text/html; charset=utf-8", PAGE)
+}
+
+async fn script() -> Response {
+    asset("text/javascript; charset=utf-8", SCRIPT)
+}
+
+async fn style() -> Response {
+    asset("text/css; charset=utf-8", STYLE)
+}
+
+/// A session id names a file: letters, digits and `-` only.
+fn checked_id(id: &str) -> Result<&str, HubError> {
+    let ok = !id.is_empty()
+        && id.len() <= 64
+        && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
+    if ok {
+        Ok(id)
+    } else {
+        Err(HubError::MissingOrInvalidField(format!(
+            "session id {id:?} is not letters, digits and '-'"
+        )))
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct SessionSummary {
+    session_id: String,
+    policy: Option<String>,
+    started_at: Option<String>,
+    simulated: bool,
+    turns: usize,
+    modified_unix_s: f64,
+}
+
+fn summarise(path: &Path) -> Option<SessionSummary> {
+    let metadata = std::fs::metadata(path).ok()?;
+    if metadata.len() > MAX_LOG_BYTES {
+        return None;
+    }
+    let file = std::fs::File::open(path).ok()?;
+    let mut summary = SessionSummary {
+        session_id: path.file_stem()?.to_str()?.to_owned(),
+        policy: None,
+        started_at: None,
+        simulated: false,
+        turns: 0,
+        modified_unix_s: metadata
+            .modified()
+            .ok()
+            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+            .map_or(0.0, |d| d.as_secs_f64()),
+    };
+    for line in BufReader::new(file).lines().map_while(Result::ok) {
+        let Ok(record) = serde_json::from_str::<Value>(&line) else {
+            continue;
+        };
+        match record.get("kind").and_then(Value::as_str) {
+            Some("session_start") => {
+                summary.policy = record["policy"].as_str().map(str::to_owned);
+                summary.started_at = record["started_at"].as_str().map(str::to_owned);
+                summary.simulated = record["simulated"].as_bool().unwrap_or(false);
+            }
+            Some("turn") => summary.turns += 1,
+            _ => {}
+        }
+    }
+    Some(summary)
+}
+
+async fn list_sessions(State(state): State<AppState>) -> Result<Response, HubError> {
+    let Some(dir) = state.config.session_log_dir.clone() else {
+        return Ok(axum::Json(Vec::<SessionSummary>::new()).into_response());
+    };
+    let sessions = tokio::task::spawn_blocking(move || {
+        let mut sessions: Vec<SessionSummary> = std::fs::read_dir(&dir)
+            .map(|entries| {
+                entries
+                    .filter_map(Result::ok)
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|e| e == "jsonl"))
+                    .filter_map(|p| summarise(&p))
+                    .collect()
+            })
+            .unwrap_or_default();
+        sessions.sort_by(|a, b| b.modified_unix_s.total_cmp(&a.modified_unix_s));
+        sessions.truncate(MAX_LISTED_SESSIONS);
+        sessions
+    })
+    .await
+    .map_err(|e| HubError::Internal(e.to_string()))?;
+    Ok(axum::Json(sessions).into_response())
+}
+
+/// The session's log records, parsed; unreadable lines are skipped.
+fn read_records(dir: &Path, id: &str) -> Result<Vec<Value>, HubError> {
+    let path = dir.join(format!("{id}.jsonl"));
+    let metadata =
+        std::fs::metadata(&path).map_err(|_| HubError::NotFound(format!("no session {id}")))?;
+    if metadata.len() > MAX_LOG_BYTES {
+        return Err(HubError::MissingOrInvalidField(format!(
+            "the log of session {id} is over {MAX_LOG_BYTES} bytes"
+        )));
+    }
+    let file = std::fs::File::open(&path).map_err(|e| HubError::Internal(e.to_string()))?;
+    Ok(BufReader::new(file)
+        .lines()
+        .map_while(Result::ok)
+        .filter_map(|line| serde_json::from_str(&line).ok())
+        .collect())
+}
+
+async fn session(
+    State(state): State<AppState>,
+    UrlPath(id): UrlPath<String>,
+) -> Result<Response, HubError> {
+    let id = checked_id(&id)?.to_owned();
+    let dir = state
+        .config
+        .session_log_dir
+        .clone()
+        .ok_or_else(|| HubError::NotFound("session logs are off on this server".into()))?;
+    let records = tokio::task::spawn_blocking(move || read_records(&dir, &id))
+        .await
+        .map_err(|e| HubError::Internal(e.to_string()))??;
+    Ok(axum::Json(serde_json::json!({ "records": records })).into_response())
+}
+
+async fn session_log_file(
+    State(state): State<AppState>,
+    UrlPath(id): UrlPath<String>,
+) -> Result<Response, HubError> {
+    let id = checked_id(&id)?.to_owned();
+    let dir = state
+        .config
+        .session_log_dir
+        .clone()
+        .ok_or_else(|| HubError::NotFound("session logs are off on this server".into()))?;
+    let path = dir.join(format!("{id}.jsonl"));
+    let bytes = tokio::fs::read(&path)
+        .await
+        .map_err(|_| HubError::NotFound(format!("no session {id}")))?;
+    Ok((
+        StatusCode::OK,
+        [
+            (header::CONTENT_TYPE, "application/x-ndjson".to_owned()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"{id}.jsonl\""),
+            ),
+        ],
+        bytes,
+    )
+        .into_response())
+}
+
+/// Server-Sent Events: each turn of the session as it happens (`event: turn`, data: the
+/// [`LiveTurn`]); `event: lagged` when the page fell behind and should reload the log.
+async fn live(
+    State(state): State<AppState>,
+    UrlPath(id): UrlPath<String>,
+) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, HubError> {
+    let id = checked_id(&id)?.to_owned();
+    let receiver = state.live.subscribe();
+    let events = stream::unfold((receiver, id), |(mut receiver, id)| async move {
+        loop {
+            match receiver.recv().await {
+                Ok(turn) if turn.session_id == id => {
+                    let event = Event::default()
+                        .event("turn")
+                        .json_data(&*turn)
+                        .unwrap_or_else(|_| Event::default().event("lagged"));
+                    return Some((Ok(event), (receiver, id)));
+                }
+                Ok(_) => continue,
+                Err(broadcast::error::RecvError::Lagged(_)) => {
+                    return Some((
+                        Ok(Event::default().event("lagged").data("")),
+                        (receiver, id),
+                    ));
+                }
+                Err(broadcast::error::RecvError::Closed) => return None,
+            }
+        }
+    });
+    Ok(Sse::new(events).keep_alive(KeepAlive::default()))
+}

@@ -1,0 +1,283 @@
+//! The dashboard in a real browser: Debian's headless Chromium, driven over WebDriver
+//! (chromedriver, fantoccini), watches a 40-turn session run by our replica client; after
+//! each turn the numbers the page shows must equal the Hub's within 1 s.
+//! Needs `chromium` and `chromium-driver` (scripts/setup/dashboard.sh installs them).
+
+mod common;
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use cair::system::SystemConfig;
+use fantoccini::{Client, ClientBuilder};
+use pepper_client::{ClientConfig, PepperClient};
+use policies::PolicyKind;
+use serde_json::{Value, json};
+
+use common::turn;
+
+const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+struct Driver(Child);
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+async fn browser(profile: &std::path::Path) -> (Driver, Client) {
+    assert!(
+        std::path::Path::new(CHROMEDRIVER).exists() && std::path::Path::new(CHROMIUM).exists(),
+        "{CHROMEDRIVER} and {CHROMIUM} are needed: run scripts/setup.sh (apt chromium chromium-driver)"
+    );
+    let port = free_port();
+    let driver = Driver(
+        Command::new(CHROMEDRIVER)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("chromedriver starts"),
+    );
+    let mut capabilities = serde_json::Map::new();
+    capabilities.insert(
+        "goog:chromeOptions".into(),
+        json!({
+            "binary": CHROMIUM,
+            "args": ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                     "--no-first-run", "--disable-background-networking",
+                     "--disable-component-update", "--disable-sync",
+                     "--window-size=1280,900",
+                     format!("--user-data-dir={}", profile.display())]
+        }),
+    );
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match ClientBuilder::native()
+            .capabilities(capabilities.clone())
+            .connect(&format!("http://127.0.0.1:{port}"))
+            .await
+        {
+            Ok(client) => return (driver, client),
+            Err(error) if Instant::now() < deadline => {
+                let _ = error;
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+            Err(error) => panic!("cannot reach chromedriver: {error}"),
+        }
+    }
+}
+
+/// What the page shows of each participant: id, speaking time, addressed, community.
+async fn shown(client: &Client) -> Vec<(String, String, String, String)> {
+    let value = client
+        .execute(
+            "return [...document.querySelectorAll('tr.participant')].map(r => \
+             [r.dataset.profileId, r.dataset.speakingTime, r.dataset.addressed, r.dataset.community]);",
+            vec![],
+        )
+        .await
+        .unwrap();
+    serde_json::from_value(value).unwrap_or_default()
+}
+
+#[tokio::test]
+async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = cair::system::start(SystemConfig {
+        hub_port: 0,
+        dialogue_manager_port: 0,
+        plan_manager_port: 0,
+        registration_port: 0,
+        audio_recorder_port: 0,
+        data_dir: dir.path().to_owned(),
+        session_logs: true,
+        policy: PolicyKind::CommunitySoft,
+        ..SystemConfig::default()
+    })
+    .await
+    .unwrap();
+    let hub = system.hub_url();
+    let mut session = common::Session::start(&hub, "CS", 3).await;
+    let ids = session.ids.clone();
+    // The first turn opens the session's log; the page then follows it live.
+    session.say(&[(&ids[0], "i love football", 2.0)]).await;
+    let session_id = session.client.dialogue_state().extra["session"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+
+    let profile = tempfile::tempdir().unwrap();
+    let (_driver, client) = browser(profile.path()).await;
+    client
+        .goto(&format!("{hub}/dashboard?session={session_id}&lang=en"))
+        .await
+        .unwrap();
+    let lines = [
+        "i like playing football with my friends",
+        "me too and i like basketball",
+        "i have a dog and two cats",
+        "my favourite subject is maths",
+        "yes",
+        "no i prefer music",
+    ];
+    let mut slowest = Duration::ZERO;
+    for i in 1..40 {
+        let who = [0, 1, 0, 1, 2, 0, 3][i % 7];
+        let mut pieces = vec![(
+            ids[who].as_str(),
+            lines[i % lines.len()],
+            1.5 + (i % 4) as f64,
+        )];
+        if i % 5 == 0 {
+            pieces.push((ids[(who + 1) % 4].as_str(), "me too", 1.0));
+        }
+        let answer = session.say(&pieces).await;
+        let said = Instant::now();
+        let expected: Vec<(String, String, String)> = session
+            .client
+            .statistics()
+            .window_totals()
+            .into_iter()
+            .map(|w| {
+                (
+                    w.profile_id.clone(),
+                    format!("{:.1}", w.speaking_time),
+                    (w.profile_id == answer.addressed_speaker).to_string(),
+                )
+            })
+            .collect();
+        loop {
+            let page: Vec<(String, String, String)> = shown(&client)
+                .await
+                .into_iter()
+                .map(|(id, time, addressed, _)| (id, time, addressed))
+                .collect();
+            if page == expected {
+                break;
+            }
+            assert!(
+                said.elapsed() < Duration::from_secs(1),
+                "turn {}: after 1 s the page shows {page:?}, the Hub {expected:?}",
+                i + 1
+            );
+            tokio::time::sleep(Duration::from_millis(25)).await;
+        }
+        slowest = slowest.max(said.elapsed());
+    }
+    println!("dashboard: slowest update after a turn {slowest:?}");
+    let nodes = client
+        .execute(
+            "return document.querySelectorAll('#graph circle.node').length;",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert_eq!(nodes, json!(4), "one graph node per participant");
+    let communities: Vec<(String, String, String, String)> = shown(&client).await;
+    assert!(communities.iter().all(|(_, _, _, c)| !c.is_empty()));
+    let turns = client
+        .execute(
+            "return document.getElementById('turn-count').textContent;",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert_eq!(turns, json!("40"));
+    // Replay: the slider back to turn 1 shows turn 1's numbers.
+    client
+        .execute(
+            "const s = document.getElementById('slider'); s.value = 1; \
+             s.dispatchEvent(new Event('input')); return true;",
+            vec![],
+        )
+        .await
+        .unwrap();
+    let first = shown(&client).await;
+    let first_total: f64 = first
+        .iter()
+        .map(|(_, t, _, _)| t.parse::<f64>().unwrap())
+        .sum();
+    assert!((first_total - 2.0).abs() < 0.05, "{first:?}");
+
+    let png = client.screenshot().await.unwrap();
+    assert!(png.starts_with(b"\x89PNG"), "a PNG screenshot");
+    let shot = std::env::temp_dir().join("cair-dashboard.png");
+    std::fs::write(&shot, &png).unwrap();
+    println!(
+        "dashboard: screenshot {} ({} bytes)",
+        shot.display(),
+        png.len()
+    );
+
+    // The page stays small: HTML, script and style together.
+    let mut bytes = 0;
+    for asset in ["/dashboard", "/dashboard/app.js", "/dashboard/style.css"] {
+        bytes += reqwest::get(format!("{hub}{asset}"))
+            .await
+            .unwrap()
+            .bytes()
+            .await
+            .unwrap()
+            .len();
+    }
+    println!("dashboard: page weight {bytes} bytes");
+    assert!(bytes < 200 * 1024, "{bytes} bytes");
+    client.close().await.unwrap();
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn the_session_list_and_bad_ids() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = cair::system::start(SystemConfig {
+        hub_port: 0,
+        dialogue_manager_port: 0,
+        plan_manager_port: 0,
+        registration_port: 0,
+        audio_recorder_port: 0,
+        data_dir: dir.path().to_owned(),
+        session_logs: true,
+        ..SystemConfig::default()
+    })
+    .await
+    .unwrap();
+    let hub = system.hub_url();
+    let config = ClientConfig::new(&hub);
+    let (mut client, _) = PepperClient::connect(config).await.unwrap();
+    let id = client
+        .register_new("Anna", pepper_client::Gender::Female)
+        .unwrap();
+    client
+        .say(&turn(&[(&id, "hello there", 1.0)]))
+        .await
+        .unwrap();
+    let list: Value = reqwest::get(format!("{hub}/dashboard/api/sessions"))
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(list.as_array().unwrap().len(), 1);
+    assert_eq!(list[0]["turns"], 1);
+    for bad in ["..%2Fetc%2Fpasswd", "a%20b", "nonexistent-session"] {
+        let response = reqwest::get(format!("{hub}/dashboard/api/sessions/{bad}"))
+            .await
+            .unwrap();
+        assert!(response.status().is_client_error(), "{bad}");
+        let body: Value = response.json().await.unwrap();
+        assert!(body["error"].is_string(), "{bad}: {body}");
+    }
+    system.shutdown().await.unwrap();
+}

@@ -5,5 +5,4 @@
 
 pub mod client;
 pub mod experiment;
-pub mod mic;
 pub mod system;

@@ -29,12 +29,15 @@ enum Command {
     /// Runs the paper's experiment with simulated groups through the real server, then
     /// analyses it: OUT/sessions/*.jsonl, results.json, table.md, figures/.
     Experiment(cair::experiment::ExperimentArgs),
-    /// Analyses session logs (files or directories), simulated or recorded with people.
-    Analyze(cair::experiment::AnalyzeArgs),
+    /// Analyses session logs (files or directories), simulated or recorded with people; with
+    /// `--client-logs DIR` (or a DATA_DIR/client-logs folder beside them) also the robot
+    /// client's timings that `cair mic` kept.
+    Analyze(AnalyzeCommand),
     /// The microphone-side bridge for the existing robot clients: serves their TCP recorder
-    /// (9090) and registration (9091) protocols through the Audio Recorder and Registration
-    /// services; audio from `--wav FILE|DIR` or `--device` (feature `microphone`).
-    Mic(cair::mic::MicArgs),
+    /// (9090), registration (9091) and client log (9092) protocols through the Audio Recorder
+    /// and Registration services; audio from `--wav FILE|DIR` or `--device [NAME]` (feature
+    /// `microphone`).
+    Mic(mic::MicArgs),
     /// The ontology: check a file.
     Ontology {
         #[command(subcommand)]
@@ -105,6 +108,55 @@ struct ServeArgs {
     no_session_logs: bool,
 }
 
+#[derive(Debug, Args)]
+struct AnalyzeCommand {
+    #[command(flatten)]
+    sessions: cair::experiment::AnalyzeArgs,
+    /// A folder of robot client logs kept by `cair mic` (DATA_DIR/client-logs): prints their
+    /// timing figures (mean, median, p90 per key). Found by itself when a folder given holds
+    /// `client-logs/` or is named so.
+    #[arg(long, value_name = "DIR")]
+    client_logs: Option<PathBuf>,
+}
+
+/// The client log folders to summarise: the one given, else those beside the session logs.
+fn client_log_dirs(args: &AnalyzeCommand) -> Vec<PathBuf> {
+    if let Some(dir) = &args.client_logs {
+        return vec![dir.clone()];
+    }
+    let mut dirs = Vec::new();
+    for path in &args.sessions.paths {
+        for candidate in [
+            Some(path.join("client-logs")),
+            path.parent().map(|p| p.join("client-logs")),
+            Some(path.clone()).filter(|p| p.file_name().is_some_and(|n| n == "client-logs")),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            if candidate.is_dir() && !dirs.contains(&candidate) {
+                dirs.push(candidate);
+            }
+        }
+    }
+    dirs
+}
+
+fn analyze(args: &AnalyzeCommand) -> anyhow::Result<ExitCode> {
+    for dir in client_log_dirs(args) {
+        let summary = mic::client_log::read_dir(&dir)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+        println!("{}:", dir.display());
+        print!("{}", summary.table_markdown());
+        for bad in summary.bad_lines.iter().take(10) {
+            eprintln!("skipped {bad}");
+        }
+        println!();
+    }
+    cair::experiment::analyze_command(&args.sessions)?;
+    Ok(ExitCode::SUCCESS)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -113,10 +165,8 @@ fn main() -> ExitCode {
         Command::Experiment(args) => {
             cair::experiment::experiment_command(&args).map(|()| ExitCode::SUCCESS)
         }
-        Command::Analyze(args) => {
-            cair::experiment::analyze_command(&args).map(|()| ExitCode::SUCCESS)
-        }
-        Command::Mic(args) => cair::mic::mic_command(args).map(|()| ExitCode::SUCCESS),
+        Command::Analyze(args) => analyze(&args),
+        Command::Mic(args) => mic::mic_command(args).map(|()| ExitCode::SUCCESS),
         Command::Ontology {
             command: OntologyCommand::Check { file },
         } => check_ontology(&file),

@@ -11,6 +11,8 @@
 //!
 //! It owns no server logic; it is a client library (HTTP through reqwest).
 
+pub mod sockets;
+
 use std::io::{Read, Write};
 
 use dialogue_state::{

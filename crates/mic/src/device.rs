@@ -1,0 +1,136 @@
+//! Recording from a sound input device (cargo feature `microphone`: cpal, which on Linux links
+//! ALSA; install `libasound2-dev` to build it).
+
+use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
+use speech::audio::Audio;
+use tokio::sync::mpsc;
+
+/// An input device: the default one, or the first whose name contains `name`. The cpal stream
+/// lives on its own thread (it is not `Send` on every host), which forwards mono samples over
+/// a channel while a recording is on.
+#[derive(Default)]
+pub struct Device {
+    name: Option<String>,
+    stop: Option<std::sync::mpsc::Sender<()>>,
+}
+
+/// The names of the input devices of the default host.
+pub fn input_device_names() -> Result<Vec<String>, String> {
+    let devices = cpal::default_host()
+        .input_devices()
+        .map_err(|e| e.to_string())?;
+    Ok(devices.filter_map(|d| device_name(&d)).collect())
+}
+
+fn device_name(device: &cpal::Device) -> Option<String> {
+    #[allow(deprecated)]
+    device.name().ok()
+}
+
+fn open_device(name: Option<&str>) -> Result<cpal::Device, String> {
+    let host = cpal::default_host();
+    match name {
+        None => host
+            .default_input_device()
+            .ok_or_else(|| "no sound input device".to_owned()),
+        Some(wanted) => host
+            .input_devices()
+            .map_err(|e| e.to_string())?
+            .find(|d| device_name(d).is_some_and(|n| n.contains(wanted)))
+            .ok_or_else(|| {
+                format!("no sound input device named like {wanted:?} (see --list-devices)")
+            }),
+    }
+}
+
+fn mono<T: Copy>(data: &[T], channels: usize, to_f32: impl Fn(T) -> f32) -> Vec<f32> {
+    data.chunks(channels.max(1))
+        .map(|frame| frame.iter().map(|&s| to_f32(s)).sum::<f32>() / frame.len() as f32)
+        .collect()
+}
+
+impl Device {
+    /// The device named like `name` (`None`: the default input).
+    pub fn new(name: Option<String>) -> Self {
+        Self { name, stop: None }
+    }
+
+    /// Starts recording: the rate and a channel of mono sample blocks.
+    pub fn start(&mut self) -> Result<(u32, mpsc::UnboundedReceiver<Vec<f32>>), String> {
+        self.stop();
+        let (tx, rx) = mpsc::unbounded_channel();
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<u32, String>>();
+        let (stop_tx, stop_rx) = std::sync::mpsc::channel::<()>();
+        let name = self.name.clone();
+        std::thread::spawn(move || {
+            let opened = (|| {
+                let device = open_device(name.as_deref())?;
+                let supported = device.default_input_config().map_err(|e| e.to_string())?;
+                let channels = usize::from(supported.channels());
+                let rate = supported.sample_rate();
+                let config = supported.config();
+                let on_error =
+                    |e: cpal::Error| tracing::warn!(error = %e, "microphone stream error");
+                let stream = match supported.sample_format() {
+                    cpal::SampleFormat::F32 => device.build_input_stream::<f32, _, _>(
+                        config,
+                        move |data: &[f32], _: &cpal::InputCallbackInfo| {
+                            let _ = tx.send(mono(data, channels, |s| s));
+                        },
+                        on_error,
+                        None,
+                    ),
+                    cpal::SampleFormat::I16 => device.build_input_stream::<i16, _, _>(
+                        config,
+                        move |data: &[i16], _: &cpal::InputCallbackInfo| {
+                            let _ = tx.send(mono(data, channels, |s| f32::from(s) / 32768.0));
+                        },
+                        on_error,
+                        None,
+                    ),
+                    other => return Err(format!("unsupported sample format {other:?}")),
+                }
+                .map_err(|e| e.to_string())?;
+                stream.play().map_err(|e| e.to_string())?;
+                Ok((stream, rate))
+            })();
+            match opened {
+                Ok((stream, rate)) => {
+                    let _ = ready_tx.send(Ok(rate));
+                    // Until stop() drops the sender.
+                    let _ = stop_rx.recv();
+                    drop(stream);
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                }
+            }
+        });
+        let rate = ready_rx
+            .recv()
+            .map_err(|_| "the microphone thread ended".to_owned())??;
+        self.stop = Some(stop_tx);
+        Ok((rate, rx))
+    }
+
+    /// Stops recording.
+    pub fn stop(&mut self) {
+        self.stop = None;
+    }
+
+    /// Records `seconds` of audio.
+    pub async fn record(&mut self, seconds: f64) -> Result<Audio, String> {
+        let (rate, mut rx) = self.start()?;
+        let want = (seconds * f64::from(rate)) as usize;
+        let mut samples = Vec::with_capacity(want);
+        while samples.len() < want {
+            match rx.recv().await {
+                Some(block) => samples.extend(block),
+                None => break,
+            }
+        }
+        self.stop();
+        samples.truncate(want);
+        Ok(Audio::new(samples, rate))
+    }
+}

@@ -109,6 +109,7 @@ struct ServeArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(mut_arg("paths", |a| a.required(false).required_unless_present("client_logs")))]
 struct AnalyzeCommand {
     #[command(flatten)]
     sessions: cair::experiment::AnalyzeArgs,
@@ -153,7 +154,9 @@ fn analyze(args: &AnalyzeCommand) -> anyhow::Result<ExitCode> {
         }
         println!();
     }
-    cair::experiment::analyze_command(&args.sessions)?;
+    if !args.sessions.paths.is_empty() {
+        cair::experiment::analyze_command(&args.sessions)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -1,7 +1,7 @@
 # One image with every CAIR-rs binary; docker-compose.yml runs each service from it.
 FROM rust:1-bookworm AS build
 RUN apt-get update && apt-get install -y --no-install-recommends \
-      pkg-config libssl-dev libsqlite3-dev libpocketsphinx-dev libsphinxbase-dev python3-pip \
+      pkg-config libssl-dev libsqlite3-dev libpocketsphinx-dev libsphinxbase-dev libasound2-dev python3-pip \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -10,7 +10,7 @@ RUN bash scripts/setup/voice-encoder.sh && cargo build --release --locked \
 
 FROM debian:bookworm-slim
 RUN apt-get update && apt-get install -y --no-install-recommends \
-      ca-certificates libssl3 libsqlite3-0 libpocketsphinx3 pocketsphinx-en-us \
+      ca-certificates libssl3 libsqlite3-0 libpocketsphinx3 pocketsphinx-en-us libasound2 \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/target/release/cair /src/target/release/hub /src/target/release/dialogue-manager \
      /src/target/release/plan-manager /src/target/release/registration /src/target/release/audio-recorder /usr/local/bin/

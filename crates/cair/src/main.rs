@@ -35,8 +35,8 @@ enum Command {
     Analyze(AnalyzeCommand),
     /// The microphone-side bridge for the existing robot clients: serves their TCP recorder
     /// (9090), registration (9091) and client log (9092) protocols through the Audio Recorder
-    /// and Registration services; audio from `--wav FILE|DIR` or `--device [NAME]` (feature
-    /// `microphone`).
+    /// and Registration services; audio from `--wav FILE|DIR` or a sound input `--device [NAME]`
+    /// (`--list-devices`).
     Mic(mic::MicArgs),
     /// The ontology: check a file.
     Ontology {

@@ -98,7 +98,7 @@ fn device_source(args: &MicArgs) -> anyhow::Result<Option<AudioSource>> {
 fn device_source(args: &MicArgs) -> anyhow::Result<Option<AudioSource>> {
     if args.list_devices || args.device.is_some() {
         anyhow::bail!(
-            "this cair was built without the `microphone` feature: rebuild with `--features microphone` (needs libasound2-dev) or use --wav"
+            "this cair was built without its `microphone` feature (on by default; it needs libasound2-dev, scripts/setup/microphone.sh): rebuild with it or use --wav"
         );
     }
     Ok(None)

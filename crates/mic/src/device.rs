@@ -1,5 +1,7 @@
-//! Recording from a sound input device (cargo feature `microphone`: cpal, which on Linux links
-//! ALSA; install `libasound2-dev` to build it).
+//! Recording from a sound input device (default cargo feature `microphone`: cpal, which on Linux
+//! links ALSA; `scripts/setup/microphone.sh` installs `libasound2-dev`). The stream takes the
+//! device's default configuration (rate, channels, sample format, logged as "microphone opened")
+//! and is mixed down to mono; the Audio Recorder resamples.
 
 use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
 use speech::audio::Audio;
@@ -14,33 +16,56 @@ pub struct Device {
     stop: Option<std::sync::mpsc::Sender<()>>,
 }
 
-/// The names of the input devices of the default host.
+/// The input devices of the default host, one line each: the device id (ALSA's PCM name, what
+/// `--device` matches first) and its description.
 pub fn input_device_names() -> Result<Vec<String>, String> {
     let devices = cpal::default_host()
         .input_devices()
         .map_err(|e| e.to_string())?;
-    Ok(devices.filter_map(|d| device_name(&d)).collect())
+    Ok(devices
+        .map(|d| {
+            let (id, description) = device_labels(&d);
+            if description.is_empty() || description == id {
+                id
+            } else {
+                format!("{id}\t{description}")
+            }
+        })
+        .collect())
 }
 
-fn device_name(device: &cpal::Device) -> Option<String> {
-    #[allow(deprecated)]
-    device.name().ok()
+/// The device's id without the host (`cairwav`, `hw:CARD=Device,DEV=0`) and its description.
+fn device_labels(device: &cpal::Device) -> (String, String) {
+    let id = device.id().map(|id| id.id().to_owned()).unwrap_or_default();
+    let description = device
+        .description()
+        .map(|d| d.name().to_owned())
+        .unwrap_or_default();
+    (id, description)
 }
 
 fn open_device(name: Option<&str>) -> Result<cpal::Device, String> {
     let host = cpal::default_host();
-    match name {
-        None => host
+    let Some(wanted) = name else {
+        return host
             .default_input_device()
-            .ok_or_else(|| "no sound input device".to_owned()),
-        Some(wanted) => host
-            .input_devices()
-            .map_err(|e| e.to_string())?
-            .find(|d| device_name(d).is_some_and(|n| n.contains(wanted)))
-            .ok_or_else(|| {
-                format!("no sound input device named like {wanted:?} (see --list-devices)")
-            }),
-    }
+            .ok_or_else(|| "no sound input device".to_owned());
+    };
+    let mut devices: Vec<cpal::Device> = host.input_devices().map_err(|e| e.to_string())?.collect();
+    // The exact id first, then an id or description that contains the name.
+    let labels: Vec<(String, String)> = devices.iter().map(device_labels).collect();
+    let at = labels
+        .iter()
+        .position(|(id, _)| id == wanted)
+        .or_else(|| {
+            labels
+                .iter()
+                .position(|(id, d)| id.contains(wanted) || d.contains(wanted))
+        })
+        .ok_or_else(|| {
+            format!("no sound input device named like {wanted:?} (see --list-devices)")
+        })?;
+    Ok(devices.swap_remove(at))
 }
 
 fn mono<T: Copy>(data: &[T], channels: usize, to_f32: impl Fn(T) -> f32) -> Vec<f32> {
@@ -69,6 +94,12 @@ impl Device {
                 let channels = usize::from(supported.channels());
                 let rate = supported.sample_rate();
                 let config = supported.config();
+                tracing::info!(
+                    rate,
+                    channels,
+                    format = ?supported.sample_format(),
+                    "microphone opened"
+                );
                 let on_error =
                     |e: cpal::Error| tracing::warn!(error = %e, "microphone stream error");
                 let stream = match supported.sample_format() {

@@ -33,8 +33,11 @@
 //! `--enrollment-seconds`. `--wav DIR`: each request (turn or enrollment round) consumes the
 //! next `.wav` file of the directory, in name order. When the audio is used up the bridge closes
 //! the client's connection (there is nothing more to hear). Files are streamed at `--wav-speed`
-//! times real time (default 20). The cargo feature `microphone` adds `--device` recording from a
-//! sound device (cpal/ALSA).
+//! times real time (default 20). `--device [NAME]` records from a sound input (the default one,
+//! or the first whose ALSA name or description contains NAME; `--list-devices` lists them): cpal
+//! on ALSA, the default cargo feature `microphone` (`libasound2-dev`, `scripts/setup/microphone.sh`).
+//! The tests play a WAV through a virtual ALSA capture device (the `file` plugin's `infile`), so
+//! no sound hardware is needed.
 
 pub mod audio;
 pub mod cli;

@@ -564,3 +564,131 @@ async fn enrollment_is_not_completed_without_enough_speech() {
     bridge.stop().await;
     voice.stop().await;
 }
+
+/// The rate cpal picks for the virtual device.
+const DEVICE_RATE: u32 = 48_000;
+
+/// The ALSA configuration of the virtual capture device: `cairwav` is ALSA's `file` plugin,
+/// whose reads return the `infile`'s bytes, over a `null` device that takes any format (behind
+/// `plug`). A `plug` above the file plugin lost about 40 % of the samples, hence this order.
+fn asoundrc(raw: &Path) -> String {
+    format!(
+        r#"pcm.cairwav {{
+    type file
+    slave.pcm {{ type plug; slave.pcm "null" }}
+    file "/dev/null"
+    infile "{}"
+    format "raw"
+    hint {{ show on; description "CAIR test: a WAV played as a capture device" }}
+}}
+"#,
+        raw.display()
+    )
+}
+
+/// The live microphone path (`--device NAME`, cpal on ALSA) with no sound hardware: a virtual
+/// capture device plays a held-out turn of george; the turn reaches the Audio Recorder and george
+/// is identified. ALSA reads `~/.asoundrc`, so the test runs itself again with `HOME` set to a
+/// folder holding one (setting the variable in-process would race other threads).
+#[test]
+fn a_virtual_alsa_capture_device_reaches_the_audio_recorder() {
+    const CHILD: &str = "CAIR_MIC_TEST_ALSA_CHILD";
+    if std::env::var_os(CHILD).is_none() {
+        let home = tempfile::tempdir().unwrap();
+        // The turn then 4 s of silence (the device starts over at each turn), in the format
+        // cpal negotiates with this device (32-bit float, 2 channels, 48 kHz; the bridge logs it
+        // as "microphone opened"): the `file` plugin hands its `infile` over as it is.
+        let turn = resample(
+            &load_wav(&std::fs::read(fixture_path("george-turn-1.wav")).unwrap()).unwrap(),
+            DEVICE_RATE,
+        );
+        let mut pcm = Vec::new();
+        for s in turn
+            .samples
+            .iter()
+            .chain(std::iter::repeat_n(&0f32, 4 * DEVICE_RATE as usize))
+        {
+            for _channel in 0..2 {
+                pcm.extend_from_slice(&s.to_le_bytes());
+            }
+        }
+        let raw = home.path().join("turn.raw");
+        std::fs::write(&raw, pcm).unwrap();
+        std::fs::write(home.path().join(".asoundrc"), asoundrc(&raw)).unwrap();
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--exact",
+                "a_virtual_alsa_capture_device_reaches_the_audio_recorder",
+                "--nocapture",
+                "--test-threads=1",
+            ])
+            .env("HOME", home.path())
+            .env(CHILD, "1")
+            .status()
+            .unwrap();
+        assert!(status.success(), "the test with the virtual device failed");
+        return;
+    }
+    let names = mic::device::input_device_names().unwrap();
+    eprintln!("input devices: {names:?}");
+    assert!(
+        names.iter().any(|n| n.starts_with("cairwav\t")),
+        "{names:?}"
+    );
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let voice = voice_services().await;
+        let nicolas = voice
+            .enroll("nicolas", &fixture("nicolas-enrollment.wav"))
+            .await;
+        let george = voice
+            .enroll("george", &fixture("george-enrollment.wav"))
+            .await;
+        let config = MicConfig {
+            audio_recorder_url: voice.recorder.url.clone(),
+            registration_url: voice.registration.url.clone(),
+            ..MicConfig::default()
+        };
+        let source = AudioSource::Device(mic::device::Device::new(Some("cairwav".into())));
+        let bridge = Arc::new(Bridge::new(config, source).unwrap());
+        let bind = || async { TcpListener::bind("127.0.0.1:0").await.unwrap() };
+        let listeners = Listeners {
+            recorder: bind().await,
+            registration: bind().await,
+            client_log: bind().await,
+        };
+        let addr = listeners.recorder.local_addr().unwrap();
+        let (stop, rx) = oneshot::channel::<()>();
+        let task = tokio::spawn(mic::run(bridge, listeners, async move {
+            let _ = rx.await;
+        }));
+        let turns = robot(move || {
+            let mut r =
+                RecorderSocket::connect(addr, RecorderProtocol::Y2024, READ_TIMEOUT).unwrap();
+            vec![r.turn("q").unwrap(), r.turn("s").unwrap()]
+        })
+        .await;
+        for t in &turns {
+            eprintln!("recorder answer from the device: {}", t.xml);
+            assert_eq!(t.first_message.as_deref(), Some("user finished talking"));
+            assert_eq!(
+                t.turn.pieces[0].profile_id, george,
+                "george, not nicolas ({nicolas}): {}",
+                t.xml
+            );
+        }
+        let _ = stop.send(());
+        task.await.unwrap().unwrap();
+        voice.stop().await;
+    });
+}
+
+fn fixture_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
+}

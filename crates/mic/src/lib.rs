@@ -62,6 +62,9 @@ pub use words::{Gender, Language, age_from_words, gender_from_words};
 
 /// The most bytes one command read takes (the original clients' `recv(1024)`).
 pub const MAX_COMMAND_BYTES: usize = 1024;
+/// Connections served at once per port (one robot needs one each); more are closed at once, so
+/// idle or stuck clients cannot use up the file descriptors.
+pub const MAX_CONNECTIONS_PER_PORT: usize = 32;
 
 /// Why the bridge failed.
 #[derive(Debug, thiserror::Error)]
@@ -214,13 +217,17 @@ pub async fn run(
         "cair mic listening"
     );
     tokio::pin!(shutdown);
+    let slots = || Arc::new(tokio::sync::Semaphore::new(MAX_CONNECTIONS_PER_PORT));
+    let (recorder_slots, registration_slots, log_slots) = (slots(), slots(), slots());
     loop {
         tokio::select! {
             () = &mut shutdown => return Ok(()),
             accepted = listeners.recorder.accept() => {
                 let Some((stream, peer)) = accepted_or_log(accepted, "recorder").await else { continue };
+                let Some(slot) = slot_or_refuse(&recorder_slots, peer, "recorder") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
+                    let _slot = slot;
                     match recorder::serve(bridge, stream).await {
                         Ok(()) => tracing::info!(%peer, "recorder connection closed"),
                         Err(e) => tracing::warn!(%peer, error = %e, "recorder connection ended"),
@@ -229,8 +236,10 @@ pub async fn run(
             }
             accepted = listeners.registration.accept() => {
                 let Some((stream, peer)) = accepted_or_log(accepted, "registration").await else { continue };
+                let Some(slot) = slot_or_refuse(&registration_slots, peer, "registration") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
+                    let _slot = slot;
                     match registration::serve(bridge, stream).await {
                         Ok(()) => tracing::info!(%peer, "registration connection closed"),
                         Err(e) => tracing::warn!(%peer, error = %e, "registration connection ended"),
@@ -239,8 +248,10 @@ pub async fn run(
             }
             accepted = listeners.client_log.accept() => {
                 let Some((stream, peer)) = accepted_or_log(accepted, "client log").await else { continue };
+                let Some(slot) = slot_or_refuse(&log_slots, peer, "client log") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
+                    let _slot = slot;
                     match log_service::serve(&bridge.config, stream, peer).await {
                         Ok(stats) => tracing::info!(%peer, records = stats.records, bad_lines = stats.bad_lines, file = ?stats.file, "client log connection closed"),
                         Err(e) => tracing::warn!(%peer, error = %e, "client log connection ended"),
@@ -249,6 +260,19 @@ pub async fn run(
             }
         }
     }
+}
+
+/// A connection slot, or `None` (the connection is dropped, i.e. closed) when the port is full.
+fn slot_or_refuse(
+    slots: &Arc<tokio::sync::Semaphore>,
+    peer: std::net::SocketAddr,
+    which: &str,
+) -> Option<tokio::sync::OwnedSemaphorePermit> {
+    let slot = slots.clone().try_acquire_owned().ok();
+    if slot.is_none() {
+        tracing::warn!(%peer, listener = which, limit = MAX_CONNECTIONS_PER_PORT, "too many connections; closed");
+    }
+    slot
 }
 
 /// An accept error (too many open files, ...) is logged and waited out, not fatal.

@@ -480,6 +480,21 @@ async fn broken_clients_do_not_stop_the_bridge_and_the_2023_client_gets_its_xml(
         .unwrap();
     drop(s);
 
+    // More idle connections than the port serves: the extra ones are closed at once.
+    let mut idle = Vec::new();
+    for _ in 0..mic::MAX_CONNECTIONS_PER_PORT + 8 {
+        idle.push(TcpStream::connect(bridge.client_log).await.unwrap());
+    }
+    let mut closed = 0;
+    for s in &mut idle {
+        let mut b = [0u8; 16];
+        if let Ok(Ok(0)) = tokio::time::timeout(Duration::from_millis(200), s.read(&mut b)).await {
+            closed += 1;
+        }
+    }
+    assert_eq!(closed, 8);
+    drop(idle);
+
     // Then a good 2023 session on each port.
     let addr = bridge.recorder;
     let turns = robot(move || {

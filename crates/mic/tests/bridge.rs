@@ -707,3 +707,63 @@ fn fixture_path(name: &str) -> PathBuf {
         .join("tests/fixtures")
         .join(name)
 }
+
+/// A turn whose XML is longer than the robot's `recv(1024)`: two people alternating, so each
+/// segment is its own piece; the replica reads it in several chunks until it parses.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_turn_longer_than_1024_bytes_reaches_the_robot_whole() {
+    let voice = voice_services().await;
+    let nicolas_all = fixture("nicolas-enrollment.wav");
+    let george_all = fixture("george-enrollment.wav");
+    // Enrolled from the first 20 s of each; the turn uses later speech.
+    let enrolled = 20 * RATE as usize;
+    let george = voice.enroll("george", &george_all[..enrolled]).await;
+    let nicolas = voice.enroll("nicolas", &nicolas_all[..enrolled]).await;
+    let mut audio = noise(0.5, 31);
+    let piece = (2.5 * f64::from(RATE)) as usize;
+    for k in 0..4 {
+        let at = enrolled + k * piece;
+        audio.extend(&george_all[at..at + piece]);
+        audio.extend(noise(0.9, 32 + k as u64));
+        audio.extend(&nicolas_all[at..(at + piece).min(nicolas_all.len())]);
+        audio.extend(noise(0.9, 40 + k as u64));
+    }
+    audio.extend(noise(3.0, 50));
+    let dir = tempfile::tempdir().unwrap();
+    let config = MicConfig {
+        audio_recorder_url: voice.recorder.url.clone(),
+        registration_url: voice.registration.url.clone(),
+        ..MicConfig::default()
+    };
+    let bridge = start_bridge(config, &audio, dir.path()).await;
+    let addr = bridge.recorder;
+    let t = robot(move || {
+        RecorderSocket::connect(addr, RecorderProtocol::Y2024, READ_TIMEOUT)
+            .unwrap()
+            .turn("q")
+            .unwrap()
+    })
+    .await;
+    eprintln!(
+        "{} bytes in {} reads, {} pieces: {}",
+        t.xml.len(),
+        t.xml_reads,
+        t.turn.pieces.len(),
+        t.xml
+    );
+    assert!(t.xml.len() > 1024, "{}", t.xml);
+    assert!(t.xml_reads >= 2);
+    let speakers: std::collections::HashSet<&str> = t
+        .turn
+        .pieces
+        .iter()
+        .map(|p| p.profile_id.as_str())
+        .collect();
+    assert!(
+        speakers.contains(george.as_str()) && speakers.contains(nicolas.as_str()),
+        "{}",
+        t.xml
+    );
+    bridge.stop().await;
+    voice.stop().await;
+}

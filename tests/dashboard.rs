@@ -124,6 +124,25 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
         .goto(&format!("{hub}/dashboard?session={session_id}&lang=en"))
         .await
         .unwrap();
+    // Live once the page's event stream is open (the badge shows).
+    let opened = Instant::now();
+    loop {
+        let live = client
+            .execute(
+                "return !document.getElementById('live-badge').hidden;",
+                vec![],
+            )
+            .await
+            .unwrap();
+        if live == json!(true) {
+            break;
+        }
+        assert!(
+            opened.elapsed() < Duration::from_secs(10),
+            "the page never went live"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
     let lines = [
         "i like playing football with my friends",
         "me too and i like basketball",

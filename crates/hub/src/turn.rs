@@ -341,13 +341,15 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
             moving_window_s: state.config.statistics.moving_window_s,
         };
         let records = session_log::records(&info, &logged);
-        state.live.publish(LiveTurn {
+        // Published after the log is written: a page that subscribes and then reads the log
+        // misses no turn.
+        let live = LiveTurn {
             session_id: info.id.clone(),
             records: records
                 .iter()
                 .filter_map(|r| serde_json::to_value(r).ok())
                 .collect(),
-        });
+        };
         if let Some(dir) = state.config.session_log_dir.clone() {
             let id = info.id.clone();
             let written =
@@ -360,6 +362,7 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
                 Err(error) => tracing::error!(%error, "session log task failed"),
             }
         }
+        state.live.publish(live);
         info.store(&mut dialogue_state);
     }
 

@@ -117,7 +117,13 @@ async function openSession(id) {
     // A session with no logged turn yet: the live feed fills it.
   }
   const events = new EventSource(`/dashboard/api/sessions/${encodeURIComponent(id)}/live`);
-  events.addEventListener("open", () => { $("live-badge").hidden = false; });
+  events.addEventListener("open", async () => {
+    // Turns logged between the first read and the subscription come from the log again.
+    try {
+      addRecords((await getJson(`/dashboard/api/sessions/${encodeURIComponent(id)}`)).records);
+    } catch (e) { /* nothing logged yet */ }
+    $("live-badge").hidden = false;
+  });
   events.addEventListener("error", () => { $("live-badge").hidden = true; });
   events.addEventListener("turn", (e) => addRecords(JSON.parse(e.data).records));
   events.addEventListener("lagged", async () => {

@@ -10,11 +10,11 @@
 //! Registration API, erasure and crash tests in `crates/registration/tests/`.
 
 use std::net::SocketAddr;
-use std::path::Path;
 use std::sync::Arc;
 
-use serde_json::{Value, json};
-use speech::audio::{Audio, load_wav, resample, write_wav_16bit};
+use speech::audio::{load_wav, resample};
+use test_support::http::get;
+use test_support::voice::{enroll, recorder, registration};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::oneshot;
@@ -22,36 +22,11 @@ use tokio::sync::oneshot;
 const RATE: u32 = 16_000;
 
 fn fsdd(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
-    let path = format!(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
-        ),
-        digit, speaker, index
-    );
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
-    resample(&load_wav(&bytes).unwrap(), RATE).samples
+    test_support::fsdd::recording(digit, speaker, index, RATE)
 }
 
-/// The ten digits of each index, concatenated.
-fn digits(speaker: &str, indices: std::ops::Range<usize>) -> Vec<f32> {
-    indices
-        .flat_map(|i| (0..10).map(move |d| (d, i)))
-        .flat_map(|(d, i)| fsdd(d, speaker, i))
-        .collect()
-}
-
-/// Deterministic low background noise (RMS about 0.4 on the recorder's 0-1000 scale).
 fn noise(seconds: f64, seed: u64) -> Vec<f32> {
-    let mut x = seed.wrapping_mul(2654435761).wrapping_add(1);
-    (0..(seconds * f64::from(RATE)) as usize)
-        .map(|_| {
-            x = x
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((x >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * 0.0007
-        })
-        .collect()
+    test_support::signal::noise(seconds, seed, RATE)
 }
 
 /// Speech said by espeak-ng, at [`RATE`].
@@ -71,114 +46,7 @@ fn espeak(text: &str) -> Vec<f32> {
 }
 
 fn wav(samples: &[f32]) -> Vec<u8> {
-    write_wav_16bit(&Audio::new(samples.to_vec(), RATE))
-}
-
-struct Service {
-    url: String,
-    stop: Option<oneshot::Sender<()>>,
-    task: tokio::task::JoinHandle<std::io::Result<()>>,
-}
-
-impl Service {
-    async fn stop(mut self) {
-        if let Some(s) = self.stop.take() {
-            let _ = s.send(());
-        }
-        self.task.await.unwrap().unwrap();
-    }
-}
-
-async fn listener() -> (TcpListener, String) {
-    let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let url = format!("http://{}", l.local_addr().unwrap());
-    (l, url)
-}
-
-async fn registration(dir: &Path) -> Service {
-    let state = registration::AppState::new(registration::RegistrationConfig::new(dir)).unwrap_or_else(|e| {
-        panic!("{e}\n(the voice encoder weights models/voice-encoder/pretrained.pt are made by scripts/setup/voice-encoder.sh)")
-    });
-    let (l, url) = listener().await;
-    let (tx, rx) = oneshot::channel::<()>();
-    let task = tokio::spawn(registration::run(l, state, async move {
-        let _ = rx.await;
-    }));
-    Service {
-        url,
-        stop: Some(tx),
-        task,
-    }
-}
-
-async fn recorder(registration_url: &str) -> Service {
-    let engine = speech_to_text::build_engine(&speech_to_text::SttConfig::default())
-        .unwrap_or_else(|e| {
-            panic!("{e} (install pocketsphinx with scripts/setup/speech-to-text.sh)")
-        });
-    let config = audio_recorder::RecorderConfig {
-        registration_url: registration_url.to_owned(),
-        ..audio_recorder::RecorderConfig::default()
-    };
-    let state = audio_recorder::AppState::new(config, Arc::from(engine)).unwrap();
-    let (l, url) = listener().await;
-    let (tx, rx) = oneshot::channel::<()>();
-    let task = tokio::spawn(audio_recorder::run(l, state, async move {
-        let _ = rx.await;
-    }));
-    Service {
-        url,
-        stop: Some(tx),
-        task,
-    }
-}
-
-async fn post_json(http: &reqwest::Client, url: &str, body: Value) -> (u16, Value) {
-    let r = http.post(url).json(&body).send().await.unwrap();
-    (r.status().as_u16(), r.json().await.unwrap())
-}
-
-async fn post_wav(http: &reqwest::Client, url: &str, bytes: Vec<u8>) -> (u16, Value) {
-    let r = http
-        .post(url)
-        .header("content-type", "audio/wav")
-        .body(bytes)
-        .send()
-        .await
-        .unwrap();
-    let status = r.status().as_u16();
-    let text = r.text().await.unwrap();
-    (
-        status,
-        serde_json::from_str(&text)
-            .unwrap_or_else(|_| panic!("{url}: not JSON ({status}): {text}")),
-    )
-}
-
-async fn get(http: &reqwest::Client, url: &str) -> (u16, Value) {
-    let r = http.get(url).send().await.unwrap();
-    (r.status().as_u16(), r.json().await.unwrap())
-}
-
-/// Creates and enrolls a speaker from FSDD indices 5-12 (about 30 s of digits).
-async fn enroll(http: &reqwest::Client, base: &str, speaker: &str) -> String {
-    let (status, created) = post_json(
-        http,
-        &format!("{base}/profiles"),
-        json!({"name": speaker, "gender": "m"}),
-    )
-    .await;
-    assert_eq!(status, 201, "{created}");
-    let id = created["profile_id"].as_str().unwrap().to_owned();
-    let (status, e) = post_wav(
-        http,
-        &format!("{base}/profiles/{id}/enrollment"),
-        wav(&digits(speaker, 5..13)),
-    )
-    .await;
-    assert_eq!(status, 200, "{e}");
-    assert_eq!(e["enough"], true, "{speaker}: {e}");
-    id
+    test_support::voice::wav(samples, RATE)
 }
 
 async fn exchange(stream: &mut TcpStream, command: &str) -> String {
@@ -208,7 +76,7 @@ async fn the_bridge_speaks_the_2023_clients_protocols() {
         audio.extend(espeak(answer));
         audio.extend(noise(2.5, 2 + k as u64));
     }
-    let enrollment = digits("george", 5..13);
+    let enrollment = test_support::fsdd::digits("george", 5..13, RATE);
     let enrollment_seconds = enrollment.len() as f64 / f64::from(RATE) + 1.5;
     audio.extend(enrollment);
     audio.extend(noise(4.0, 8));

@@ -4,17 +4,14 @@
 
 #![allow(dead_code, unreachable_pub)]
 
-use std::net::SocketAddr;
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use cair::system::{System, SystemConfig};
 use dialogue_state::{DialogueStatistics, Piece, Turn};
 use pepper_client::{ClientConfig, Gender, PepperClient, RobotAnswer};
-use tokio::net::TcpListener;
-use tokio::sync::oneshot;
-use tokio::task::JoinHandle;
+use test_support::service::{Service, closed_url, free_port, wait_for_port};
 
 /// The whole system in this process, every port chosen by the OS.
 pub async fn start_system() -> System {
@@ -117,95 +114,63 @@ pub fn dominance(
 /// URL as in the split deployment.
 pub struct Split {
     pub hub_url: String,
-    dm_stop: Option<oneshot::Sender<()>>,
-    dm_task: Option<JoinHandle<std::io::Result<()>>>,
-    others: Vec<(oneshot::Sender<()>, JoinHandle<std::io::Result<()>>)>,
-}
-
-async fn listener() -> (TcpListener, SocketAddr) {
-    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    (listener, addr)
-}
-
-async fn until(rx: oneshot::Receiver<()>) {
-    let _ = rx.await;
+    dialogue_manager: Option<Service>,
+    others: Vec<Service>,
 }
 
 /// Starts DM, Hub and (with `plan_manager`) PM separately; without it the Hub's Plan
 /// Manager URL points at a port where nothing listens.
 pub async fn start_split(plan_manager: bool) -> Split {
-    let (dm, dm_addr) = listener().await;
     let engine = dialogue_manager::DialogueEngine::new(
         Arc::new(ontology::Ontology::shipped().unwrap()),
         policies::PolicyKind::Neutral,
         policies::PolicyConfig::default(),
     )
     .unwrap();
-    let (dm_tx, dm_rx) = oneshot::channel();
-    let dm_task = tokio::spawn(dialogue_manager::run(
-        dm,
-        dialogue_manager::AppState {
-            engine: Arc::new(engine),
-        },
-        until(dm_rx),
-    ));
+    let state = dialogue_manager::AppState {
+        engine: Arc::new(engine),
+    };
+    let dm = Service::start(|l, stop| dialogue_manager::run(l, state, stop)).await;
     let mut others = Vec::new();
     let pm_url = if plan_manager {
-        let (pm, pm_addr) = listener().await;
-        let (tx, rx) = oneshot::channel();
-        others.push((
-            tx,
-            tokio::spawn(plan_manager::run(
-                pm,
-                plan_manager::AppState::new(),
-                until(rx),
-            )),
-        ));
-        format!("http://{pm_addr}")
+        let pm =
+            Service::start(|l, stop| plan_manager::run(l, plan_manager::AppState::new(), stop))
+                .await;
+        let url = pm.url.clone();
+        others.push(pm);
+        url
     } else {
-        // Bound then dropped: nothing listens there.
-        let (closed, closed_addr) = listener().await;
-        drop(closed);
-        format!("http://{closed_addr}")
+        closed_url()
     };
-    let (hub, hub_addr) = listener().await;
     let config = hub::HubConfig {
-        dialogue_manager_url: format!("http://{dm_addr}"),
+        dialogue_manager_url: dm.url.clone(),
         plan_manager_url: pm_url,
         upstream_timeout: Duration::from_secs(5),
         ..hub::HubConfig::default()
     };
-    let (tx, rx) = oneshot::channel();
-    others.push((
-        tx,
-        tokio::spawn(hub::run(
-            hub,
-            hub::AppState::new(config).unwrap(),
-            until(rx),
-        )),
-    ));
+    let state = hub::AppState::new(config).unwrap();
+    let hub = Service::start(|l, stop| hub::run(l, state, stop)).await;
     Split {
-        hub_url: format!("http://{hub_addr}"),
-        dm_stop: Some(dm_tx),
-        dm_task: Some(dm_task),
-        others,
+        hub_url: hub.url.clone(),
+        dialogue_manager: Some(dm),
+        others: {
+            others.push(hub);
+            others
+        },
     }
 }
 
 impl Split {
     pub async fn stop_dialogue_manager(&mut self) {
-        if let (Some(tx), Some(task)) = (self.dm_stop.take(), self.dm_task.take()) {
-            let _ = tx.send(());
-            task.await.unwrap().unwrap();
+        if let Some(dm) = self.dialogue_manager.take() {
+            dm.stop().await;
         }
     }
 
     pub async fn stop(mut self) {
         self.stop_dialogue_manager().await;
-        for (tx, task) in self.others {
-            let _ = tx.send(());
-            task.await.unwrap().unwrap();
+        for service in self.others {
+            service.stop().await;
         }
     }
 }
@@ -214,14 +179,6 @@ impl Split {
 pub struct CairServe {
     child: Child,
     hub_port: u16,
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 impl CairServe {
@@ -243,14 +200,7 @@ impl CairServe {
             .spawn()
             .expect("cair serve starts");
         let serve = CairServe { child, hub_port };
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while std::net::TcpStream::connect(("127.0.0.1", hub_port)).is_err() {
-            assert!(
-                Instant::now() < deadline,
-                "cair serve did not listen on {hub_port}"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        wait_for_port(hub_port, Duration::from_secs(30));
         serve
     }
 

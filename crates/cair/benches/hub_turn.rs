@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use dialogue_state::{Piece, Turn};
 use pepper_client::{ClientConfig, Gender, PepperClient};
+use test_support::service::{free_port, wait_for_port};
 
 const WARMUP: usize = 50;
 const TURNS: usize = 1000;
@@ -120,14 +121,6 @@ impl Drop for Processes {
     }
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 fn binary_dir() -> PathBuf {
     // target/<profile>/deps/hub_turn-xxxx → target/<profile>
     let exe = std::env::current_exe().unwrap();
@@ -178,14 +171,7 @@ fn spawn_separate() -> Option<(Processes, String)> {
         .args(["--plan-manager-url", &format!("http://127.0.0.1:{pm_port}")]);
     processes.0.push(quiet(hub_cmd));
     for port in [dm_port, pm_port, hub_port] {
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(
-                Instant::now() < deadline,
-                "a service did not start on port {port}"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        wait_for_port(port, Duration::from_secs(20));
     }
     Some((processes, format!("http://127.0.0.1:{hub_port}")))
 }

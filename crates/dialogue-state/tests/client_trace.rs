@@ -1,26 +1,18 @@
 //! Replays a trace of the 2023 client's own statistics code and compares our statistics
 //! with the client's after every turn, field by field (floats to 1e-12).
 //!
-//! The trace is `shared/reference/client_statistics_trace.json` beside the checkout, or the
-//! file named by `CAIR_STATISTICS_TRACE`: any file of that format (`initial_statistics`,
+//! The trace is `client_statistics_trace.json` of `test_support::reference`, or the file named by `CAIR_STATISTICS_TRACE`: any file of that format (`initial_statistics`,
 //! then `turns[*]` with `client_sentence`, `prev_turn_last_speaker`, `statistics_after`).
 
 use dialogue_state::{DialogueStatistics, StatisticsConfig, Turn};
 use serde_json::Value;
 
-const DEFAULT_TRACE: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/reference/client_statistics_trace.json"
-);
 const TOLERANCE: f64 = 1e-12;
 
 fn load_trace() -> (String, Value) {
-    let path = std::env::var("CAIR_STATISTICS_TRACE").unwrap_or_else(|_| DEFAULT_TRACE.into());
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("cannot read the statistics trace {path}: {e}"));
-    let trace = serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("the statistics trace {path} is not JSON: {e}"));
-    (path, trace)
+    let (path, trace) =
+        test_support::reference::json("client_statistics_trace.json", "CAIR_STATISTICS_TRACE");
+    (path.display().to_string(), trace)
 }
 
 /// The first difference between `ours` and `theirs`, as `path: ours vs theirs`.

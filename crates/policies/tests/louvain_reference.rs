@@ -1,4 +1,4 @@
-//! Louvain against networkx 3.6.1 on `shared/reference/louvain_networkx.json` (path
+//! Louvain against networkx 3.6.1 on `louvain_networkx.json` of `test_support::reference` (path
 //! overridable with `CAIR_LOUVAIN_REFERENCE`).
 
 use policies::{Graph, louvain, modularity};
@@ -19,14 +19,9 @@ struct Case {
 }
 
 fn reference() -> Reference {
-    let path = std::env::var("CAIR_LOUVAIN_REFERENCE").unwrap_or_else(|_| {
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/reference/louvain_networkx.json"
-        )
-        .to_owned()
-    });
-    let text = std::fs::read_to_string(&path)
+    let file = test_support::reference::path("louvain_networkx.json", "CAIR_LOUVAIN_REFERENCE");
+    let path = file.display();
+    let text = std::fs::read_to_string(&file)
         .unwrap_or_else(|e| panic!("cannot read the Louvain reference {path}: {e}"));
     let reference: Reference = serde_json::from_str(&text)
         .unwrap_or_else(|e| panic!("malformed Louvain reference {path}: {e}"));

@@ -6,28 +6,18 @@ use axum::Router;
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use serde_json::{Value, json};
-use speech::audio::{Audio, load_wav, write_wav_16bit};
+use speech::audio::{Audio, write_wav_16bit};
+use test_support::fsdd;
 use tower::ServiceExt;
 
 fn recording(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
-    let path = format!(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
-        ),
-        digit, speaker, index
-    );
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
-    load_wav(&bytes).unwrap().samples
+    fsdd::recording(digit, speaker, index, fsdd::SAMPLE_RATE)
 }
 
 /// Digits 0-9 of the given indices, concatenated, as a WAV.
 fn wav(speaker: &str, indices: std::ops::Range<usize>) -> Vec<u8> {
-    let samples: Vec<f32> = indices
-        .flat_map(|i| (0..10).map(move |d| (d, i)))
-        .flat_map(|(d, i)| recording(d, speaker, i))
-        .collect();
-    write_wav_16bit(&Audio::new(samples, 8000))
+    let samples = fsdd::digits(speaker, indices, fsdd::SAMPLE_RATE);
+    write_wav_16bit(&Audio::new(samples, fsdd::SAMPLE_RATE))
 }
 
 fn app(dir: &std::path::Path) -> Router {

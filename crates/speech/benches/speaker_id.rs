@@ -9,25 +9,16 @@
 
 use std::time::Instant;
 
-use speech::audio::{Audio, load_wav};
+use speech::audio::Audio;
 use speech::encoder::{PartialConfig, VoiceEncoder, cosine, mean_embedding, preprocess_wav};
 use speech::identify::{IdentifierConfig, Query, SpeakerIdentifier, SpeakerProfile};
 
 const SPEAKERS: [&str; 4] = ["george", "jackson", "nicolas", "theo"];
 const ENROLL_SECONDS: f64 = 20.0;
 
+/// From the repository's subset (indices 0-12), or the whole dataset with `CAIR_FSDD_DIR`.
 fn recording(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
-    let path = format!(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
-        ),
-        digit, speaker, index
-    );
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
-    load_wav(&bytes)
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .samples
+    test_support::fsdd::recording(digit, speaker, index, test_support::fsdd::SAMPLE_RATE)
 }
 
 /// CPU time of this thread in seconds (Linux schedstat), falling back to wall time elsewhere.

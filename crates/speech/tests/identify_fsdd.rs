@@ -2,22 +2,13 @@
 //! `scripts/setup/voice-encoder.sh` first): accumulating enrollment, profile storage, closed-set
 //! ranking, open-set rejection of a speaker who never enrolled, and single-word clips.
 
-use speech::audio::{Audio, load_wav};
+use speech::audio::Audio;
 use speech::encoder::VoiceEncoder;
 use speech::identify::{IdentifierConfig, SpeakerIdentifier, SpeakerProfile};
+use test_support::fsdd;
 
 fn recording(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
-    let path = format!(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
-        ),
-        digit, speaker, index
-    );
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
-    load_wav(&bytes)
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .samples
+    fsdd::recording(digit, speaker, index, fsdd::SAMPLE_RATE)
 }
 
 fn audio(parts: impl IntoIterator<Item = Vec<f32>>) -> Audio {

@@ -1,5 +1,5 @@
-//! Proves the encoder port against resemblyzer 0.1.4 itself: `shared/reference/resemblyzer_embeddings.json`
-//! (override with `CAIR_RESEMBLYZER_REFERENCE`) holds, for 9 FSDD utterances, resemblyzer's
+//! Proves the encoder port against resemblyzer 0.1.4 itself: `resemblyzer_embeddings.json` of
+//! `test_support::reference` (override with `CAIR_RESEMBLYZER_REFERENCE`) holds, for 9 FSDD utterances, resemblyzer's
 //! preprocessed waveform and its embedding (and, for the first, mel frames and partial embeddings).
 //! Needs the weights: run `scripts/setup/voice-encoder.sh` first.
 //!
@@ -7,19 +7,10 @@
 
 use base64::Engine;
 use serde_json::Value;
-use speech::audio::load_wav;
 use speech::encoder::{HOP, N_MELS, VoiceEncoder, cosine, preprocess_wav};
 
 fn reference() -> Value {
-    let path = std::env::var("CAIR_RESEMBLYZER_REFERENCE").unwrap_or_else(|_| {
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/reference/resemblyzer_embeddings.json"
-        )
-        .into()
-    });
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
-    serde_json::from_str(&text).expect("reference is JSON")
+    test_support::reference::json("resemblyzer_embeddings.json", "CAIR_RESEMBLYZER_REFERENCE").1
 }
 
 fn encoder() -> VoiceEncoder {
@@ -48,17 +39,7 @@ fn decode_f32le(b64: &str) -> Vec<f32> {
 }
 
 fn fsdd(name: &str) -> Vec<f32> {
-    let path = format!(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/fsdd/recordings/{}"
-        ),
-        name
-    );
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
-    let audio = load_wav(&bytes).expect("FSDD WAV decodes");
-    assert_eq!(audio.sample_rate, 8000);
-    audio.samples
+    test_support::fsdd::audio(name).samples
 }
 
 #[test]

@@ -1,22 +1,13 @@
 //! The segmenter on real speech: FSDD recordings (8 kHz, resampled to the recorder's 44.1 kHz)
 //! placed in a noisy turn at known times must come out as the right segments at the right times.
 
-use speech::audio::{load_wav, resample};
 use speech::segmenter::{Event, SegmenterConfig, segment_all, segments};
 
 const RATE: u32 = 44_100;
 const CHUNK: f64 = 1024.0 / 44_100.0;
 
 fn fsdd(name: &str) -> Vec<f32> {
-    let path = format!(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/fsdd/recordings/{}.wav"
-        ),
-        name
-    );
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
-    resample(&load_wav(&bytes).expect("FSDD decodes"), RATE).samples
+    test_support::fsdd::samples(name, RATE)
 }
 
 /// Low background noise (RMS 0.4 on the recorder's scale), deterministic.

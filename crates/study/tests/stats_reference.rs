@@ -1,23 +1,14 @@
-//! Shapiro-Wilk and Mann-Whitney U against scipy 1.17.1 on `shared/reference/stats_scipy.json`.
+//! Shapiro-Wilk and Mann-Whitney U against scipy 1.17.1 on `stats_scipy.json` of
+//! `test_support::reference`.
 //!
-//! The path is `CAIR_STATS_REFERENCE` when set, else the shared file beside the checkout;
+//! The path is `CAIR_STATS_REFERENCE` when set, else the repository's copy;
 //! an unreadable reference fails the test rather than skipping it.
 
 use serde_json::Value;
 use study::stats::{MwuMethod, mann_whitney_u, shapiro_wilk};
 
-const SHARED_REFERENCE: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/reference/stats_scipy.json"
-);
-
 fn reference() -> Value {
-    let path =
-        std::env::var("CAIR_STATS_REFERENCE").unwrap_or_else(|_| SHARED_REFERENCE.to_owned());
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("cannot read the scipy reference {path}: {e}"));
-    serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("the scipy reference {path} is not JSON: {e}"))
+    test_support::reference::json("stats_scipy.json", "CAIR_STATS_REFERENCE").1
 }
 
 fn floats(v: &Value) -> Vec<f64> {

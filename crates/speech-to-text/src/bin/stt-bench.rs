@@ -2,7 +2,8 @@
 //! audio duration, lower is faster; `RTF` is wall-clock, `CPU-RTF` the process's CPU time, which
 //! the other jobs on a shared machine do not inflate) of each engine on the project's espeak-ng fixtures
 //! (`tests/fixtures/sentences.tsv`) and on real speech, the Free Spoken Digit Dataset in
-//! `shared/data/fsdd` (one digit word per recording).
+//! the repository's subset in `crates/test-support/fixtures/fsdd` (one digit word per recording;
+//! `--fsdd` for the whole dataset).
 //!
 //! Run: `cargo run --release -p speech-to-text --bin stt-bench -- [--engines pocketsphinx,http]
 //! [--fsdd-per-speaker-digit 2] [--verbose]`. The `http` engine is measured against
@@ -29,8 +30,8 @@ struct Args {
     /// The fixtures' directory (holding sentences.tsv).
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures"))]
     fixtures: PathBuf,
-    /// The FSDD recordings' directory.
-    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/fsdd/recordings"))]
+    /// The FSDD recordings' directory (the repository's subset holds indices 0-12).
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../test-support/fixtures/fsdd/recordings"))]
     fsdd: PathBuf,
     /// FSDD recordings per (speaker, digit), taken from the test indices 0..; 0 skips FSDD.
     #[arg(long, default_value_t = 2)]

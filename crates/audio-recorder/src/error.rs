@@ -39,9 +39,8 @@ impl From<speech_to_text::SttError> for RecorderError {
     }
 }
 
-impl RecorderError {
-    /// The HTTP status of the error.
-    pub fn status_code(&self) -> StatusCode {
+impl service_kit::ServiceError for RecorderError {
+    fn status_code(&self) -> StatusCode {
         match self {
             Self::InvalidParameter(_) | Self::BadAudio(_) | Self::SttUnavailable(_) => {
                 StatusCode::UNPROCESSABLE_ENTITY
@@ -52,24 +51,11 @@ impl RecorderError {
         }
     }
 
-    /// A short, stable name of the problem.
-    pub fn name(&self) -> &'static str {
-        use speech::audio::AudioError as A;
+    fn name(&self) -> &str {
         match self {
             Self::InvalidParameter(_) => "invalid_parameter",
-            Self::Body { status, .. } if *status == StatusCode::PAYLOAD_TOO_LARGE => {
-                "body_too_large"
-            }
-            Self::Body { .. } => "bad_body",
-            Self::BadAudio(A::NotWav(_)) => "not_wav",
-            Self::BadAudio(A::Unsupported(_)) => "unsupported_wav",
-            Self::BadAudio(A::ZeroChannels) => "zero_channels",
-            Self::BadAudio(A::ZeroSampleRate) => "zero_sample_rate",
-            Self::BadAudio(A::SampleRateOutOfRange { .. }) => "sample_rate_out_of_range",
-            Self::BadAudio(A::Empty) => "empty_audio",
-            Self::BadAudio(A::Truncated { .. }) => "truncated_wav",
-            Self::BadAudio(A::TooLong { .. }) => "audio_too_long",
-            Self::BadAudio(A::Decode(_)) => "bad_wav_samples",
+            Self::Body { status, .. } => service_kit::body_error_name(*status),
+            Self::BadAudio(e) => e.code(),
             Self::SttUnavailable(_) => "language_unavailable",
             Self::Stt(_) => "speech_to_text_failed",
             Self::Task(_) => "internal_error",
@@ -79,12 +65,6 @@ impl RecorderError {
 
 impl IntoResponse for RecorderError {
     fn into_response(self) -> Response {
-        let status = self.status_code();
-        if status.is_server_error() {
-            tracing::error!(error = %self, "request failed");
-        } else {
-            tracing::info!(error = %self, "request rejected");
-        }
-        service_kit::error_response(status, self.name(), self.to_string())
+        service_kit::service_error_response(&self)
     }
 }

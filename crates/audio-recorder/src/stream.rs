@@ -26,6 +26,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use futures_util::{SinkExt, StreamExt};
 use serde_json::json;
+use service_kit::ServiceError;
 use speech::audio::{MAX_SAMPLE_RATE, MIN_SAMPLE_RATE};
 use speech::segmenter::{Event, Segmenter};
 use tokio::sync::mpsc;

@@ -76,9 +76,8 @@ pub enum RegistrationError {
     Task(String),
 }
 
-impl RegistrationError {
-    /// The HTTP status of the error.
-    pub fn status_code(&self) -> StatusCode {
+impl service_kit::ServiceError for RegistrationError {
+    fn status_code(&self) -> StatusCode {
         match self {
             Self::BadProfileId(_) | Self::InvalidField(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::UnknownProfile(_) => StatusCode::NOT_FOUND,
@@ -89,25 +88,13 @@ impl RegistrationError {
         }
     }
 
-    fn name(&self) -> &'static str {
-        use speech::audio::AudioError as A;
+    fn name(&self) -> &str {
         match self {
             Self::BadProfileId(_) => "bad_profile_id",
             Self::UnknownProfile(_) => "unknown_profile",
             Self::InvalidField(_) => "invalid_request",
-            Self::Body { status, .. } if *status == StatusCode::PAYLOAD_TOO_LARGE => {
-                "body_too_large"
-            }
-            Self::Body { .. } => "bad_body",
-            Self::BadAudio(A::NotWav(_)) => "not_wav",
-            Self::BadAudio(A::Unsupported(_)) => "unsupported_wav",
-            Self::BadAudio(A::ZeroChannels) => "zero_channels",
-            Self::BadAudio(A::ZeroSampleRate) => "zero_sample_rate",
-            Self::BadAudio(A::SampleRateOutOfRange { .. }) => "sample_rate_out_of_range",
-            Self::BadAudio(A::Empty) => "empty_audio",
-            Self::BadAudio(A::Truncated { .. }) => "truncated_wav",
-            Self::BadAudio(A::TooLong { .. }) => "audio_too_long",
-            Self::BadAudio(A::Decode(_)) => "bad_wav_samples",
+            Self::Body { status, .. } => service_kit::body_error_name(*status),
+            Self::BadAudio(e) => e.code(),
             Self::NoSpeech { .. } => "no_speech",
             Self::Busy(_) => "busy",
             Self::Store(_) => "store_error",
@@ -118,12 +105,6 @@ impl RegistrationError {
 
 impl IntoResponse for RegistrationError {
     fn into_response(self) -> Response {
-        let status = self.status_code();
-        if status.is_server_error() {
-            tracing::error!(error = %self, "request failed");
-        } else {
-            tracing::info!(error = %self, "request rejected");
-        }
-        service_kit::error_response(status, self.name(), self.to_string())
+        service_kit::service_error_response(&self)
     }
 }

@@ -2,6 +2,9 @@
 //!
 //! - [`ErrorBody`] and [`error_response`]: the one JSON error shape `{"error", "detail"}`
 //!   every service answers with; each service keeps its own error enum and converts.
+//! - [`ServiceError`] and [`service_error_response`]: a service error enum's status and name
+//!   answered in that shape, logged once (server errors as errors, rejections as info).
+//! - [`body_error_name`]: the name of a body that could not be read (too large or cut).
 //! - [`Json`]: a JSON extractor whose rejection uses that shape (axum's default answers
 //!   plain text).
 //! - [`health_router`]: `GET /health`.
@@ -38,6 +41,36 @@ pub fn error_response(status: StatusCode, error: &str, detail: impl Into<String>
         detail: detail.into(),
     };
     (status, axum::Json(body)).into_response()
+}
+
+/// A service's error enum: each variant one HTTP status and one stable name.
+pub trait ServiceError: std::fmt::Display {
+    /// The HTTP status of the error.
+    fn status_code(&self) -> StatusCode;
+    /// A short, stable name of the problem (the JSON `error`).
+    fn name(&self) -> &str;
+}
+
+/// The answer to a [`ServiceError`]: its status, `{"error": name, "detail": message}`; logged
+/// as an error when the service is at fault (5xx), else as a rejected request.
+pub fn service_error_response(error: &impl ServiceError) -> Response {
+    let status = error.status_code();
+    if status.is_server_error() {
+        tracing::error!(error = %error, "request failed");
+    } else {
+        tracing::info!(error = %error, "request rejected");
+    }
+    error_response(status, error.name(), error.to_string())
+}
+
+/// The name of a request body that could not be read, by the status axum chose:
+/// `body_too_large` over the limit (413), else `bad_body`.
+pub fn body_error_name(status: StatusCode) -> &'static str {
+    if status == StatusCode::PAYLOAD_TOO_LARGE {
+        "body_too_large"
+    } else {
+        "bad_body"
+    }
 }
 
 /// A JSON body extractor whose rejection answers with [`ErrorBody`].

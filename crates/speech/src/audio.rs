@@ -93,6 +93,24 @@ pub enum AudioError {
     Decode(String),
 }
 
+impl AudioError {
+    /// A short, stable, machine-readable name of the problem (`"not_wav"`, ...): what every
+    /// service that takes audio answers as its JSON `error`.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Self::NotWav(_) => "not_wav",
+            Self::Unsupported(_) => "unsupported_wav",
+            Self::ZeroChannels => "zero_channels",
+            Self::ZeroSampleRate => "zero_sample_rate",
+            Self::SampleRateOutOfRange { .. } => "sample_rate_out_of_range",
+            Self::Empty => "empty_audio",
+            Self::Truncated { .. } => "truncated_wav",
+            Self::TooLong { .. } => "audio_too_long",
+            Self::Decode(_) => "bad_wav_samples",
+        }
+    }
+}
+
 /// What the RIFF walk found in the `fmt ` and `data` chunks.
 struct Header {
     format_tag: u16,

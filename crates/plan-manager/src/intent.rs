@@ -9,13 +9,15 @@
 //!    (the raw form, accents kept, is what parameters are made of); English apostrophes
 //!    are removed (`what's` → `whats`), Italian elisions split (`l'ora` → `l ora`).
 //! 2. The *core*: polite and addressing words are stripped from both ends, repeatedly
-//!    ("ok pepper can you please … for me") — see `rules::leading` and
-//!    `rules::trailing`.
-//! 3. The rules of the language are tried in order; the first whose pattern matches the
+//!    ("ok pepper can you please … for me") — the `leading` and `trailing` phrases of
+//!    the request file.
+//! 3. The rules of the language (`ontology/plan-requests.{en,it}.toml`, see [`data`])
+//!    are tried in order; the first whose pattern matches the
 //!    **whole** core, and whose parameters are acceptable, wins. Whole-core matching is
 //!    the precision rule: "i like to play football" has no rule, "play football" is
 //!    refused by the song-title check, "the weather was nice on holiday" is not a request.
 
+mod data;
 mod pattern;
 mod rules;
 
@@ -23,6 +25,8 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::LazyLock;
 
+use data::LanguageRules;
+pub use data::RulesError;
 use pattern::{Capture, Pattern};
 
 /// The languages the Plan Manager understands.
@@ -258,17 +262,16 @@ fn keys_end_with(tokens: &[Token], words: &[&str]) -> bool {
 }
 
 /// The utterance without the polite and addressing words around the request.
-fn core(tokens: &[Token], language: Language) -> &[Token] {
-    let (leading, trailing) = rules::fillers(language);
+fn core<'t>(tokens: &'t [Token], rules: &LanguageRules) -> &'t [Token] {
     let mut core = tokens;
     'strip: loop {
-        for phrase in leading {
+        for phrase in &rules.leading {
             if core.len() > phrase.len() && keys_start_with(core, phrase) {
                 core = &core[phrase.len()..];
                 continue 'strip;
             }
         }
-        for phrase in trailing {
+        for phrase in &rules.trailing {
             if core.len() > phrase.len() && keys_end_with(core, phrase) {
                 core = &core[..core.len() - phrase.len()];
                 continue 'strip;
@@ -281,6 +284,8 @@ fn core(tokens: &[Token], language: Language) -> &[Token] {
 /// What a matched pattern found, handed to a rule's parameter builder.
 pub(crate) struct Found<'a> {
     pub(crate) language: Language,
+    /// The language's rules, for the word lists a parameter rule refuses.
+    pub(crate) rules: &'static LanguageRules,
     tokens: &'a [Token],
     captures: Vec<(&'static str, Capture)>,
 }
@@ -296,10 +301,9 @@ impl Found<'_> {
                 Capture::Span(start, end) if *name == slot => Some(&self.tokens[*start..*end]),
                 _ => None,
             })?;
-        let function_words = rules::function_words(self.language);
         if tokens
             .iter()
-            .all(|t| function_words.contains(&t.key.as_str()))
+            .all(|t| self.rules.function_words.contains(&t.key.as_str()))
         {
             return None;
         }
@@ -328,57 +332,78 @@ pub(crate) type Params = Vec<(&'static str, String)>;
 /// Builds a rule's parameters from what its pattern found, or refuses the match.
 pub(crate) type Build = fn(&Found<'_>) -> Option<Params>;
 
-struct Rule {
+pub(crate) struct Rule {
     action: Action,
     pattern: Pattern,
     build: Build,
 }
 
 /// The compiled rules of both languages. Compiling is done once; recognising only reads.
+#[derive(Clone, Copy)]
 pub struct Recognizer {
-    english: Vec<Rule>,
-    italian: Vec<Rule>,
+    english: &'static LanguageRules,
+    italian: &'static LanguageRules,
 }
 
+/// The request files shipped in `ontology/`, compiled in.
+const SHIPPED: [(&str, &str); 2] = [
+    (
+        "ontology/plan-requests.en.toml",
+        include_str!("../../../ontology/plan-requests.en.toml"),
+    ),
+    (
+        "ontology/plan-requests.it.toml",
+        include_str!("../../../ontology/plan-requests.it.toml"),
+    ),
+];
+
+static SHIPPED_RECOGNIZER: LazyLock<Result<Recognizer, RulesError>> = LazyLock::new(|| {
+    let [(en_name, en_text), (it_name, it_text)] = SHIPPED;
+    Recognizer::load((en_name, en_text), (it_name, it_text))
+});
+
 impl Recognizer {
-    /// Compiles the rule tables.
+    /// The shipped request files, read and checked once per process; call it at start to
+    /// report a broken file (its name and line) instead of serving.
+    pub fn shipped() -> Result<Self, RulesError> {
+        SHIPPED_RECOGNIZER.clone()
+    }
+
+    /// Reads and checks request files given as `(name, text)`; the name is what errors
+    /// cite. The rules are kept for the rest of the process: load each file once.
+    pub fn load(english: (&str, &str), italian: (&str, &str)) -> Result<Self, RulesError> {
+        Ok(Self {
+            english: LanguageRules::load(english.0, english.1)?,
+            italian: LanguageRules::load(italian.0, italian.1)?,
+        })
+    }
+
+    /// The shipped rules.
     ///
     /// # Panics
-    /// If a pattern in the tables is malformed: a bug in this crate, which the test
-    /// `every_rule_compiles` catches, never something input can cause.
+    /// If a shipped request file is broken: a bug in this repository, which the test
+    /// `the_shipped_request_files_load` catches (and `plan-manager` checks at start with
+    /// [`Recognizer::shipped`]), never something input can cause.
     pub fn new() -> Self {
-        let compile = |language: Language| -> Vec<Rule> {
-            rules::table(language)
-                .iter()
-                .map(|&(action, source, build)| Rule {
-                    action,
-                    pattern: rules::compile(source, language)
-                        .unwrap_or_else(|e| panic!("plan-manager rule table: {e}")),
-                    build,
-                })
-                .collect()
-        };
-        Self {
-            english: compile(Language::English),
-            italian: compile(Language::Italian),
-        }
+        Self::shipped().unwrap_or_else(|e| panic!("plan-manager request file: {e}"))
     }
 
     /// The request `text` makes, if it makes one.
     pub fn recognize(&self, text: &str, language: Language) -> Option<PlanRequest> {
+        let rules = match language {
+            Language::English => self.english,
+            Language::Italian => self.italian,
+        };
         let tokens = tokenize(text, language);
-        let core = core(&tokens, language);
+        let core = core(&tokens, rules);
         if core.is_empty() {
             return None;
         }
-        let rules = match language {
-            Language::English => &self.english,
-            Language::Italian => &self.italian,
-        };
-        rules.iter().find_map(|rule| {
+        rules.rules.iter().find_map(|rule| {
             let captures = rule.pattern.matches(core)?;
             let found = Found {
                 language,
+                rules,
                 tokens: core,
                 captures,
             };
@@ -402,11 +427,10 @@ impl Default for Recognizer {
     }
 }
 
-static RECOGNIZER: LazyLock<Recognizer> = LazyLock::new(Recognizer::new);
-
-/// The request `text` makes, if it makes one, with the rules compiled once per process.
+/// The request `text` makes, if it makes one, with the shipped rules compiled once per
+/// process.
 pub fn recognize(text: &str, language: Language) -> Option<PlanRequest> {
-    RECOGNIZER.recognize(text, language)
+    Recognizer::new().recognize(text, language)
 }
 
 /// `#action=NAME key=value ...`. Values never hold `#` or `=`: tokens are letters,

@@ -81,7 +81,7 @@ use axum::extract::DefaultBodyLimit;
 use tokio::net::TcpListener;
 
 pub use error::PlanError;
-pub use intent::{Action, Language, PlanRequest, Recognizer, recognize};
+pub use intent::{Action, Language, PlanRequest, Recognizer, RulesError, recognize};
 
 /// The largest `POST /plan` body accepted: a turn is a few pieces of at most 512
 /// characters each, so 64 KiB is generous and bounds what one request can cost.

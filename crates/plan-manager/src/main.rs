@@ -25,6 +25,11 @@ struct Config {
 async fn main() -> ExitCode {
     let config = Config::parse();
     service_kit::init_tracing();
+    // The request files are checked before serving: a broken one names its file and line.
+    if let Err(e) = plan_manager::Recognizer::shipped() {
+        tracing::error!(error = %e, "cannot load the request rules");
+        return ExitCode::FAILURE;
+    }
     let state = plan_manager::AppState::new();
     let listener = match tokio::net::TcpListener::bind((config.host.as_str(), config.port)).await {
         Ok(listener) => listener,

@@ -503,29 +503,61 @@ fn the_table() {
 }
 
 #[test]
-fn every_rule_compiles() {
-    for language in [En, It] {
-        for &(_, source, _) in rules::table(language) {
-            if let Err(e) = rules::compile(source, language) {
-                panic!("{language:?}: {e}");
-            }
-        }
+fn the_shipped_request_files_load() {
+    let recognizer = Recognizer::shipped().unwrap_or_else(|e| panic!("{e}"));
+    assert!(recognizer.english.rules.len() > 100 && recognizer.italian.rules.len() > 100);
+}
+
+const ENGLISH_FILE: &str = include_str!("../../../../ontology/plan-requests.en.toml");
+
+/// The shipped English file with the first `from` replaced by `to`; the error it gives and
+/// the line of the change.
+fn broken(from: &str, to: &str) -> (RulesError, usize) {
+    let at = ENGLISH_FILE
+        .find(from)
+        .expect("the text to break is in the file");
+    let line = ENGLISH_FILE[..at].matches('\n').count() + 1;
+    let text = ENGLISH_FILE.replacen(from, to, 1);
+    let italian = (
+        "it.toml",
+        include_str!("../../../../ontology/plan-requests.it.toml"),
+    );
+    match Recognizer::load(("en.toml", &text), italian) {
+        Ok(_) => panic!("{from:?} -> {to:?} was accepted"),
+        Err(e) => (e, line),
     }
 }
 
 #[test]
-fn fillers_are_folded_words() {
-    for language in [En, It] {
-        let (leading, trailing) = rules::fillers(language);
-        for phrase in leading.iter().chain(trailing) {
-            for word in *phrase {
-                assert!(
-                    word.chars().all(|c| c.is_alphanumeric() && fold(c) == c),
-                    "{word:?}"
-                );
-            }
-        }
+fn a_broken_request_file_is_refused_naming_file_and_line() {
+    let cases = [
+        (
+            "params = \"weather\"",
+            "params = \"wether\"",
+            "unknown parameter rule",
+        ),
+        ("action = \"time\"", "action = \"clock\"", "unknown action"),
+        (
+            "pattern = \"@tellme the weather",
+            "pattern = \"@tell the weather",
+            "unknown group",
+        ),
+        ("{lang:language}", "{lang:languages}", "unknown vocabulary"),
+        ("\"ok\",", "\"Okay\",", "not in folded form"),
+    ];
+    for (from, to, message) in cases {
+        let (error, line) = broken(from, to);
+        assert_eq!(error.file, "en.toml");
+        assert_eq!(error.line, line, "{from:?}: {error}");
+        assert!(error.message.contains(message), "{from:?}: {error}");
+        assert!(error.to_string().starts_with(&format!("en.toml:{line}: ")));
     }
+    // Syntax and shape: the line of the bad value, unknown keys refused.
+    let (error, line) = broken("tail = \"", "tail = ");
+    assert_eq!(error.line, line, "{error}");
+    let (error, line) = broken("[[rules]]\naction", "[[rules]]\nactoin");
+    assert!(error.line == line || error.line == line + 1, "{error}");
+    assert!(error.message.contains("actoin"), "{error}");
 }
 
 #[test]

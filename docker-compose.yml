@@ -17,6 +17,7 @@ services:
     environment:
       <<: *env
       CAIR_HUB_PORT: "5000"
+      CAIR_HEALTH_PORT: "5000"
       CAIR_DIALOGUE_MANAGER_URL: http://dialogue-manager:5001
       CAIR_PLAN_MANAGER_URL: http://plan-manager:5002
       CAIR_POLICY: ${CAIR_POLICY:-N}
@@ -30,6 +31,7 @@ services:
     environment:
       <<: *env
       CAIR_DIALOGUE_MANAGER_PORT: "5001"
+      CAIR_HEALTH_PORT: "5001"
       CAIR_POLICY: ${CAIR_POLICY:-N}
 
   plan-manager:
@@ -38,6 +40,7 @@ services:
     environment:
       <<: *env
       CAIR_PLAN_MANAGER_PORT: "5002"
+      CAIR_HEALTH_PORT: "5002"
 
   registration:
     <<: *cair
@@ -46,6 +49,7 @@ services:
     environment:
       <<: *env
       CAIR_REGISTRATION_PORT: "5003"
+      CAIR_HEALTH_PORT: "5003"
       CAIR_DATA_DIR: /var/lib/cair
     volumes: ["cair-data:/var/lib/cair"]
 
@@ -56,6 +60,7 @@ services:
     environment:
       <<: *env
       CAIR_AUDIO_RECORDER_PORT: "5004"
+      CAIR_HEALTH_PORT: "5004"
       CAIR_REGISTRATION_URL: http://registration:5003
     depends_on: [registration]
 

@@ -1,14 +1,13 @@
 #!/usr/bin/env bash
 # Installs what the voice services' tests (tests/voice.rs, crates/registration, crates/audio-recorder)
 # need beyond the other set-up steps, idempotently:
-# - libsqlite3-dev: the Registration service links the system SQLite (rusqlite without `bundled`);
 # - espeak-ng: tests/voice.rs synthesises the spoken name, gender and age of a registration.
 # The voice encoder weights come from scripts/setup/voice-encoder.sh and pocketsphinx from
 # scripts/setup/speech-to-text.sh.
 # Usage: bash scripts/setup/voice-services.sh
 set -euo pipefail
 
-packages=(libsqlite3-dev espeak-ng)
+packages=(espeak-ng)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -24,4 +23,4 @@ if ((${#missing[@]} > 0)); then
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}"
 fi
 command -v espeak-ng >/dev/null || { echo "espeak-ng missing after install" >&2; exit 1; }
-echo "voice-services: libsqlite3-dev and espeak-ng installed"
+echo "voice-services: espeak-ng installed"

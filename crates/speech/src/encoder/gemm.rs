@@ -429,6 +429,12 @@ impl PackedF16 {
     }
 }
 
+/// `c += a · Wᵀ` over every row of `a`, with the half-precision weight blocks.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX2, FMA and F16C ([`PackedF16::new`] makes blocks only when
+/// [`Isa::detect`] found AVX-512). Every slice index is checked, so sizes cannot break memory safety
+/// (a wrong size panics).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma,f16c")]
 unsafe fn f16_kernel(a: &[f32], blocks: &[u16], c: &mut [f32], k: usize, m: usize) {
@@ -455,6 +461,9 @@ unsafe fn f16_kernel(a: &[f32], blocks: &[u16], c: &mut [f32], k: usize, m: usiz
 /// accumulators take alternate weight rows: with one or two rows, 4 accumulators per row would leave
 /// the FMA units waiting on each other's latency (the 1-row step was latency-bound, not
 /// bandwidth-bound).
+///
+/// # Safety
+/// As [`f16_kernel`]: the CPU must have the features this function is compiled for.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma,f16c")]
 #[inline]

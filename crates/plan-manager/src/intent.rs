@@ -11,7 +11,7 @@
 //! 2. The *core*: polite and addressing words are stripped from both ends, repeatedly
 //!    ("ok pepper can you please … for me") — the `leading` and `trailing` phrases of
 //!    the request file.
-//! 3. The rules of the language (`ontology/plan-requests.{en,it}.toml`, see [`data`])
+//! 3. The rules of the language (`ontology/plan-requests.{en,it}.toml`, read by `intent::data`)
 //!    are tried in order; the first whose pattern matches the
 //!    **whole** core, and whose parameters are acceptable, wins. Whole-core matching is
 //!    the precision rule: "i like to play football" has no rule, "play football" is

@@ -3,7 +3,7 @@
 //!
 //! - [`fsdd`]: recordings of the Free Spoken Digit Dataset (a subset in `fixtures/fsdd`, or the
 //!   whole set from `CAIR_FSDD_DIR`), decoded and resampled.
-//! - [`reference`]: results of established implementations in `fixtures/reference`.
+//! - [`reference`](mod@reference): results of established implementations in `fixtures/reference`.
 //! - [`service`]: a service's `run(listener, state, shutdown)` on a free loopback port, stopped on
 //!   request; free ports; waiting until a service answers `/health`.
 //! - [`http`]: JSON and WAV requests answered with `(status, JSON)`.

@@ -17,6 +17,8 @@
 //!   there by `scripts/setup/voice-encoder.sh`, or `$CAIR_VOICE_ENCODER`, or an explicit path),
 //!   [`encoder::preprocess_wav`], embeddings of utterances, partials and mel segments. Matches
 //!   resemblyzer to a cosine of 1.000000 on its own reference outputs.
+//! - [`perturb`]: seeded gain, white/pink/babble noise at a given SNR and synthetic room reverberation,
+//!   for calibrating and evaluating identification on audio the clean recordings never show.
 //! - [`identify`]: [`identify::SpeakerIdentifier`] (enrollment, open-set identification) and
 //!   [`identify::SpeakerProfile`] (plain data with `to_bytes`/`from_bytes` for SQLite).
 //!
@@ -68,10 +70,12 @@
 //! # Invariants
 //!
 //! Every external input (WAV bytes, checkpoint file, profile bytes) is validated with a typed error;
-//! nothing here panics on bad input. The only `unsafe` is the bounds-checked matrix-product wrapper
-//! in `encoder::gemm` (run-time-detected AVX-512/AVX2 kernels and `matrixmultiply::sgemm`).
+//! nothing here panics on bad input. Embeddings are the same bits on every CPU: the encoder's
+//! products have one summation order with fused multiply-add, whichever kernel runs (see
+//! `encoder::gemm`, the only `unsafe`: calls into run-time-detected AVX2/FMA/F16C kernels).
 
 pub mod audio;
 pub mod encoder;
 pub mod identify;
+pub mod perturb;
 pub mod segmenter;

@@ -1,286 +1,371 @@
-//! The encoder's hot loops, the one place this crate uses `unsafe`: a bounds-checked wrapper over
-//! `matrixmultiply::sgemm` (mel spectrogram, final linear layer), register-blocked products with
-//! weights packed once at load for the LSTM (input projections and the small per-step recurrent
-//! batches; f32, and half-precision recurrent weights on AVX-512), and the LSTM cell activations.
+//! The encoder's matrix products, with **one numeric path on every CPU**, so that an embedding (and
+//! so a stored voice profile) is bit for bit the same on any x86-64 or aarch64 machine.
 //!
-//! The workspace builds for baseline x86-64 (SSE2 only), so these kernels are compiled for AVX-512
-//! and AVX2+FMA with `#[target_feature]` and chosen at run time; `unsafe` is only the call into a
-//! function compiled for features that were detected, and the raw loads of the half-precision kernel.
+//! Every product is `c += a · Wᵀ` with `W` packed once at load. Each output element is summed in one
+//! fixed order whatever the instruction set and the number of rows: the even-indexed terms into one
+//! accumulator and the odd-indexed terms into another, each in order of the index with fused
+//! multiply-add (`f32::mul_add`, correctly rounded everywhere), then `c + (even + odd)`; two
+//! chains keep the FMA units busy when a product has a single row (an LSTM step of one sequence). The kernels differ only in how many elements they compute
+//! side by side, which does not change any element's arithmetic.
+//! The LSTM's recurrent weights are rounded to half precision once at load on every CPU (the
+//! reference test shows this costs nothing: cosine 0.999999 with resemblyzer); where the CPU converts
+//! halves in hardware (x86-64 with F16C) they are also *stored* as halves, which halves the bytes
+//! each time step streams, and elsewhere stored as the same values in f32. The `unsafe` here is only
+//! calling functions compiled for features that were detected at run time, and the half-precision
+//! loads. `tests` check that the paths agree exactly.
 #![allow(
     unsafe_code,
-    reason = "sgemm and SIMD loads take raw pointers (every index is checked first); target_feature calls need detected features"
+    reason = "target_feature functions need detected features; the F16C loads read raw pointers after bounds checks"
 )]
 
-/// Largest index a `rows x cols` view with strides (`rs`, `cs`) touches, or None when empty.
-fn last_index(rows: usize, cols: usize, rs: usize, cs: usize) -> Option<usize> {
-    if rows == 0 || cols == 0 {
-        return None;
-    }
-    (rows - 1)
-        .checked_mul(rs)
-        .and_then(|r| (cols - 1).checked_mul(cs).and_then(|c| r.checked_add(c)))
-}
-
-/// `C = A·B + beta·C` with A `m x k` (strides `rsa`, `csa`), B `k x n` (`rsb`, `csb`) and C `m x n`
-/// row-major with row stride `ldc >= n`.
-///
-/// # Panics
-/// When a view does not fit its slice: a programming error inside this crate, never input-driven.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn sgemm(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    (rsa, csa): (usize, usize),
-    b: &[f32],
-    (rsb, csb): (usize, usize),
-    beta: f32,
-    c: &mut [f32],
-    ldc: usize,
-) {
-    if m == 0 || n == 0 {
-        return;
-    }
-    assert!(ldc >= n, "C rows overlap");
-    assert!(
-        last_index(m, n, ldc, 1).is_some_and(|i| i < c.len()),
-        "C out of bounds"
-    );
-    if k > 0 {
-        assert!(
-            last_index(m, k, rsa, csa).is_some_and(|i| i < a.len()),
-            "A out of bounds"
-        );
-        assert!(
-            last_index(k, n, rsb, csb).is_some_and(|i| i < b.len()),
-            "B out of bounds"
-        );
-    }
-    let to_isize = |v: usize| isize::try_from(v).expect("stride fits isize");
-    // SAFETY: the asserts above keep every element sgemm reads inside `a` and `b` and every element it
-    // writes inside `c`; C's rows do not overlap (ldc >= n, unit column stride) and `c` is borrowed
-    // mutably, so it aliases neither input.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            to_isize(rsa),
-            to_isize(csa),
-            b.as_ptr(),
-            to_isize(rsb),
-            to_isize(csb),
-            beta,
-            c.as_mut_ptr(),
-            to_isize(ldc),
-            1,
-        );
-    }
-}
-
-/// Which instruction set [`Packed::accumulate`] runs with, detected once.
+/// Which kernels run, detected once at load.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Isa {
-    Avx512,
+    /// x86-64 with AVX2, FMA and F16C.
     Avx2Fma,
-    Baseline,
+    /// Plain Rust (SSE2 on x86-64, NEON on aarch64): the same results, more slowly.
+    Portable,
 }
 
 impl Isa {
     pub(crate) fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
             if std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
+                && std::arch::is_x86_feature_detected!("f16c")
             {
                 return Isa::Avx2Fma;
             }
         }
-        Isa::Baseline
+        Isa::Portable
     }
 }
 
-/// A weight matrix `W` (`m x k`, PyTorch's `out x in`) packed once for `C += A · Wᵀ` with A `n x k`.
-/// Unlike sgemm, which repacks its operands on every call, a 1-row product (an LSTM step of one
-/// sequence) then costs only the streaming of the weights; for many rows it measured ~5 % faster
-/// than sgemm too.
+/// Output columns per packed block.
+const JB: usize = 32;
+
+/// A weight matrix `W` (`out x k`, PyTorch's `out x in`) packed for `c (n x out) += a (n x k) · Wᵀ`:
+/// column blocks of [`JB`] outputs, each `k x JB` contiguous (zero-padded past `out`), so that a
+/// block streams sequentially.
 pub(crate) struct Packed {
     k: usize,
-    m: usize,
-    /// For the micro-kernel: column blocks of `jb` outputs, each `k x jb` contiguous, so that a block
-    /// streams sequentially instead of striding by a whole row (which thrashed the cache sets).
+    out: usize,
     blocks: Vec<f32>,
-    jb: usize,
     isa: Isa,
 }
 
-/// Output columns per block and rows per block of the micro-kernel: `R x JB` accumulators stay in
-/// registers (AVX-512: 4 x 64 floats = 16 zmm; AVX2: 3 x 32 floats = 12 ymm).
-const JB512: usize = 64;
-const R512: usize = 4;
-const JB256: usize = 32;
-const R256: usize = 3;
-
 impl Packed {
-    /// Packs `w` (`m x k` row-major) for the detected instruction set; `m` must be a multiple of 64.
-    pub(crate) fn new(w: &[f32], m: usize, k: usize) -> Self {
-        Self::with_isa(w, m, k, Isa::detect())
-    }
-
-    fn with_isa(w: &[f32], m: usize, k: usize, isa: Isa) -> Self {
-        assert_eq!(w.len(), m * k, "weight size");
-        assert_eq!(m % JB512, 0, "output size must be a multiple of {JB512}");
-        let jb = if isa == Isa::Avx512 { JB512 } else { JB256 };
+    /// Packs `w` (`out x k` row-major) for the given kernels.
+    pub(crate) fn new(w: &[f32], out: usize, k: usize, isa: Isa) -> Self {
+        assert_eq!(w.len(), out * k, "weight size");
+        let m = out.div_ceil(JB) * JB;
         let mut blocks = vec![0f32; k * m];
-        for j in 0..m {
-            let (block, q) = (j / jb, j % jb);
+        for j in 0..out {
+            let (block, q) = (j / JB, j % JB);
             for p in 0..k {
-                blocks[block * k * jb + p * jb + q] = w[j * k + p];
+                blocks[block * k * JB + p * JB + q] = w[j * k + p];
             }
         }
         Self {
             k,
-            m,
+            out,
             blocks,
-            jb,
             isa,
         }
     }
 
-    /// `c (n x m) += a (n x k) · Wᵀ`, both row-major and contiguous.
-    #[inline(always)]
+    /// `c (n x out) += a (n x k) · Wᵀ`, both row-major and contiguous.
     pub(crate) fn accumulate(&self, a: &[f32], c: &mut [f32], n: usize) {
         assert!(
-            a.len() >= n * self.k && c.len() >= n * self.m,
+            a.len() >= n * self.k && c.len() >= n * self.out,
             "operand sizes"
         );
-        let (a, c) = (&a[..n * self.k], &mut c[..n * self.m]);
-        match (self.isa, self.jb) {
-            // SAFETY: the features these functions are compiled for were detected at run time.
+        let (a, c) = (&a[..n * self.k], &mut c[..n * self.out]);
+        match self.isa {
+            // SAFETY: the features this function is compiled for were detected at run time.
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, JB512) => unsafe { kernel_avx512(a, &self.blocks, c, self.k, self.m) },
-            #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2Fma, JB256) => unsafe { kernel_avx2(a, &self.blocks, c, self.k, self.m) },
-            _ => kernel::<JB256, R256, false>(a, &self.blocks, c, self.k, self.m),
+            Isa::Avx2Fma => unsafe { kernel_avx2(a, &self.blocks, c, self.k, self.out) },
+            _ => kernel(a, &self.blocks, c, self.k, self.out),
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-fn kernel_avx512(a: &[f32], blocks: &[f32], c: &mut [f32], k: usize, m: usize) {
-    kernel::<JB512, R512, true>(a, blocks, c, k, m);
-}
-
-#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn kernel_avx2(a: &[f32], blocks: &[f32], c: &mut [f32], k: usize, m: usize) {
-    kernel::<JB256, R256, true>(a, blocks, c, k, m);
+fn kernel_avx2(a: &[f32], blocks: &[f32], c: &mut [f32], k: usize, out: usize) {
+    kernel(a, blocks, c, k, out);
 }
 
+/// Rows in blocks of 3, then 2, then 1; one row takes 32 columns at a time, several take 16, so
+/// that enough independent accumulators (8-12 vectors) are in flight without spilling registers.
 #[inline(always)]
-fn madd<const FMA: bool>(acc: f32, a: f32, b: f32) -> f32 {
-    // mul_add is one instruction where FMA is enabled, a slow library call elsewhere.
-    if FMA { a.mul_add(b, acc) } else { acc + a * b }
+fn kernel(a: &[f32], blocks: &[f32], c: &mut [f32], k: usize, out: usize) {
+    let n = a.len() / k.max(1);
+    let mut r0 = 0;
+    while r0 + 3 <= n {
+        rows::<16, 3>(a, blocks, c, k, out, r0);
+        r0 += 3;
+    }
+    if r0 + 2 <= n {
+        rows::<16, 2>(a, blocks, c, k, out, r0);
+        r0 += 2;
+    }
+    if r0 < n {
+        rows::<32, 1>(a, blocks, c, k, out, r0);
+    }
 }
 
-/// Register-blocked `c += a · Wᵀ`, rows in blocks of R, then 2, then 1, so that the weights stream
-/// through the cache once per block of rows whatever the batch size.
+/// Rows `r0..r0 + R` of `c += a · Wᵀ`, `Q` columns at a time, in the fixed order of the module docs.
 #[inline(always)]
-fn kernel<const JB: usize, const R: usize, const FMA: bool>(
+fn rows<const Q: usize, const R: usize>(
     a: &[f32],
     blocks: &[f32],
     c: &mut [f32],
     k: usize,
-    m: usize,
+    out: usize,
+    r0: usize,
 ) {
-    let n = a.len() / k.max(1);
-    let mut r0 = 0;
-    while r0 + R <= n {
-        rows::<JB, R, 1, FMA>(a, blocks, c, k, m, r0);
-        r0 += R;
-    }
-    if R > 2 && r0 + 2 <= n {
-        rows::<JB, 2, 2, FMA>(a, blocks, c, k, m, r0);
-        r0 += 2;
-    }
-    while r0 < n {
-        rows::<JB, 1, 2, FMA>(a, blocks, c, k, m, r0);
-        r0 += 1;
+    let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
+    for (jb, block) in blocks.chunks_exact(k * JB).enumerate() {
+        for q0 in (0..JB).step_by(Q) {
+            let j0 = jb * JB + q0;
+            if j0 >= out {
+                break;
+            }
+            let mut even = [[0f32; Q]; R];
+            let mut odd = [[0f32; Q]; R];
+            let w_at = |p: usize| -> &[f32; Q] {
+                block[p * JB + q0..p * JB + q0 + Q]
+                    .try_into()
+                    .expect("block row")
+            };
+            let mut p = 0;
+            while p + 1 < k {
+                let (w0, w1) = (w_at(p), w_at(p + 1));
+                for r in 0..R {
+                    let (x0, x1) = (a_rows[r][p], a_rows[r][p + 1]);
+                    for q in 0..Q {
+                        even[r][q] = x0.mul_add(w0[q], even[r][q]);
+                        odd[r][q] = x1.mul_add(w1[q], odd[r][q]);
+                    }
+                }
+                p += 2;
+            }
+            if p < k {
+                let w0 = w_at(p);
+                for r in 0..R {
+                    let x0 = a_rows[r][p];
+                    for q in 0..Q {
+                        even[r][q] = x0.mul_add(w0[q], even[r][q]);
+                    }
+                }
+            }
+            let width = Q.min(out - j0);
+            for r in 0..R {
+                let row = &mut c[(r0 + r) * out + j0..(r0 + r) * out + j0 + width];
+                for (q, o) in row.iter_mut().enumerate() {
+                    *o += even[r][q] + odd[r][q];
+                }
+            }
+        }
     }
 }
 
-/// Rows `r0..r0 + R` of `c += a · Wᵀ`: for each block of JB output columns the R x JB partial sums
-/// live in registers while the block's k x JB weights stream past.
-#[inline(always)]
-fn rows<const JB: usize, const R: usize, const S: usize, const FMA: bool>(
+/// IEEE half-precision bits of `v`, rounded to nearest even (weights are normal numbers; tiny ones
+/// flush to zero, overflow saturates to infinity).
+fn f32_to_f16_bits(v: f32) -> u16 {
+    let b = v.to_bits();
+    let sign = ((b >> 16) & 0x8000) as u16;
+    let exp = ((b >> 23) & 0xff) as i32 - 127 + 15;
+    let mant = b & 0x7f_ffff;
+    if exp <= 0 {
+        return sign;
+    }
+    if exp >= 31 {
+        return sign | 0x7c00;
+    }
+    let mut h = ((exp as u32) << 10) | (mant >> 13);
+    let rest = mant & 0x1fff;
+    if rest > 0x1000 || (rest == 0x1000 && h & 1 == 1) {
+        h += 1;
+    }
+    sign | h as u16
+}
+
+/// The f32 value of half-precision bits (exact: every half is a float). Only normal numbers, zero and
+/// infinity occur, as [`f32_to_f16_bits`] makes no subnormals.
+fn f16_bits_to_f32(h: u16) -> f32 {
+    let sign = u32::from(h & 0x8000) << 16;
+    let exp = u32::from((h >> 10) & 0x1f);
+    let mant = u32::from(h & 0x3ff);
+    let bits = match exp {
+        0 => sign,
+        31 => sign | 0x7f80_0000 | (mant << 13),
+        e => sign | ((e + 127 - 15) << 23) | (mant << 13),
+    };
+    f32::from_bits(bits)
+}
+
+/// [`Packed`] with the weights rounded to half precision: stored as halves for the F16C kernel,
+/// else as the same values in f32 for the portable kernel.
+pub(crate) struct PackedHalf {
+    k: usize,
+    out: usize,
+    halves: Vec<u16>,
+    rounded: Option<Packed>,
+}
+
+impl PackedHalf {
+    pub(crate) fn new(w: &[f32], out: usize, k: usize, isa: Isa) -> Self {
+        let rounded: Vec<f32> = w
+            .iter()
+            .map(|&v| f16_bits_to_f32(f32_to_f16_bits(v)))
+            .collect();
+        let packed = Packed::new(&rounded, out, k, Isa::Portable);
+        if isa == Isa::Avx2Fma && out.is_multiple_of(JB) {
+            Self {
+                k,
+                out,
+                halves: packed.blocks.iter().map(|&v| f32_to_f16_bits(v)).collect(),
+                rounded: None,
+            }
+        } else {
+            Self {
+                k,
+                out,
+                halves: Vec::new(),
+                rounded: Some(Packed { isa, ..packed }),
+            }
+        }
+    }
+
+    /// `c (n x out) += a (n x k) · Wᵀ` with the rounded weights.
+    pub(crate) fn accumulate(&self, a: &[f32], c: &mut [f32], n: usize) {
+        if let Some(p) = &self.rounded {
+            return p.accumulate(a, c, n);
+        }
+        assert!(
+            a.len() >= n * self.k
+                && c.len() >= n * self.out
+                && self.halves.len() == self.k * self.out,
+            "operand sizes"
+        );
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: halves are only stored when AVX2, FMA and F16C were detected; sizes checked above.
+            unsafe {
+                half_kernel(
+                    &a[..n * self.k],
+                    &self.halves,
+                    &mut c[..n * self.out],
+                    self.k,
+                    self.out,
+                )
+            };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+fn half_kernel(a: &[f32], blocks: &[u16], c: &mut [f32], k: usize, m: usize) {
+    let n = a.len() / k.max(1);
+    let mut r0 = 0;
+    while r0 + 3 <= n {
+        half_rows::<2, 3>(a, blocks, c, k, m, r0);
+        r0 += 3;
+    }
+    if r0 + 2 <= n {
+        half_rows::<2, 2>(a, blocks, c, k, m, r0);
+        r0 += 2;
+    }
+    if r0 < n {
+        half_rows::<4, 1>(a, blocks, c, k, m, r0);
+    }
+}
+
+/// [`rows`] over half-precision blocks (`m` a multiple of [`JB`]), `V` vectors of 8 columns at a
+/// time: the same operations in the same order, eight columns per instruction.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[inline]
+fn half_rows<const V: usize, const R: usize>(
     a: &[f32],
-    blocks: &[f32],
+    blocks: &[u16],
     c: &mut [f32],
     k: usize,
     m: usize,
     r0: usize,
 ) {
+    use std::arch::x86_64::*;
+    let q_cols = 8 * V;
     let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
+    let load = |block: &[u16], p: usize, q0: usize| -> [__m256; V] {
+        let w = &block[p * JB + q0..p * JB + q0 + q_cols];
+        // SAFETY: `w` holds 8 * V halves; each load reads 8 of them (16 bytes).
+        std::array::from_fn(|i| unsafe {
+            _mm256_cvtph_ps(_mm_loadu_si128(w.as_ptr().add(8 * i).cast::<__m128i>()))
+        })
+    };
     for (jb, block) in blocks.chunks_exact(k * JB).enumerate().take(m / JB) {
-        // S accumulator sets take alternate weight rows, so that one or two rows still keep enough
-        // independent FMA chains in flight.
-        let mut sets = [[[0f32; JB]; R]; S];
-        for p0 in (0..k).step_by(S) {
-            for (s, acc) in sets.iter_mut().enumerate() {
-                let p = p0 + s;
-                if p >= k {
-                    break;
-                }
-                let w: &[f32; JB] = block[p * JB..(p + 1) * JB].try_into().expect("block");
+        for q0 in (0..JB).step_by(q_cols) {
+            let mut even = [[_mm256_setzero_ps(); V]; R];
+            let mut odd = [[_mm256_setzero_ps(); V]; R];
+            let mut p = 0;
+            while p + 1 < k {
+                let w0 = load(block, p, q0);
                 for r in 0..R {
-                    let x = a_rows[r][p];
-                    for q in 0..JB {
-                        acc[r][q] = madd::<FMA>(acc[r][q], x, w[q]);
+                    let x0 = _mm256_set1_ps(a_rows[r][p]);
+                    for i in 0..V {
+                        even[r][i] = _mm256_fmadd_ps(x0, w0[i], even[r][i]);
+                    }
+                }
+                let w1 = load(block, p + 1, q0);
+                for r in 0..R {
+                    let x1 = _mm256_set1_ps(a_rows[r][p + 1]);
+                    for i in 0..V {
+                        odd[r][i] = _mm256_fmadd_ps(x1, w1[i], odd[r][i]);
+                    }
+                }
+                p += 2;
+            }
+            if p < k {
+                let w0 = load(block, p, q0);
+                for r in 0..R {
+                    let x0 = _mm256_set1_ps(a_rows[r][p]);
+                    for i in 0..V {
+                        even[r][i] = _mm256_fmadd_ps(x0, w0[i], even[r][i]);
                     }
                 }
             }
-        }
-        let mut acc = sets[0];
-        for set in &sets[1..] {
             for r in 0..R {
-                for q in 0..JB {
-                    acc[r][q] += set[r][q];
+                let at = (r0 + r) * m + jb * JB + q0;
+                let row = &mut c[at..at + q_cols];
+                for i in 0..V {
+                    // SAFETY: `row` holds 8 * V floats; each access covers 8 of them.
+                    unsafe {
+                        let o = row.as_mut_ptr().add(8 * i);
+                        let sum = _mm256_add_ps(even[r][i], odd[r][i]);
+                        _mm256_storeu_ps(o, _mm256_add_ps(_mm256_loadu_ps(o), sum));
+                    }
                 }
             }
-        }
-        let j0 = jb * JB;
-        for (r, row) in acc.iter().enumerate() {
-            let out = &mut c[(r0 + r) * m + j0..(r0 + r) * m + j0 + JB];
-            out.iter_mut().zip(row).for_each(|(o, v)| *o += v);
         }
     }
 }
 
 /// The LSTM cell updates of one step for the whole batch (`g`: `batch x 4·hidden` pre-activations
-/// in PyTorch's i, f, g, o order; `c`, `h`: `batch x hidden`), compiled for `isa` so that the
-/// activations are vectorised with it.
+/// in PyTorch's i, f, g, o order; `c`, `h`: `batch x hidden`). Element-wise and without fused
+/// operations (Rust never contracts `a * b + c`), so every instruction set gives the same bits; the
+/// AVX2 build only vectorises it.
 pub(crate) fn lstm_cells(isa: Isa, g: &mut [f32], c: &mut [f32], h: &mut [f32], hidden: usize) {
     match isa {
-        // SAFETY: the features these functions are compiled for were detected at run time.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { cells_avx512(g, c, h, hidden) },
+        // SAFETY: the features this function is compiled for were detected at run time.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2Fma => unsafe { cells_avx2(g, c, h, hidden) },
         _ => cells(g, c, h, hidden),
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-fn cells_avx512(g: &mut [f32], c: &mut [f32], h: &mut [f32], hidden: usize) {
-    cells(g, c, h, hidden);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -354,171 +439,24 @@ fn tanh(x: f32) -> f32 {
     1.0 - 2.0 / (exp(2.0 * x) + 1.0)
 }
 
-/// IEEE half-precision bits of `v`, rounded to nearest even (weights are normal numbers; tiny ones
-/// flush to zero, overflow saturates to infinity).
-fn f32_to_f16_bits(v: f32) -> u16 {
-    let b = v.to_bits();
-    let sign = ((b >> 16) & 0x8000) as u16;
-    let exp = ((b >> 23) & 0xff) as i32 - 127 + 15;
-    let mant = b & 0x7f_ffff;
-    if exp <= 0 {
-        return sign;
-    }
-    if exp >= 31 {
-        return sign | 0x7c00;
-    }
-    let mut h = ((exp as u32) << 10) | (mant >> 13);
-    let rest = mant & 0x1fff;
-    if rest > 0x1000 || (rest == 0x1000 && h & 1 == 1) {
-        h += 1;
-    }
-    sign | h as u16
-}
-
-/// [`Packed`] with half-precision weights (f32 arithmetic): half the bytes to stream per LSTM step.
-pub(crate) struct PackedF16 {
-    k: usize,
-    m: usize,
-    blocks: Vec<u16>,
-    fallback: Packed,
-}
-
-impl PackedF16 {
-    pub(crate) fn new(w: &[f32], m: usize, k: usize) -> Self {
-        let fallback = Packed::new(w, m, k);
-        let blocks = if fallback.isa == Isa::Avx512 {
-            fallback
-                .blocks
-                .iter()
-                .map(|&v| f32_to_f16_bits(v))
-                .collect()
-        } else {
-            Vec::new()
-        };
-        Self {
-            k,
-            m,
-            blocks,
-            fallback,
-        }
-    }
-
-    #[inline(always)]
-    pub(crate) fn accumulate(&self, a: &[f32], c: &mut [f32], n: usize) {
-        #[cfg(target_arch = "x86_64")]
-        if !self.blocks.is_empty() {
-            assert!(
-                a.len() >= n * self.k
-                    && c.len() >= n * self.m
-                    && self.blocks.len() == self.k * self.m,
-                "operand sizes"
-            );
-            // SAFETY: AVX-512 was detected (blocks are only made then); sizes checked above.
-            unsafe {
-                f16_kernel(
-                    &a[..n * self.k],
-                    &self.blocks,
-                    &mut c[..n * self.m],
-                    self.k,
-                    self.m,
-                )
-            };
-            return;
-        }
-        self.fallback.accumulate(a, c, n);
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma,f16c")]
-unsafe fn f16_kernel(a: &[f32], blocks: &[u16], c: &mut [f32], k: usize, m: usize) {
-    let n = a.len() / k;
-    let mut r0 = 0;
-    while r0 + 4 <= n {
-        // SAFETY: same contract as this function, for rows r0..r0 + 4.
-        unsafe { f16_rows::<4, 1>(a, blocks, c, k, m, r0) };
-        r0 += 4;
-    }
-    if r0 + 2 <= n {
-        // SAFETY: as above.
-        unsafe { f16_rows::<2, 2>(a, blocks, c, k, m, r0) };
-        r0 += 2;
-    }
-    while r0 < n {
-        // SAFETY: as above.
-        unsafe { f16_rows::<1, 2>(a, blocks, c, k, m, r0) };
-        r0 += 1;
-    }
-}
-
-/// Rows `r0..r0 + R` of `c += a · Wᵀ` with half-precision weight blocks of 64 columns. `S` sets of
-/// accumulators take alternate weight rows: with one or two rows, 4 accumulators per row would leave
-/// the FMA units waiting on each other's latency (the 1-row step was latency-bound, not
-/// bandwidth-bound).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma,f16c")]
-#[inline]
-unsafe fn f16_rows<const R: usize, const S: usize>(
-    a: &[f32],
-    blocks: &[u16],
-    c: &mut [f32],
-    k: usize,
-    m: usize,
-    r0: usize,
-) {
-    use std::arch::x86_64::*;
-    let a_rows: [&[f32]; R] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
-    for jb in 0..m / JB512 {
-        let mut sets = [[[_mm512_setzero_ps(); 4]; R]; S];
-        let block = &blocks[jb * k * JB512..(jb + 1) * k * JB512];
-        for p0 in (0..k).step_by(S) {
-            for (s, acc) in sets.iter_mut().enumerate() {
-                let p = p0 + s;
-                if p >= k {
-                    break;
-                }
-                let w = &block[p * JB512..(p + 1) * JB512];
-                // SAFETY: w has 64 elements; each load reads 16 of them.
-                let wv: [__m512; 4] = std::array::from_fn(|i| {
-                    _mm512_cvtph_ps(unsafe {
-                        _mm256_loadu_si256(w.as_ptr().add(16 * i).cast::<__m256i>())
-                    })
-                });
-                for r in 0..R {
-                    let xv = _mm512_set1_ps(a_rows[r][p]);
-                    for i in 0..4 {
-                        acc[r][i] = _mm512_fmadd_ps(xv, wv[i], acc[r][i]);
-                    }
-                }
-            }
-        }
-        let mut acc = sets[0];
-        for set in &sets[1..] {
-            for r in 0..R {
-                for i in 0..4 {
-                    acc[r][i] = _mm512_add_ps(acc[r][i], set[r][i]);
-                }
-            }
-        }
-        for (r, acc) in acc.iter().enumerate() {
-            let out = &mut c[(r0 + r) * m + jb * JB512..(r0 + r) * m + (jb + 1) * JB512];
-            for (i, acc) in acc.iter().enumerate() {
-                // SAFETY: out has 64 elements; each access covers 16 of them.
-                unsafe {
-                    let o = out.as_mut_ptr().add(16 * i);
-                    _mm512_storeu_ps(o, _mm512_add_ps(_mm512_loadu_ps(o), *acc));
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{exp, f32_to_f16_bits, sigmoid, tanh};
+    use super::*;
+
+    fn weights(out: usize, k: usize) -> Vec<f32> {
+        (0..out * k)
+            .map(|i| ((i * 31) % 17) as f32 * 0.123 - 1.01)
+            .collect()
+    }
+
+    fn input(n: usize, k: usize) -> Vec<f32> {
+        (0..n * k)
+            .map(|i| ((i * 7) % 11) as f32 * 0.2513 - 1.2)
+            .collect()
+    }
 
     #[test]
-    fn half_precision_packing_rounds_to_nearest() {
+    fn half_precision_round_trip_rounds_to_nearest() {
         assert_eq!(f32_to_f16_bits(1.0), 0x3c00);
         assert_eq!(f32_to_f16_bits(-2.0), 0xc000);
         assert_eq!(f32_to_f16_bits(0.5), 0x3800);
@@ -528,70 +466,79 @@ mod tests {
         // 1 + 2^-11 is halfway between 1 and the next half (1 + 2^-10): ties to even (1.0).
         assert_eq!(f32_to_f16_bits(1.0 + 1.0 / 2048.0), 0x3c00);
         assert_eq!(f32_to_f16_bits(1.0 + 3.0 / 2048.0), 0x3c02);
-        let (m, k) = (128, 20);
-        let w: Vec<f32> = (0..m * k)
-            .map(|i| ((i * 13) % 29) as f32 / 29.0 - 0.5)
-            .collect();
-        for n in [1, 2, 3, 4, 7] {
-            let a: Vec<f32> = (0..n * k)
-                .map(|i| ((i * 5) % 7) as f32 * 0.1 - 0.3)
-                .collect();
-            let mut c = vec![0.25f32; n * m];
-            super::PackedF16::new(&w, m, k).accumulate(&a, &mut c, n);
-            for i in 0..n {
-                for j in 0..m {
-                    let expected: f32 =
-                        0.25 + (0..k).map(|p| a[i * k + p] * w[j * k + p]).sum::<f32>();
-                    assert!((c[i * m + j] - expected).abs() < 2e-3, "n={n} ({i},{j})");
-                }
-            }
+        for v in [1.0f32, -2.0, 0.5, 65504.0, 0.333_251_95, -0.000_061_035_156] {
+            assert_eq!(f16_bits_to_f32(f32_to_f16_bits(v)), v);
         }
     }
 
     #[test]
-    fn matches_a_naive_product_with_transposed_operands() {
-        let (m, k, n) = (3, 4, 5);
-        let a: Vec<f32> = (0..m * k).map(|i| i as f32 * 0.5 - 2.0).collect();
-        // B stored transposed (n x k row-major), read as k x n.
-        let bt: Vec<f32> = (0..n * k).map(|i| (i % 7) as f32 - 3.0).collect();
-        let mut c = vec![1.0f32; m * n];
-        super::sgemm(m, k, n, &a, (k, 1), &bt, (1, k), 2.0, &mut c, n);
-        for i in 0..m {
-            for j in 0..n {
-                let expected: f32 = 2.0 + (0..k).map(|p| a[i * k + p] * bt[j * k + p]).sum::<f32>();
-                assert!((c[i * n + j] - expected).abs() < 1e-4);
-            }
-        }
-    }
-
-    #[test]
-    fn packed_kernel_matches_a_naive_product_on_every_isa() {
-        let (m, k) = (128, 37);
-        let w: Vec<f32> = (0..m * k)
-            .map(|i| ((i * 31) % 17) as f32 * 0.125 - 1.0)
-            .collect();
-        for n in [1, 2, 3, 4, 5, 9, 70] {
-            let a: Vec<f32> = (0..n * k)
-                .map(|i| ((i * 7) % 11) as f32 * 0.25 - 1.2)
-                .collect();
-            let mut isas = vec![super::Isa::Baseline, super::Isa::detect()];
-            isas.dedup();
-            for isa in isas {
-                let packed = super::Packed::with_isa(&w, m, k, isa);
-                let mut c = vec![0.5f32; n * m];
-                packed.accumulate(&a, &mut c, n);
+    fn packed_product_matches_a_naive_one() {
+        for (out, k) in [(64, 37), (402, 400), (40, 201), (256, 256)] {
+            let w = weights(out, k);
+            for n in [1, 2, 3, 4, 5, 7] {
+                let a = input(n, k);
+                let mut c = vec![0.5f32; n * out];
+                Packed::new(&w, out, k, Isa::detect()).accumulate(&a, &mut c, n);
                 for i in 0..n {
-                    for j in 0..m {
-                        let expected: f32 =
-                            0.5 + (0..k).map(|p| a[i * k + p] * w[j * k + p]).sum::<f32>();
+                    for j in 0..out {
+                        let expected: f64 = 0.5
+                            + (0..k)
+                                .map(|p| f64::from(a[i * k + p]) * f64::from(w[j * k + p]))
+                                .sum::<f64>();
+                        let got = f64::from(c[i * out + j]);
                         assert!(
-                            (c[i * m + j] - expected).abs() < 1e-3,
-                            "{isa:?} n={n} ({i},{j})"
+                            (got - expected).abs() < 1e-3 * (1.0 + expected.abs()),
+                            "{out}x{k} n={n} ({i},{j}): {got} vs {expected}"
                         );
                     }
                 }
             }
         }
+    }
+
+    /// The property profiles rely on: every kernel gives the same bits, for any number of rows (a
+    /// row's result does not depend on where it sits in a batch either).
+    #[test]
+    fn every_kernel_and_batch_position_gives_the_same_bits() {
+        let (out, k) = (1024, 256);
+        let w = weights(out, k);
+        let a = input(7, k);
+        let portable = Packed::new(&w, out, k, Isa::Portable);
+        let detected = Packed::new(&w, out, k, Isa::detect());
+        let half_portable = PackedHalf::new(&w, out, k, Isa::Portable);
+        let half_detected = PackedHalf::new(&w, out, k, Isa::detect());
+        type Product<'a> = &'a dyn Fn(&[f32], &mut [f32], usize);
+        let run = |f: Product, n: usize| {
+            let mut c = vec![0.25f32; n * out];
+            f(&a[..n * k], &mut c, n);
+            c
+        };
+        for n in 1..=7 {
+            let reference = run(&|a, c, n| portable.accumulate(a, c, n), n);
+            assert_eq!(run(&|a, c, n| detected.accumulate(a, c, n), n), reference);
+            let half = run(&|a, c, n| half_portable.accumulate(a, c, n), n);
+            assert_eq!(run(&|a, c, n| half_detected.accumulate(a, c, n), n), half);
+            // Row i alone equals row i of the batch.
+            for i in 0..n {
+                let single = {
+                    let mut c = vec![0.25f32; out];
+                    portable.accumulate(&a[i * k..(i + 1) * k], &mut c, 1);
+                    c
+                };
+                assert_eq!(
+                    &reference[i * out..(i + 1) * out],
+                    &single[..],
+                    "row {i} of {n}"
+                );
+            }
+        }
+        let mut g: Vec<f32> = input(3, 4 * 256).iter().map(|v| v * 3.0).collect();
+        let mut g2 = g.clone();
+        let (mut c1, mut h1) = (vec![0.1f32; 3 * 256], vec![0f32; 3 * 256]);
+        let (mut c2, mut h2) = (c1.clone(), h1.clone());
+        lstm_cells(Isa::Portable, &mut g, &mut c1, &mut h1, 256);
+        lstm_cells(Isa::detect(), &mut g2, &mut c2, &mut h2, 256);
+        assert_eq!((c1, h1), (c2, h2));
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! Slaney's mel scale (linear below 1 kHz, logarithmic above) with Slaney area normalisation, from
 //! 0 Hz to the Nyquist frequency.
 
-use super::gemm::sgemm;
+use super::gemm::{Isa, Packed};
 
 /// Sample rate of the encoder's input.
 pub const SAMPLE_RATE: u32 = 16_000;
@@ -72,13 +72,14 @@ pub fn mel_filterbank(sample_rate: u32, n_fft: usize, n_mels: usize) -> Vec<Vec<
         .collect()
 }
 
-/// Precomputed tables for [`Mel::spectrogram`].
+/// Precomputed tables for [`Mel::spectrogram`], packed for the encoder's fixed-order products (the
+/// same bits on every CPU).
 pub struct Mel {
-    /// `N_FFT x (2 * N_BINS)`: windowed cosines then windowed sines, so one matrix product gives the
+    /// `(2 * N_BINS) x N_FFT`: windowed cosines then windowed sines, so one matrix product gives the
     /// real and imaginary parts of every frame's DFT.
-    dft: Vec<f32>,
-    /// `N_BINS x N_MELS`: the filterbank, transposed for the second product.
-    filters_t: Vec<f32>,
+    dft: Packed,
+    /// `N_MELS x N_BINS`: the filterbank.
+    filters: Packed,
 }
 
 impl Default for Mel {
@@ -88,27 +89,32 @@ impl Default for Mel {
 }
 
 impl Mel {
-    /// Builds the DFT and filterbank tables.
+    /// Builds the DFT and filterbank tables for the detected instruction set.
     pub fn new() -> Self {
-        let mut dft = vec![0f32; N_FFT * 2 * N_BINS];
+        Self::with_isa(Isa::detect())
+    }
+
+    pub(crate) fn with_isa(isa: Isa) -> Self {
+        let mut dft = vec![0f32; 2 * N_BINS * N_FFT];
         for n in 0..N_FFT {
             // Periodic Hann, as scipy's get_window("hann", N_FFT, fftbins=True).
             let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * n as f64 / N_FFT as f64).cos();
             for k in 0..N_BINS {
                 // Reduce the phase exactly in integers before the trigonometry.
                 let phase = 2.0 * std::f64::consts::PI * ((n * k) % N_FFT) as f64 / N_FFT as f64;
-                dft[n * 2 * N_BINS + k] = (w * phase.cos()) as f32;
-                dft[n * 2 * N_BINS + N_BINS + k] = (w * phase.sin()) as f32;
+                dft[k * N_FFT + n] = (w * phase.cos()) as f32;
+                dft[(N_BINS + k) * N_FFT + n] = (w * phase.sin()) as f32;
             }
         }
-        let bank = mel_filterbank(SAMPLE_RATE, N_FFT, N_MELS);
-        let mut filters_t = vec![0f32; N_BINS * N_MELS];
-        for (m, row) in bank.iter().enumerate() {
-            for (k, &w) in row.iter().enumerate() {
-                filters_t[k * N_MELS + m] = w as f32;
-            }
+        let bank: Vec<f32> = mel_filterbank(SAMPLE_RATE, N_FFT, N_MELS)
+            .iter()
+            .flatten()
+            .map(|&w| w as f32)
+            .collect();
+        Self {
+            dft: Packed::new(&dft, 2 * N_BINS, N_FFT, isa),
+            filters: Packed::new(&bank, N_MELS, N_BINS, isa),
         }
-        Self { dft, filters_t }
     }
 
     /// Number of frames for `n_samples` samples (centred framing).
@@ -132,18 +138,7 @@ impl Mel {
             }
         }
         let mut spectrum = vec![0f32; n_frames * 2 * N_BINS];
-        sgemm(
-            n_frames,
-            N_FFT,
-            2 * N_BINS,
-            &frames,
-            (N_FFT, 1),
-            &self.dft,
-            (2 * N_BINS, 1),
-            0.0,
-            &mut spectrum,
-            2 * N_BINS,
-        );
+        self.dft.accumulate(&frames, &mut spectrum, n_frames);
         let mut power = vec![0f32; n_frames * N_BINS];
         for (p, s) in power
             .chunks_exact_mut(N_BINS)
@@ -155,18 +150,7 @@ impl Mel {
             }
         }
         let mut mel = vec![0f32; n_frames * N_MELS];
-        sgemm(
-            n_frames,
-            N_BINS,
-            N_MELS,
-            &power,
-            (N_BINS, 1),
-            &self.filters_t,
-            (N_MELS, 1),
-            0.0,
-            &mut mel,
-            N_MELS,
-        );
+        self.filters.accumulate(&power, &mut mel, n_frames);
         mel
     }
 }

@@ -115,6 +115,17 @@ pub struct UtteranceEmbedding {
     pub slices: Vec<Range<usize>>,
 }
 
+/// Which kernels the encoder runs. Both give the same embeddings bit for bit (one summation order,
+/// see the crate docs); `Portable` exists so that tests can prove it on any machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Kernels {
+    /// The fastest this CPU supports (AVX2+FMA+F16C on x86-64 when present).
+    #[default]
+    Detected,
+    /// Plain Rust, as on a CPU without those features.
+    Portable,
+}
+
 /// The loaded encoder. Immutable after loading, so one instance can be shared between threads.
 pub struct VoiceEncoder {
     network: model::Network,
@@ -137,11 +148,20 @@ impl VoiceEncoder {
 
     /// Builds the encoder from the bytes of a `pretrained.pt`.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, EncoderError> {
+        Self::from_bytes_with(bytes, Kernels::Detected)
+    }
+
+    /// [`VoiceEncoder::from_bytes`] with a choice of kernels.
+    pub fn from_bytes_with(bytes: &[u8], kernels: Kernels) -> Result<Self, EncoderError> {
+        let isa = match kernels {
+            Kernels::Detected => gemm::Isa::detect(),
+            Kernels::Portable => gemm::Isa::Portable,
+        };
         let ck = checkpoint::Checkpoint::parse(bytes)?;
-        let network = model::Network::from_checkpoint(&ck)?;
+        let network = model::Network::from_checkpoint(&ck, isa)?;
         Ok(Self {
             network,
-            mel: Mel::new(),
+            mel: Mel::with_isa(isa),
         })
     }
 

@@ -5,13 +5,13 @@
 //! of all `T * B` time steps in one matrix product (`X · W_ihᵀ`), then each step adds
 //! `H_prev · W_hhᵀ` for the whole batch as one `B x 256 x 1024` product, so the weights stream once
 //! per step for all partials. Activations are laid out `[t][b][features]` so that a step's gate rows
-//! are contiguous and the products accumulate in place. Where AVX-512 is available the recurrent
-//! weights are kept in half precision (arithmetic stays f32): each step streams all of `W_hh` from
-//! cache for only a few rows, so halving its bytes is worth ~15 %; the embeddings still match
-//! resemblyzer's to a cosine of 0.999999 (reference test).
+//! are contiguous and the products accumulate in place. The recurrent weights are rounded to half
+//! precision on every CPU (arithmetic stays f32): each step streams all of `W_hh` for only a few
+//! rows, so halving its bytes matters; the embeddings still match resemblyzer's to a cosine of
+//! 0.999999 (reference test). Every product has one summation order on every CPU (`gemm`).
 
 use super::checkpoint::{Checkpoint, CheckpointError};
-use super::gemm::{Isa, Packed, PackedF16, lstm_cells, sgemm};
+use super::gemm::{Isa, Packed, PackedHalf, lstm_cells};
 use super::mel::N_MELS;
 
 /// LSTM hidden size.
@@ -26,7 +26,7 @@ struct Layer {
     /// `4H x input` (gates i, f, g, o), packed for the input projection.
     w_ih: Packed,
     /// `4H x H`, packed for the recurrent product.
-    w_hh: PackedF16,
+    w_hh: PackedHalf,
     /// `b_ih + b_hh`.
     bias: Vec<f32>,
 }
@@ -34,8 +34,8 @@ struct Layer {
 /// The network's weights.
 pub(crate) struct Network {
     layers: Vec<Layer>,
-    /// `EMBEDDING x HIDDEN`.
-    linear_w: Vec<f32>,
+    /// `EMBEDDING x HIDDEN`, packed.
+    linear_w: Packed,
     linear_b: Vec<f32>,
     /// Instruction set the element-wise loops run with, detected at load.
     isa: Isa,
@@ -43,7 +43,7 @@ pub(crate) struct Network {
 
 impl Network {
     /// Takes the 14 LSTM/linear tensors out of a checkpoint's `model_state`.
-    pub(crate) fn from_checkpoint(ck: &Checkpoint) -> Result<Self, CheckpointError> {
+    pub(crate) fn from_checkpoint(ck: &Checkpoint, isa: Isa) -> Result<Self, CheckpointError> {
         let state = ck
             .object
             .get("model_state")
@@ -67,8 +67,8 @@ impl Network {
                 )));
             }
             layers.push(Layer {
-                w_ih: Packed::new(&w_ih, GATES, input),
-                w_hh: PackedF16::new(&w_hh, GATES, HIDDEN),
+                w_ih: Packed::new(&w_ih, GATES, input, isa),
+                w_hh: PackedHalf::new(&w_hh, GATES, HIDDEN, isa),
                 bias,
             });
         }
@@ -83,9 +83,9 @@ impl Network {
         }
         Ok(Self {
             layers,
-            linear_w,
+            linear_w: Packed::new(&linear_w, EMBEDDING, HIDDEN, isa),
             linear_b,
-            isa: Isa::detect(),
+            isa,
         })
     }
 
@@ -134,18 +134,7 @@ impl Network {
         for row in emb.chunks_exact_mut(EMBEDDING) {
             row.copy_from_slice(&self.linear_b);
         }
-        sgemm(
-            batch,
-            HIDDEN,
-            EMBEDDING,
-            &h,
-            (HIDDEN, 1),
-            &self.linear_w,
-            (1, HIDDEN),
-            1.0,
-            &mut emb,
-            EMBEDDING,
-        );
+        self.linear_w.accumulate(&h, &mut emb, batch);
         for row in emb.chunks_exact_mut(EMBEDDING) {
             row.iter_mut().for_each(|v| *v = v.max(0.0));
             normalise(row);

@@ -1,32 +1,53 @@
-//! Speaker identification benchmark on FSDD (george, jackson, nicolas, theo; 8 kHz, resampled by us).
+//! Speaker identification in a room: FSDD speakers enrolled with 20 s of speech each, held-out 2-3 s
+//! utterances under gain -12..+6 dB, white, pink and babble noise at SNR 10-30 dB and synthetic room
+//! reverberation (`speech::perturb`, seeded), with the open-set threshold calibrated on speakers that
+//! are then left out of the evaluation.
 //!
 //! Run: `scripts/setup/voice-encoder.sh && cargo bench -p speech --bench speaker_id`
+//! (`CAIR_FSDD_DIR` names the recordings folder, default `../shared/data/fsdd/recordings`;
+//! `SPEAKER_ID_UTTERANCES` the utterances per speaker and condition, default 12).
 //!
-//! Enrollment: ~20 s per speaker from recordings with index 5-49. Tests: 2 s utterances made of five
-//! recordings with index 0-4 (closed-set accuracy, equal error rate over all test x profile pairs),
-//! and single recordings (~0.4 s) with three ways of embedding them. Also prints the encoder's CPU
-//! time per second of audio on one core.
+//! Protocol (leave two speakers out): the recordings here hold four speakers (george, jackson,
+//! nicolas, theo). Each of the six rotations calibrates the two thresholds of the SNR-dependent rule
+//! (`IdentifierConfig::threshold_at`) on two speakers and evaluates on the other two. "All enrolled":
+//! the four are enrolled, the calibration pair only as distractor profiles (none of their utterances
+//! is scored); an unenrolled trial scores an evaluation speaker's utterance with his own profile
+//! removed. "Pair only": only the evaluation pair is enrolled (so an unenrolled trial faces one
+//! profile). Enrollment uses FSDD's training split (index 5-49), tests its test split (0-4).
+//! Enrollment reads the training recordings in the dataset's order (one session); with
+//! `SPEAKER_ID_ENROLL=mixed` it draws them from all of index 5-49 (FSDD's sessions differ: theo's
+//! later indices match his test recordings much less). Prints tables; asserts nothing.
 
+use std::path::PathBuf;
 use std::time::Instant;
 
 use speech::audio::{Audio, load_wav};
-use speech::encoder::{PartialConfig, VoiceEncoder, cosine, mean_embedding, preprocess_wav};
+use speech::encoder::preprocess::preprocess_wav_report;
 use speech::identify::{IdentifierConfig, Query, SpeakerIdentifier, SpeakerProfile};
+use speech::perturb::{NoiseKind, Perturbation, Rng};
 
 const SPEAKERS: [&str; 4] = ["george", "jackson", "nicolas", "theo"];
-const ENROLL_SECONDS: f64 = 20.0;
+const RATE: u32 = 8000;
+const ENROLL_SPEECH: f64 = 20.0;
+
+fn fsdd_dir() -> PathBuf {
+    std::env::var_os("CAIR_FSDD_DIR").map_or_else(
+        || {
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../../shared/data/fsdd/recordings"
+            ))
+        },
+        PathBuf::from,
+    )
+}
 
 fn recording(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
-    let path = format!(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/fsdd/recordings/{}_{}_{}.wav"
-        ),
-        digit, speaker, index
-    );
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"));
+    let path = fsdd_dir().join(format!("{digit}_{speaker}_{index}.wav"));
+    let bytes =
+        std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     load_wav(&bytes)
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .samples
 }
 
@@ -42,14 +63,116 @@ fn thread_cpu_seconds(wall: Instant) -> f64 {
         .map_or_else(|| wall.elapsed().as_secs_f64(), |ns| ns * 1e-9)
 }
 
-/// Equal error rate and its threshold from genuine and impostor scores.
+/// Recordings in random order joined with pauses of 0.1-0.3 s (digital silence, which the
+/// perturbation fills with noise), until `min_speech` seconds of speech (at most `max_speech`).
+/// Returns the signal and its seconds of speech (the recordings' own durations).
+fn utterance(
+    pool: &[Vec<f32>],
+    rng: &mut Rng,
+    min_speech: f64,
+    max_speech: f64,
+) -> (Vec<f32>, f64) {
+    let mut order: Vec<usize> = (0..pool.len()).collect();
+    for i in (1..order.len()).rev() {
+        order.swap(i, rng.below(i + 1));
+    }
+    let pause = |rng: &mut Rng| (rng.range(0.1, 0.3) * f64::from(RATE)) as usize;
+    let (mut out, mut speech) = (Vec::new(), 0.0);
+    for &i in &order {
+        let secs = pool[i].len() as f64 / f64::from(RATE);
+        if speech >= min_speech {
+            break;
+        }
+        if speech + secs > max_speech {
+            continue;
+        }
+        out.extend(std::iter::repeat_n(0.0, pause(rng)));
+        out.extend_from_slice(&pool[i]);
+        speech += secs;
+    }
+    out.extend(std::iter::repeat_n(0.0, pause(rng)));
+    (out, speech)
+}
+
+/// Recordings in the dataset's order (index 5, digits 0-9, then index 6, ...: one recording session,
+/// as a person enrolling would speak) joined with pauses of 0.1-0.3 s, until `speech` seconds.
+fn in_order(pool: &[Vec<f32>], rng: &mut Rng, speech: f64) -> (Vec<f32>, f64) {
+    let (mut out, mut total) = (Vec::new(), 0.0);
+    for r in pool {
+        if total >= speech {
+            break;
+        }
+        out.extend(std::iter::repeat_n(
+            0.0,
+            (rng.range(0.1, 0.3) * f64::from(RATE)) as usize,
+        ));
+        out.extend_from_slice(r);
+        total += r.len() as f64 / f64::from(RATE);
+    }
+    out.extend(std::iter::repeat_n(
+        0.0,
+        (rng.range(0.1, 0.3) * f64::from(RATE)) as usize,
+    ));
+    (out, total)
+}
+
+/// Condition name, noise, reverberation, and its group for the tables (0: clean and 30 dB, 1: 20 dB
+/// and reverberation, 2: 10 dB).
+type Condition = (&'static str, Option<(NoiseKind, f64)>, bool, usize);
+
+fn conditions() -> Vec<Condition> {
+    use NoiseKind::*;
+    vec![
+        ("clean", None, false, 0),
+        ("white 30 dB", Some((White, 30.0)), false, 0),
+        ("pink 30 dB", Some((Pink, 30.0)), false, 0),
+        ("babble 30 dB", Some((Babble, 30.0)), false, 0),
+        ("white 20 dB", Some((White, 20.0)), false, 1),
+        ("pink 20 dB", Some((Pink, 20.0)), false, 1),
+        ("babble 20 dB", Some((Babble, 20.0)), false, 1),
+        (
+            "room RT60 0.3-0.6 s + pink 20 dB",
+            Some((Pink, 20.0)),
+            true,
+            1,
+        ),
+        ("white 10 dB", Some((White, 10.0)), false, 2),
+        ("pink 10 dB", Some((Pink, 10.0)), false, 2),
+        ("babble 10 dB", Some((Babble, 10.0)), false, 2),
+    ]
+}
+
+const GROUPS: [&str; 3] = ["clean + 30 dB", "20 dB + room", "10 dB"];
+
+struct Trial {
+    speaker: usize,
+    condition: usize,
+    group: usize,
+    query: Query,
+    /// Cosine score against each speaker's profile.
+    scores: Vec<f32>,
+}
+
+impl Trial {
+    /// The best of `enrolled` profiles: (speaker, score).
+    fn best(&self, enrolled: &[usize]) -> (usize, f32) {
+        enrolled
+            .iter()
+            .map(|&p| (p, self.scores[p]))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("someone enrolled")
+    }
+}
+
+/// Equal error rate and its threshold.
 fn equal_error_rate(genuine: &[f32], impostor: &[f32]) -> (f64, f32) {
     let mut thresholds: Vec<f32> = genuine.iter().chain(impostor).copied().collect();
     thresholds.sort_by(f32::total_cmp);
     let mut best = (f64::INFINITY, 0.0, 0.0f32);
     for &t in &thresholds {
-        let frr = genuine.iter().filter(|&&s| s < t).count() as f64 / genuine.len() as f64;
-        let far = impostor.iter().filter(|&&s| s >= t).count() as f64 / impostor.len() as f64;
+        let frr = genuine.iter().filter(|&&s| s < t).count() as f64 / genuine.len().max(1) as f64;
+        let far =
+            impostor.iter().filter(|&&s| s >= t).count() as f64 / impostor.len().max(1) as f64;
         if (frr - far).abs() < best.0 {
             best = ((frr - far).abs(), (frr + far) / 2.0, t);
         }
@@ -57,245 +180,344 @@ fn equal_error_rate(genuine: &[f32], impostor: &[f32]) -> (f64, f32) {
     (best.1, best.2)
 }
 
-struct Trial {
-    speaker: usize,
-    wav: Vec<f32>,
+/// Open-set genuine scores (own profile among `enrolled`, best and right) and impostor scores
+/// (best of `enrolled` without the speaker's own) for the trials of `speakers` in `groups`.
+fn open_set_scores(
+    trials: &[Trial],
+    speakers: &[usize],
+    enrolled: &[usize],
+    groups: &[usize],
+) -> (Vec<f32>, Vec<f32>) {
+    let (mut genuine, mut impostor) = (Vec::new(), Vec::new());
+    for t in trials
+        .iter()
+        .filter(|t| speakers.contains(&t.speaker) && groups.contains(&t.group))
+    {
+        let (who, score) = t.best(enrolled);
+        genuine.push(if who == t.speaker { score } else { -1.0 });
+        let others: Vec<usize> = enrolled
+            .iter()
+            .copied()
+            .filter(|&p| p != t.speaker)
+            .collect();
+        if !others.is_empty() {
+            impostor.push(t.best(&others).1);
+        }
+    }
+    (genuine, impostor)
+}
+
+/// Counts for one table cell.
+#[derive(Default, Clone, Copy)]
+struct Tally {
+    trials: usize,
+    top1: usize,
+    accepted_right: usize,
+    unenrolled: usize,
+    false_accepted: usize,
+}
+
+impl Tally {
+    fn add(&mut self, o: Tally) {
+        self.trials += o.trials;
+        self.top1 += o.top1;
+        self.accepted_right += o.accepted_right;
+        self.unenrolled += o.unenrolled;
+        self.false_accepted += o.false_accepted;
+    }
+    fn pct(n: usize, d: usize) -> f64 {
+        100.0 * n as f64 / d.max(1) as f64
+    }
+}
+
+fn evaluate(
+    trials: &[Trial],
+    config: &IdentifierConfig,
+    speakers: &[usize],
+    enrolled: &[usize],
+    filter: &dyn Fn(&Trial) -> bool,
+) -> Tally {
+    let mut tally = Tally::default();
+    for t in trials
+        .iter()
+        .filter(|t| speakers.contains(&t.speaker) && filter(t))
+    {
+        let threshold = config.threshold_at(t.query.snr_db);
+        let (who, score) = t.best(enrolled);
+        tally.trials += 1;
+        tally.top1 += usize::from(who == t.speaker);
+        tally.accepted_right += usize::from(who == t.speaker && score >= threshold);
+        let others: Vec<usize> = enrolled
+            .iter()
+            .copied()
+            .filter(|&p| p != t.speaker)
+            .collect();
+        if !others.is_empty() {
+            tally.unenrolled += 1;
+            tally.false_accepted += usize::from(t.best(&others).1 >= threshold);
+        }
+    }
+    tally
 }
 
 fn main() {
-    let encoder = VoiceEncoder::load(None).unwrap_or_else(|e| panic!("{e}"));
+    let encoder = speech::encoder::VoiceEncoder::load(None).unwrap_or_else(|e| panic!("{e}"));
     let id = SpeakerIdentifier::new(encoder, IdentifierConfig::default());
-    let enc = id.encoder();
+    let per_condition: usize = std::env::var("SPEAKER_ID_UTTERANCES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12);
+    let mixed_enrollment = std::env::var("SPEAKER_ID_ENROLL").is_ok_and(|v| v == "mixed");
     let start = Instant::now();
+    let mut rng = Rng::new(2026);
+    let pool = |indices: std::ops::Range<usize>, s: &str| -> Vec<Vec<f32>> {
+        indices
+            .flat_map(|i| (0..10).map(move |d| (d, i)))
+            .map(|(d, i)| recording(d, s, i))
+            .collect()
+    };
+    // Index-major (index 5 digits 0-9, index 6, ...), so that `in_order` reads one session.
+    let train: Vec<Vec<Vec<f32>>> = SPEAKERS.iter().map(|s| pool(5..50, s)).collect();
+    let test: Vec<Vec<Vec<f32>>> = SPEAKERS.iter().map(|s| pool(0..5, s)).collect();
 
-    // Enrollment: recordings 5.. in digit-major order until 20 s of raw audio.
-    let mut profiles = Vec::new();
-    let mut enroll_audio = 0.0;
-    let mut enroll_cpu = 0.0;
-    for speaker in SPEAKERS {
-        let mut raw = Vec::new();
-        'fill: for index in 5..50 {
-            for digit in 0..10 {
-                raw.extend(recording(digit, speaker, index));
-                if raw.len() as f64 / 8000.0 >= ENROLL_SECONDS {
-                    break 'fill;
-                }
-            }
+    println!(
+        "## Enrollment: 20 s of speech ({}) with pauses, gain -12..+6 dB, pink noise at 30 dB\n",
+        if mixed_enrollment {
+            "recordings drawn from index 5-49, SPEAKER_ID_ENROLL=mixed"
+        } else {
+            "index 5, 6, ... in order"
         }
-        let wav = preprocess_wav(&Audio::new(raw, 8000));
+    );
+    println!(
+        "| speaker | gain dB | speech s | kept s | kept / speech | estimated SNR dB | enough |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let mut profiles = Vec::new();
+    let (mut enroll_audio, mut enroll_cpu) = (0.0, 0.0);
+    for (s, speaker) in SPEAKERS.iter().enumerate() {
+        let (clean, speech) = if mixed_enrollment {
+            utterance(&train[s], &mut rng, ENROLL_SPEECH, ENROLL_SPEECH + 1.0)
+        } else {
+            in_order(&train[s], &mut rng, ENROLL_SPEECH)
+        };
+        let gain = rng.range(-12.0, 6.0);
+        let p = Perturbation {
+            gain_db: gain,
+            noise: Some((NoiseKind::Pink, 30.0)),
+            rt60: None,
+        };
+        let noisy = Audio::new(p.apply(&clean, RATE, &[], rng.next_u64()), RATE);
         let mut profile = SpeakerProfile::default();
         let t0 = thread_cpu_seconds(start);
-        let status = id.enroll_preprocessed(&mut profile, &wav);
+        let (status, report) = id
+            .enroll_checked(&mut profile, &noisy)
+            .unwrap_or_else(|e| panic!("{speaker}: {e}"));
         enroll_cpu += thread_cpu_seconds(start) - t0;
-        enroll_audio += wav.len() as f64 / 16_000.0;
+        enroll_audio += report.speech_seconds;
         println!(
-            "enrolled {speaker}: {:.1} s of speech, enough: {}",
-            status.speech_seconds, status.enough
+            "| {speaker} | {gain:+.1} | {speech:.1} | {:.1} | {:.0} % | {:.1} | {} |",
+            report.speech_seconds,
+            100.0 * report.speech_seconds / speech,
+            report.snr_db,
+            status.enough
         );
         profiles.push(profile);
     }
 
-    // Tests: five recordings of index 0-4, a different mix for each of 25 rotations per speaker; and
-    // the 50 single recordings per speaker.
-    let mut long_trials = Vec::new();
-    let mut short_trials = Vec::new();
-    for (s, speaker) in SPEAKERS.iter().enumerate() {
-        let singles: Vec<Vec<f32>> = (0..10)
-            .flat_map(|d| (0..5).map(move |i| (d, i)))
-            .map(|(d, i)| recording(d, speaker, i))
+    let conds = conditions();
+    let mut trials = Vec::new();
+    let (mut query_audio, mut query_cpu, mut pre_audio, mut pre_cpu) = (0.0, 0.0, 0.0, 0.0);
+    let mut est_snr: Vec<Vec<f64>> = vec![Vec::new(); conds.len()];
+    for s in 0..SPEAKERS.len() {
+        let others: Vec<&[f32]> = (0..SPEAKERS.len())
+            .filter(|&o| o != s)
+            .flat_map(|o| test[o].iter().map(Vec::as_slice))
             .collect();
-        for k in 0..25 {
-            let raw: Vec<f32> = (0..5)
-                .flat_map(|j| singles[(k * 7 + j * 11) % singles.len()].iter().copied())
-                .collect();
-            long_trials.push(Trial {
-                speaker: s,
-                wav: preprocess_wav(&Audio::new(raw, 8000)),
-            });
-        }
-        for raw in &singles {
-            short_trials.push(Trial {
-                speaker: s,
-                wav: preprocess_wav(&Audio::new(raw.clone(), 8000)),
-            });
+        for (c, (_, noise, room, group)) in conds.iter().enumerate() {
+            for _ in 0..per_condition {
+                let (clean, _) = utterance(&test[s], &mut rng, 2.0, 3.0);
+                let p = Perturbation {
+                    gain_db: rng.range(-12.0, 6.0),
+                    noise: *noise,
+                    rt60: room.then(|| rng.range(0.3, 0.6)),
+                };
+                let audio = Audio::new(p.apply(&clean, RATE, &others, rng.next_u64()), RATE);
+                let t0 = thread_cpu_seconds(start);
+                let (wav, report) = preprocess_wav_report(&audio);
+                let t1 = thread_cpu_seconds(start);
+                let query = id.query_preprocessed_with_snr(&wav, report.snr_db);
+                query_cpu += thread_cpu_seconds(start) - t1;
+                pre_cpu += t1 - t0;
+                pre_audio += audio.duration_seconds();
+                query_audio += wav.len() as f64 / 16_000.0;
+                est_snr[c].push(report.snr_db);
+                let scores = profiles.iter().map(|p| id.score(&query, p)).collect();
+                trials.push(Trial {
+                    speaker: s,
+                    condition: c,
+                    group: *group,
+                    query,
+                    scores,
+                });
+            }
         }
     }
 
-    // 2 s tests: our query path (each utterance embedded whole), then resemblyzer's overlapping
-    // 1.6 s partials for comparison.
-    let mut test_audio = 0.0;
-    for t in &long_trials {
-        test_audio += t.wav.len() as f64 / 16_000.0;
-    }
-    let mut test_cpu = 0.0;
-    for (label, style) in [
-        ("default (whole utterance)", 0),
-        ("resemblyzer partials (rate 1.3)", 1),
-        ("0.5 s windows", 2),
-    ] {
-        let t0 = thread_cpu_seconds(start);
-        let queries: Vec<Query> = long_trials
-            .iter()
-            .map(|t| {
-                let speech_seconds = t.wav.len() as f64 / 16_000.0;
-                match style {
-                    1 => Query {
-                        speech_seconds,
-                        short: false,
-                        embedding: enc.embed_utterance(&t.wav).embedding,
-                    },
-                    2 => Query {
-                        speech_seconds,
-                        short: true,
-                        embedding: mean_embedding(&id.window_embeddings(&t.wav)),
-                    },
-                    _ => id.query_preprocessed(&t.wav),
-                }
-            })
-            .collect();
-        let cpu = thread_cpu_seconds(start) - t0;
-        if style == 0 {
-            test_cpu = cpu;
-        }
-        let mut correct = 0;
-        let mut accepted = 0;
-        let mut rejected = 0;
-        let (mut genuine, mut impostor) = (Vec::new(), Vec::new());
-        for (t, q) in long_trials.iter().zip(&queries) {
-            let result = id.identify_query(q, profiles.iter().enumerate());
-            if result.ranking[0].speaker == t.speaker {
-                correct += 1;
-            }
-            if result.speaker == Some(t.speaker) {
-                accepted += 1;
-            }
-            // Open set: the same utterance when its speaker never enrolled must be "unknown".
-            let others = profiles.iter().enumerate().filter(|(i, _)| *i != t.speaker);
-            if id.identify_query(q, others).speaker.is_none() {
-                rejected += 1;
-            }
-            for r in &result.ranking {
-                if r.speaker == t.speaker {
-                    genuine.push(r.score)
-                } else {
-                    impostor.push(r.score)
-                }
-            }
-        }
-        let (eer, eer_threshold) = equal_error_rate(&genuine, &impostor);
-        let lowest_genuine = genuine.iter().copied().fold(f32::INFINITY, f32::min);
-        let highest_impostor = impostor.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    // Calibration per rotation: the two anchors are the equal-error thresholds of the calibration
+    // pair's open-set scores on the high-SNR group and on the 10 dB group.
+    let all: Vec<usize> = (0..SPEAKERS.len()).collect();
+    let rotations: Vec<(Vec<usize>, Vec<usize>)> = (0..4)
+        .flat_map(|a| (a + 1..4).map(move |b| (a, b)))
+        .map(|(a, b)| {
+            let cal = vec![a, b];
+            let eval = all.iter().copied().filter(|s| !cal.contains(s)).collect();
+            (cal, eval)
+        })
+        .collect();
+    println!("\n## Calibration (leave two speakers out)\n");
+    println!("| calibrated on | evaluated on | threshold at >= 30 dB | at 20 dB | at <= 10 dB |");
+    println!("|---|---|---|---|---|");
+    let mut configs = Vec::new();
+    for (cal, eval) in &rotations {
+        let (g, i) = open_set_scores(&trials, cal, cal, &[0]);
+        let (_, high) = equal_error_rate(&g, &i);
+        let (g, i) = open_set_scores(&trials, cal, cal, &[1]);
+        let (_, mid) = equal_error_rate(&g, &i);
+        let (g, i) = open_set_scores(&trials, cal, cal, &[2]);
+        let (_, low) = equal_error_rate(&g, &i);
+        let names = |v: &[usize]| {
+            v.iter()
+                .map(|&s| SPEAKERS[s])
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
         println!(
-            "2 s tests, {label} ({} utterances, mean {:.2} s): closed-set accuracy {:.1} %, EER {:.2} % at threshold {eer_threshold:.3} \
-             (lowest genuine {lowest_genuine:.3}, highest impostor {highest_impostor:.3}); at the default thresholds \
-             {:.1} % accepted as the right speaker, {:.1} % rejected as unknown when their speaker is not enrolled; \
-             {:.4} CPU-s per s of audio",
-            long_trials.len(),
-            test_audio / long_trials.len() as f64,
-            100.0 * correct as f64 / long_trials.len() as f64,
-            100.0 * eer,
-            100.0 * accepted as f64 / long_trials.len() as f64,
-            100.0 * rejected as f64 / long_trials.len() as f64,
-            cpu / test_audio
+            "| {} | {} | {high:.3} | {mid:.3} | {low:.3} |",
+            names(cal),
+            names(eval)
+        );
+        configs.push(IdentifierConfig {
+            threshold: high,
+            mid_snr_threshold: mid,
+            low_snr_threshold: low,
+            ..IdentifierConfig::default()
+        });
+    }
+    let mean = |f: &dyn Fn(&IdentifierConfig) -> f32| {
+        configs.iter().map(f).sum::<f32>() / configs.len() as f32
+    };
+    let shipped = IdentifierConfig::default();
+    println!(
+        "\nmean over rotations: {:.3} / {:.3} / {:.3}; shipped defaults (IdentifierConfig::default): {:.3} / {:.3} / {:.3}",
+        mean(&|c| c.threshold),
+        mean(&|c| c.mid_snr_threshold),
+        mean(&|c| c.low_snr_threshold),
+        shipped.threshold,
+        shipped.mid_snr_threshold,
+        shipped.low_snr_threshold
+    );
+
+    for (label, enrolled_all) in [
+        ("all four enrolled", true),
+        ("evaluation pair only enrolled", false),
+    ] {
+        println!("\n## Evaluation, {label} (summed over the six rotations)\n");
+        println!(
+            "| condition | est. SNR dB (median) | trials | top-1 % | accepted and right % | unenrolled falsely accepted % |"
+        );
+        println!("|---|---|---|---|---|---|");
+        let mut groups = [Tally::default(); 3];
+        for (c, (name, _, _, group)) in conds.iter().enumerate() {
+            let mut tally = Tally::default();
+            for ((_, eval), config) in rotations.iter().zip(&configs) {
+                let enrolled = if enrolled_all {
+                    all.clone()
+                } else {
+                    eval.clone()
+                };
+                tally.add(evaluate(&trials, config, eval, &enrolled, &|t| {
+                    t.condition == c
+                }));
+            }
+            groups[*group].add(tally);
+            let mut snrs = est_snr[c].clone();
+            snrs.sort_by(f64::total_cmp);
+            println!(
+                "| {name} | {:.1} | {} | {:.1} | {:.1} | {:.1} |",
+                snrs[snrs.len() / 2],
+                tally.trials,
+                Tally::pct(tally.top1, tally.trials),
+                Tally::pct(tally.accepted_right, tally.trials),
+                Tally::pct(tally.false_accepted, tally.unenrolled)
+            );
+        }
+        println!(
+            "\n| group | trials | top-1 % | accepted and right % | unenrolled falsely accepted % | open-set EER % |"
+        );
+        println!("|---|---|---|---|---|---|");
+        for (g, tally) in groups.iter().enumerate() {
+            let (mut gen_all, mut imp_all) = (Vec::new(), Vec::new());
+            for (_, eval) in &rotations {
+                let enrolled = if enrolled_all {
+                    all.clone()
+                } else {
+                    eval.clone()
+                };
+                let (gs, is) = open_set_scores(&trials, eval, &enrolled, &[g]);
+                gen_all.extend(gs);
+                imp_all.extend(is);
+            }
+            let (eer, _) = equal_error_rate(&gen_all, &imp_all);
+            println!(
+                "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                GROUPS[g],
+                tally.trials,
+                Tally::pct(tally.top1, tally.trials),
+                Tally::pct(tally.accepted_right, tally.trials),
+                Tally::pct(tally.false_accepted, tally.unenrolled),
+                100.0 * eer
+            );
+        }
+    }
+
+    println!(
+        "\n## Per speaker, all four enrolled, each rotation's thresholds where he is evaluated\n"
+    );
+    println!(
+        "| speaker | trials | top-1 % | accepted and right % | falsely accepted when unenrolled % |"
+    );
+    println!("|---|---|---|---|---|");
+    for (s, name) in SPEAKERS.iter().enumerate() {
+        let mut tally = Tally::default();
+        for ((_, eval), config) in rotations.iter().zip(&configs) {
+            if eval.contains(&s) {
+                tally.add(evaluate(&trials, config, &[s], &all, &|_| true));
+            }
+        }
+        println!(
+            "| {} | {} | {:.1} | {:.1} | {:.1} |",
+            name,
+            tally.trials,
+            Tally::pct(tally.top1, tally.trials),
+            Tally::pct(tally.accepted_right, tally.trials),
+            Tally::pct(tally.false_accepted, tally.unenrolled)
         );
     }
 
-    // Single recordings, three ways.
-    let padded_profiles: Vec<Vec<f32>> = profiles.iter().map(SpeakerProfile::embedding).collect();
-    let mut acc = [0usize; 3];
-    let mut short_audio = 0.0;
-    let mut short_cpu = 0.0;
-    let (mut short_accepted, mut short_rejected) = (0usize, 0usize);
-    let mut short_genuine = Vec::new();
-    let mut short_impostor = Vec::new();
-    for t in &short_trials {
-        short_audio += t.wav.len() as f64 / 16_000.0;
-        // (a) resemblyzer: zero-padded to a 1.6 s partial, against the 1.6 s profile.
-        let padded = enc
-            .embed_utterance_with(&t.wav, &PartialConfig::default())
-            .embedding;
-        let a = argmax(padded_profiles.iter().map(|p| cosine(&padded, p)));
-        // (b) unpadded, against the 1.6 s profile.
-        let whole = enc.embed_whole(&t.wav);
-        let b = argmax(padded_profiles.iter().map(|p| cosine(&whole, p)));
-        // (c) our short-clip path: unpadded, against the 0.5 s-window profile.
-        let t0 = thread_cpu_seconds(start);
-        let q = id.query_preprocessed(&t.wav);
-        short_cpu += thread_cpu_seconds(start) - t0;
-        let result = id.identify_query(&q, profiles.iter().enumerate());
-        for r in &result.ranking {
-            if r.speaker == t.speaker {
-                short_genuine.push(r.score)
-            } else {
-                short_impostor.push(r.score)
-            }
-        }
-        if result.speaker == Some(t.speaker) {
-            short_accepted += 1;
-        }
-        let others = profiles.iter().enumerate().filter(|(i, _)| *i != t.speaker);
-        if id.identify_query(&q, others).speaker.is_none() {
-            short_rejected += 1;
-        }
-        for (slot, guess) in [a, b, result.ranking[0].speaker].into_iter().enumerate() {
-            if guess == t.speaker {
-                acc[slot] += 1;
-            }
-        }
-    }
-    let n = short_trials.len() as f64;
-    let (short_eer, short_thr) = equal_error_rate(&short_genuine, &short_impostor);
+    println!("\n## Cost (CPU-s per second of audio, one thread)\n");
+    println!("| step | audio s | CPU-s per audio s |");
+    println!("|---|---|---|");
     println!(
-        "single recordings ({} clips, mean {:.2} s): accuracy padded like resemblyzer {:.1} %, unpadded vs 1.6 s profile {:.1} %, \
-         unpadded vs 0.5 s profile (default) {:.1} %; EER of the default {:.2} % at {short_thr:.3}; at the default short threshold \
-         {:.1} % accepted as the right speaker, {:.1} % rejected as unknown when their speaker is not enrolled",
-        short_trials.len(),
-        short_audio / n,
-        100.0 * acc[0] as f64 / n,
-        100.0 * acc[1] as f64 / n,
-        100.0 * acc[2] as f64 / n,
-        100.0 * short_eer,
-        100.0 * short_accepted as f64 / n,
-        100.0 * short_rejected as f64 / n
+        "| query embedding (2-3 s, whole) | {query_audio:.0} | {:.4} |",
+        query_cpu / query_audio
     );
-
-    // Speed: the encoder on a long stretch, then what the 2 s tests and enrollment cost.
-    let long_wav: Vec<f32> = long_trials
-        .iter()
-        .take(30)
-        .flat_map(|t| t.wav.iter().copied())
-        .collect();
-    let secs = long_wav.len() as f64 / 16_000.0;
-    let t0 = thread_cpu_seconds(start);
-    let e = enc.embed_utterance(&long_wav);
-    let resemblyzer_cpu = thread_cpu_seconds(start) - t0;
-    let t0 = thread_cpu_seconds(start);
-    let _ = id.query_preprocessed(&long_wav);
-    let query_cpu = thread_cpu_seconds(start) - t0;
     println!(
-        "embedding CPU-s per s of audio (one thread): {secs:.0} s utterance {:.4} with resemblyzer's partials ({} partials), \
-         {:.4} with our query partials (no overlap); 2 s tests {:.4}; single recordings {:.4}; enrollment {:.4} (1.6 s partials + 0.5 s windows)",
-        resemblyzer_cpu / secs,
-        e.partials.len(),
-        query_cpu / secs,
-        test_cpu / test_audio,
-        short_cpu / short_audio,
+        "| preprocessing (8 kHz in) | {pre_audio:.0} | {:.4} |",
+        pre_cpu / pre_audio
+    );
+    println!(
+        "| enrollment (speech + 3 augmented copies, 2.5 s chunks, 0.5 s windows) | {enroll_audio:.0} | {:.4} |",
         enroll_cpu / enroll_audio
     );
-    // Preprocessing (resampling, volume, silence trimming) of the recorder's 44.1 kHz audio.
-    let recorder_audio = speech::audio::resample(&Audio::new(long_wav.clone(), 16_000), 44_100);
-    let t0 = thread_cpu_seconds(start);
-    let _ = preprocess_wav(&recorder_audio);
-    println!(
-        "preprocess_wav of 44.1 kHz audio: {:.4} CPU-s per s of audio",
-        (thread_cpu_seconds(start) - t0) / recorder_audio.duration_seconds()
-    );
-    println!("total wall time {:.1} s", start.elapsed().as_secs_f64());
-}
-
-fn argmax(scores: impl Iterator<Item = f32>) -> usize {
-    scores
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(0, |(i, _)| i)
+    println!("\ntotal wall time {:.1} s", start.elapsed().as_secs_f64());
 }

@@ -20,9 +20,59 @@
 //! non-overlapping 1.6 s partials, half resemblyzer's cost.
 
 use crate::audio::Audio;
-use crate::encoder::{
-    EMBEDDING, N_MELS, PartialConfig, VoiceEncoder, cosine, mean_embedding, preprocess_wav,
+use crate::encoder::preprocess::{
+    MAX_REPORTED_SNR_DB, PreprocessReport, TARGET_DBFS, normalize_volume, preprocess_wav_report,
 };
+use crate::encoder::{
+    EMBEDDING, HOP, N_MELS, PartialConfig, SAMPLE_RATE, VoiceEncoder, cosine, mean_embedding,
+    preprocess_wav,
+};
+use crate::perturb::{NoiseKind, Perturbation};
+
+/// The copies of the enrollment speech that multi-condition enrollment also embeds: white and pink
+/// noise at 15 dB SNR, and a reverberant room (RT60 0.4 s) with pink noise at 25 dB.
+pub const ENROLLMENT_AUGMENTATIONS: [Perturbation; 3] = [
+    Perturbation {
+        gain_db: 0.0,
+        noise: Some((NoiseKind::White, 15.0)),
+        rt60: None,
+    },
+    Perturbation {
+        gain_db: 0.0,
+        noise: Some((NoiseKind::Pink, 15.0)),
+        rt60: None,
+    },
+    Perturbation {
+        gain_db: 0.0,
+        noise: Some((NoiseKind::Pink, 25.0)),
+        rt60: Some(0.4),
+    },
+];
+
+/// Why an enrollment upload was not added to the profile.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum EnrollmentRefused {
+    /// The upload holds less speech than an enrollment can use.
+    #[error(
+        "only {speech_seconds:.1} s of speech found (at least {required_seconds:.1} s per upload): please record more speech"
+    )]
+    TooLittleSpeech {
+        /// Speech found.
+        speech_seconds: f64,
+        /// Speech required per upload.
+        required_seconds: f64,
+    },
+    /// The upload's estimated SNR is too low for a reliable profile.
+    #[error(
+        "the recording is too noisy (estimated SNR {snr_db:.1} dB, at least {required_db:.1} dB needed): please record again somewhere quieter or closer to the microphone"
+    )]
+    TooNoisy {
+        /// Estimated SNR.
+        snr_db: f64,
+        /// SNR required.
+        required_db: f64,
+    },
+}
 
 /// Frames of the short windows used for short clips (0.5 s).
 pub const SHORT_WINDOW_FRAMES: usize = 50;
@@ -33,26 +83,68 @@ pub struct IdentifierConfig {
     /// Speech (after silence trimming) an enrollment needs to be considered complete, in seconds
     /// (default 20).
     pub enough_speech_seconds: f64,
-    /// Best scores below this are "unknown" (default [`IdentifierConfig::DEFAULT_THRESHOLD`]).
+    /// Best scores below this are "unknown" for a query of high SNR (at or above `snr_high_db`;
+    /// default [`IdentifierConfig::DEFAULT_THRESHOLD`]).
     pub threshold: f32,
+    /// The same for a query of low SNR (at or below `snr_low_db`); in between, the threshold is
+    /// interpolated piecewise linearly in the query's estimated SNR through `mid_snr_threshold` (a
+    /// quality measure function, see the module docs). Default [`IdentifierConfig::DEFAULT_LOW_SNR_THRESHOLD`].
+    pub low_snr_threshold: f32,
+    /// The threshold for a query of `snr_mid_db` (default [`IdentifierConfig::DEFAULT_MID_SNR_THRESHOLD`]).
+    pub mid_snr_threshold: f32,
+    /// SNR (dB) at and below which `low_snr_threshold` applies (default 10).
+    pub snr_low_db: f64,
+    /// SNR (dB) of `mid_snr_threshold` (default 20).
+    pub snr_mid_db: f64,
+    /// SNR (dB) at and above which `threshold` applies (default 30).
+    pub snr_high_db: f64,
+    /// Enrollment audio whose estimated SNR is below this is refused as too noisy (default 12 dB).
+    pub min_enroll_snr_db: f64,
+    /// An enrollment upload with less speech than this is refused (default 1 s).
+    pub min_enroll_upload_seconds: f64,
+    /// Enrollment speech is embedded in whole chunks of this length, as queries are (default 2.5 s).
+    pub enroll_chunk_seconds: f64,
+    /// Also embed noisy and reverberant copies of the enrollment speech (multi-condition enrollment,
+    /// default true), so that a profile holds the voice as a room will deliver it.
+    pub augment_enrollment: bool,
     /// The same for short clips, whose scores against the short-window profile run higher (default
     /// [`IdentifierConfig::DEFAULT_SHORT_THRESHOLD`]).
     pub short_threshold: f32,
     /// Segments with less speech than this use the short-clip path, in seconds (default 1.0).
     pub short_clip_seconds: f64,
-    /// Partials for enrollment (default resemblyzer's: 1.6 s at 1.3 per second, ~50 % overlap).
-    pub partials: PartialConfig,
     /// Segments shorter than this (but not short clips) are embedded as one sequence, without
     /// cutting or padding, in seconds (default 3.2, two partials).
     pub whole_below_seconds: f64,
-    /// Partials for longer segments (default 1.6 s without overlap: half resemblyzer's cost).
+    /// Partials for longer segments (default 2.5 s without overlap, the enrollment chunk length).
     pub query_partials: PartialConfig,
 }
 
 impl IdentifierConfig {
-    /// Threshold calibrated on FSDD (20 s enrollments, 2 s tests): between the lowest genuine score
-    /// (0.79) and the highest impostor score (0.71) that the `speaker_id` benchmark prints.
-    pub const DEFAULT_THRESHOLD: f32 = 0.75;
+    /// The acceptance threshold for a query of estimated SNR `snr_db` (see `low_snr_threshold`).
+    pub fn threshold_at(&self, snr_db: f64) -> f32 {
+        let between = |snr: f64, (x0, y0): (f64, f32), (x1, y1): (f64, f32)| {
+            let t = ((snr - x0) / (x1 - x0).max(1e-9)).clamp(0.0, 1.0) as f32;
+            y0 + (y1 - y0) * t
+        };
+        let low = (self.snr_low_db, self.low_snr_threshold);
+        let mid = (self.snr_mid_db, self.mid_snr_threshold);
+        let high = (self.snr_high_db, self.threshold);
+        if snr_db <= self.snr_mid_db {
+            between(snr_db, low, mid)
+        } else {
+            between(snr_db, mid, high)
+        }
+    }
+}
+
+impl IdentifierConfig {
+    /// High-SNR threshold: the mean over the `speaker_id` benchmark's six leave-two-speakers-out
+    /// calibrations of the equal-error threshold on queries of 30 dB SNR and cleaner.
+    pub const DEFAULT_THRESHOLD: f32 = 0.666;
+    /// Mid-SNR threshold: the same on queries of 20 dB SNR (and the reverberant room).
+    pub const DEFAULT_MID_SNR_THRESHOLD: f32 = 0.718;
+    /// Low-SNR threshold: the same on queries of 10 dB SNR.
+    pub const DEFAULT_LOW_SNR_THRESHOLD: f32 = 0.697;
     /// Threshold for short clips (~0.4 s): the equal-error point of the `speaker_id` benchmark's
     /// single recordings (EER ~4 %).
     pub const DEFAULT_SHORT_THRESHOLD: f32 = 0.83;
@@ -63,14 +155,22 @@ impl Default for IdentifierConfig {
         Self {
             enough_speech_seconds: 20.0,
             threshold: Self::DEFAULT_THRESHOLD,
+            low_snr_threshold: Self::DEFAULT_LOW_SNR_THRESHOLD,
+            mid_snr_threshold: Self::DEFAULT_MID_SNR_THRESHOLD,
+            snr_low_db: 10.0,
+            snr_mid_db: 20.0,
+            snr_high_db: 30.0,
+            min_enroll_snr_db: 12.0,
+            min_enroll_upload_seconds: 1.0,
+            enroll_chunk_seconds: 2.5,
+            augment_enrollment: true,
             short_threshold: Self::DEFAULT_SHORT_THRESHOLD,
             short_clip_seconds: 1.0,
-            partials: PartialConfig::default(),
             whole_below_seconds: 3.2,
             query_partials: PartialConfig {
-                rate: 0.625,
+                rate: 0.4,
                 min_coverage: 0.5,
-                frames: crate::encoder::PARTIAL_FRAMES,
+                frames: 250,
             },
         }
     }
@@ -209,6 +309,8 @@ pub struct Query {
     pub speech_seconds: f64,
     /// True when the segment took the short-clip path.
     pub short: bool,
+    /// Estimated SNR of the segment in dB ([`PreprocessReport::snr_db`]).
+    pub snr_db: f64,
     /// Unit-norm embedding.
     pub embedding: Vec<f32>,
 }
@@ -263,6 +365,30 @@ impl SpeakerIdentifier {
         self.enroll_preprocessed(profile, &wav)
     }
 
+    /// Checks an enrollment upload and, when it is usable, adds it to `profile`. Too little speech
+    /// or too much noise leaves the profile untouched and says so: a weak profile is never made
+    /// silently.
+    pub fn enroll_checked(
+        &self,
+        profile: &mut SpeakerProfile,
+        audio: &Audio,
+    ) -> Result<(EnrollmentStatus, PreprocessReport), EnrollmentRefused> {
+        let (wav, report) = preprocess_wav_report(audio);
+        if report.speech_seconds < self.config.min_enroll_upload_seconds {
+            return Err(EnrollmentRefused::TooLittleSpeech {
+                speech_seconds: report.speech_seconds,
+                required_seconds: self.config.min_enroll_upload_seconds,
+            });
+        }
+        if report.snr_db < self.config.min_enroll_snr_db {
+            return Err(EnrollmentRefused::TooNoisy {
+                snr_db: report.snr_db,
+                required_db: self.config.min_enroll_snr_db,
+            });
+        }
+        Ok((self.enroll_preprocessed(profile, &wav), report))
+    }
+
     /// [`SpeakerIdentifier::enroll`] for audio already through [`preprocess_wav`].
     pub fn enroll_preprocessed(
         &self,
@@ -271,11 +397,9 @@ impl SpeakerIdentifier {
     ) -> EnrollmentStatus {
         let seconds = wav.len() as f64 / 16_000.0;
         if !wav.is_empty() {
-            let long = self
-                .encoder
-                .embed_utterance_with(wav, &self.config.partials);
-            accumulate(&mut profile.partial_sum, &long.partials);
-            profile.partial_count += long.partials.len() as u32;
+            let long = self.chunk_embeddings(wav);
+            accumulate(&mut profile.partial_sum, &long);
+            profile.partial_count += long.len() as u32;
             let short = self.window_embeddings(wav);
             accumulate(&mut profile.short_sum, &short);
             profile.short_count += short.len() as u32;
@@ -296,11 +420,17 @@ impl SpeakerIdentifier {
 
     /// Embeds a segment (any rate) for scoring.
     pub fn query(&self, audio: &Audio) -> Query {
-        self.query_preprocessed(&preprocess_wav(audio))
+        let (wav, report) = preprocess_wav_report(audio);
+        self.query_preprocessed_with_snr(&wav, report.snr_db)
     }
 
-    /// [`SpeakerIdentifier::query`] for audio already through [`preprocess_wav`].
+    /// [`SpeakerIdentifier::query`] for audio already through [`preprocess_wav`], taken as clean.
     pub fn query_preprocessed(&self, wav: &[f32]) -> Query {
+        self.query_preprocessed_with_snr(wav, MAX_REPORTED_SNR_DB)
+    }
+
+    /// [`SpeakerIdentifier::query_preprocessed`] with the SNR preprocessing estimated.
+    pub fn query_preprocessed_with_snr(&self, wav: &[f32], snr_db: f64) -> Query {
         let speech_seconds = wav.len() as f64 / 16_000.0;
         let short = speech_seconds < self.config.short_clip_seconds;
         let embedding = if wav.is_empty() {
@@ -315,6 +445,7 @@ impl SpeakerIdentifier {
         Query {
             speech_seconds,
             short,
+            snr_db,
             embedding,
         }
     }
@@ -359,7 +490,7 @@ impl SpeakerIdentifier {
         let threshold = if query.short {
             self.config.short_threshold
         } else {
-            self.config.threshold
+            self.config.threshold_at(query.snr_db)
         };
         let speaker = ranking
             .first()
@@ -371,6 +502,41 @@ impl SpeakerIdentifier {
             threshold,
             speech_seconds: query.speech_seconds,
         }
+    }
+
+    /// The enrollment embeddings of a preprocessed waveform: whole `enroll_chunk_seconds` chunks (the
+    /// last kept when at least half a chunk; a shorter recording is one chunk), of the speech as
+    /// recorded and, with `augment_enrollment`, of [`ENROLLMENT_AUGMENTATIONS`] copies of it.
+    pub fn chunk_embeddings(&self, wav: &[f32]) -> Vec<Vec<f32>> {
+        let mut versions = vec![wav.to_vec()];
+        if self.config.augment_enrollment {
+            for (i, p) in ENROLLMENT_AUGMENTATIONS.iter().enumerate() {
+                let copy = p.apply(wav, SAMPLE_RATE, &[], 0xE11 + i as u64);
+                versions.push(normalize_volume(copy, TARGET_DBFS));
+            }
+        }
+        let n = ((self.config.enroll_chunk_seconds * f64::from(SAMPLE_RATE)) as usize).max(HOP);
+        let mut out = Vec::new();
+        for v in &versions {
+            let mut chunks: Vec<&[f32]> = v.chunks(n).collect();
+            if chunks.len() > 1 && chunks.last().is_some_and(|c| c.len() < n / 2) {
+                chunks.pop();
+            }
+            // Equal-length chunks run as one batch; the shorter last one alone.
+            let (full, rest): (Vec<&[f32]>, Vec<&[f32]>) =
+                chunks.into_iter().partition(|c| c.len() == n);
+            if !full.is_empty() {
+                let mels: Vec<Vec<f32>> = full
+                    .iter()
+                    .map(|c| self.encoder.mel_spectrogram(c))
+                    .collect();
+                let frames = mels[0].len() / N_MELS;
+                let refs: Vec<&[f32]> = mels.iter().map(Vec::as_slice).collect();
+                out.extend(self.encoder.embed_mel_segments(&refs, frames));
+            }
+            out.extend(rest.iter().map(|c| self.encoder.embed_whole(c)));
+        }
+        out
     }
 
     /// Embeddings of consecutive non-overlapping 0.5 s windows of a preprocessed waveform, run as

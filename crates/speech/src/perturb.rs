@@ -174,9 +174,13 @@ pub fn babble_noise(
     out
 }
 
+/// Direct-to-reverberant energy ratio of [`room_impulse_response`], in dB: 0 dB, as for a talker a
+/// metre or two from the microphone in a classroom.
+pub const DIRECT_TO_REVERBERANT_DB: f64 = 0.0;
+
 /// A synthetic room impulse response at `rate` Hz: direct path, 2-8 ms pre-delay, then Gaussian
-/// noise under `exp(-6.91 t / rt60)` (60 dB down at `rt60`), lasting `rt60` (at most 1.5 s); unit
-/// energy.
+/// noise under `exp(-6.91 t / rt60)` (60 dB down at `rt60`), lasting `rt60` (at most 1.5 s), scaled
+/// to [`DIRECT_TO_REVERBERANT_DB`]; unit energy.
 pub fn room_impulse_response(rate: u32, rt60: f64, rng: &mut Rng) -> Vec<f32> {
     let rate_f = f64::from(rate.max(1));
     let rt60 = rt60.clamp(0.01, 1.5);
@@ -187,9 +191,14 @@ pub fn room_impulse_response(rate: u32, rt60: f64, rng: &mut Rng) -> Vec<f32> {
     rir[0] = 1.0;
     for (i, r) in rir.iter_mut().enumerate().skip(pre_delay) {
         let t = i as f64 / rate_f;
-        // Reflections carry about as much energy as the direct path in a typical room.
-        *r = (0.3 * rng.gaussian() * (-decay * t).exp()) as f32;
+        *r = (rng.gaussian() * (-decay * t).exp()) as f32;
     }
+    let tail = rir[1..]
+        .iter()
+        .map(|&v| f64::from(v) * f64::from(v))
+        .sum::<f64>();
+    let k = (10f64.powf(-DIRECT_TO_REVERBERANT_DB / 10.0) / tail.max(1e-30)).sqrt() as f32;
+    rir[1..].iter_mut().for_each(|v| *v *= k);
     let energy = rir
         .iter()
         .map(|&v| f64::from(v) * f64::from(v))

@@ -8,6 +8,7 @@
 use base64::Engine;
 use serde_json::Value;
 use speech::audio::load_wav;
+use speech::encoder::preprocess::{TARGET_DBFS, normalize_volume};
 use speech::encoder::{HOP, N_MELS, VoiceEncoder, cosine, preprocess_wav};
 
 fn reference() -> Value {
@@ -169,16 +170,24 @@ fn our_preprocessing_is_close_to_resemblyzers() {
             .iter()
             .flat_map(|f| fsdd(f.as_str().expect("name")))
             .collect();
-        let theirs = decode_f32le(
-            case["preprocessed_16k_f32le_b64"]
-                .as_str()
-                .expect("waveform"),
+        // resemblyzer only raises a recording's volume (to -30 dBFS over the whole file); we bring the
+        // kept speech to -30 dBFS both ways, so that the microphone gain does not change the
+        // embedding. Compare at that same level: what differs then is the silence trimming.
+        let theirs = normalize_volume(
+            decode_f32le(
+                case["preprocessed_16k_f32le_b64"]
+                    .as_str()
+                    .expect("waveform"),
+            ),
+            TARGET_DBFS,
         );
         let ours = preprocess_wav(&speech::audio::Audio::new(raw.clone(), 8000));
         let corr = correlation(&ours, &theirs);
+        // (resemblyzer's stored embedding is of its own level; the encoder is level-sensitive, e.g.
+        // cosine 0.95 between george at -23 and at -30 dBFS, so embed its waveform at our level.)
         let cos = cosine(
             &enc.embed_utterance(&ours).embedding,
-            &floats(&case["embedding_of_preprocessed"]),
+            &enc.embed_utterance(&theirs).embedding,
         );
         println!(
             "case {i}: raw {} samples at 8 kHz -> ours {} / resemblyzer {} at 16 kHz ({:+}), correlation {corr:.4}, embedding cosine {cos:.4}",

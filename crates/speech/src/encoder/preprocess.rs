@@ -1,10 +1,12 @@
-//! resemblyzer's `preprocess_wav`: resample to 16 kHz, raise the volume to -30 dBFS (never lower
-//! it), and shorten silences longer than ~ 0.2 s.
+//! resemblyzer's `preprocess_wav`, made level-independent: resample to 16 kHz, shorten silences
+//! longer than ~ 0.2 s, and bring the kept speech to -30 dBFS (resemblyzer only raises the whole
+//! recording's volume, so a loud microphone and a quiet one gave different embeddings).
 //!
 //! resemblyzer finds silence with webrtcvad (mode 3) on 30 ms windows, smooths the flags with a
 //! moving average of 8 windows, rounds, then dilates the voiced regions by 3 windows on each side.
 //! We keep the same windows, smoothing and dilation but replace webrtcvad's GMM classifier by an
-//! energy test against the signal's own level (see [`VadConfig`]). On the 9 FSDD utterances of
+//! energy test against the signal's own levels: within 40 dB of its loud windows and at least 0.5 dB
+//! above its noise floor (see [`VadConfig`]); no absolute level except digital silence. On the 9 FSDD utterances of
 //! `shared/reference/resemblyzer_embeddings.json` this keeps the same 30 ms windows as resemblyzer
 //! for 677 of 683 windows (7 of 9 utterances identical); webrtcvad also drops steady background hiss
 //! 20 dB below the speech (nicolas), which an energy test cannot tell from soft speech: a noise-floor
@@ -23,37 +25,94 @@ const VAD_AVERAGE: usize = 8;
 /// Longest silence kept, in windows (the dilation reaches this many windows / 2 on each side).
 const VAD_MAX_SILENCE: usize = 6;
 
-/// The energy test replacing webrtcvad.
+/// The energy test replacing webrtcvad, relative to the recording's own levels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VadConfig {
-    /// A window is voice when its RMS is within this many dB of the loudest window's RMS ...
-    pub below_peak_db: f64,
-    /// ... and above this absolute level (dBFS), so that a silent file stays silent.
-    pub floor_dbfs: f64,
+    /// A window is voice when its level is within this many dB of the loud windows' (the 90th
+    /// percentile: one click or cough must not raise the bar) ...
+    pub below_loud_db: f64,
+    /// ... and at least this many dB above the noise floor ...
+    pub above_floor_db: f64,
+    /// ... where the noise floor is this percentile of the windows' levels (0..1) ...
+    pub floor_percentile: f64,
+    /// ... and above this absolute level (dBFS), which only digital silence fails.
+    pub silence_dbfs: f64,
 }
 
 impl Default for VadConfig {
     fn default() -> Self {
         Self {
-            below_peak_db: 35.0,
-            floor_dbfs: -60.0,
+            below_loud_db: 40.0,
+            above_floor_db: 0.5,
+            floor_percentile: 0.05,
+            silence_dbfs: -100.0,
         }
     }
 }
 
-/// resemblyzer's `preprocess_wav` for audio at any rate; returns 16 kHz samples.
+/// What preprocessing found in a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct PreprocessReport {
+    /// Seconds of audio received.
+    pub input_seconds: f64,
+    /// Seconds of speech kept (the length of the preprocessed waveform).
+    pub speech_seconds: f64,
+    /// Estimated signal-to-noise ratio in dB: mean power of the voiced windows over the mean power
+    /// of the quietest tenth (the noise floor), capped at 60; 60 when the floor is digital silence.
+    pub snr_db: f64,
+    /// Level of the voiced windows before normalisation, in dBFS.
+    pub speech_dbfs: f64,
+}
+
+/// Highest SNR [`PreprocessReport::snr_db`] reports.
+pub const MAX_REPORTED_SNR_DB: f64 = 60.0;
+
+/// resemblyzer's `preprocess_wav` for audio at any rate, made level-independent; returns 16 kHz
+/// samples.
 pub fn preprocess_wav(audio: &Audio) -> Vec<f32> {
+    preprocess_wav_report(audio).0
+}
+
+/// [`preprocess_wav`] and what it found (speech kept, estimated SNR).
+pub fn preprocess_wav_report(audio: &Audio) -> (Vec<f32>, PreprocessReport) {
     preprocess_wav_with(audio, &VadConfig::default())
 }
 
-/// [`preprocess_wav`] with an explicit VAD configuration.
-pub fn preprocess_wav_with(audio: &Audio, vad: &VadConfig) -> Vec<f32> {
+/// [`preprocess_wav_report`] with an explicit VAD configuration.
+///
+/// Resample to 16 kHz; find the voiced 30 ms windows relative to the recording's own noise floor
+/// and peak (so a quiet speaker is kept as fully as a loud one: the rule sees only level
+/// differences); drop silences longer than ~0.2 s; then scale the kept speech to -30 dBFS RMS, up
+/// or down, so that the encoder sees the same level whatever the microphone gain was.
+pub fn preprocess_wav_with(audio: &Audio, vad: &VadConfig) -> (Vec<f32>, PreprocessReport) {
     let wav = resample(audio, SAMPLE_RATE).samples;
-    let wav = normalize_volume(wav, TARGET_DBFS);
-    trim_long_silences(&wav, vad)
+    let levels = window_levels(&wav);
+    let mut report = PreprocessReport {
+        input_seconds: audio.duration_seconds(),
+        ..PreprocessReport::default()
+    };
+    let keep = keep_mask_of_levels(&levels, vad);
+    let mut out: Vec<f32> = wav
+        .chunks_exact(VAD_WINDOW)
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .flat_map(|(w, _)| w.iter().copied())
+        .collect();
+    report.speech_seconds = out.len() as f64 / f64::from(SAMPLE_RATE);
+    if !out.is_empty() {
+        let (speech, noise) = speech_and_noise_power(&levels, vad);
+        report.speech_dbfs = 10.0 * speech.max(1e-20).log10();
+        report.snr_db = if noise <= 1e-10 {
+            MAX_REPORTED_SNR_DB
+        } else {
+            (10.0 * ((speech - noise).max(1e-20) / noise).log10()).min(MAX_REPORTED_SNR_DB)
+        };
+        out = normalize_volume(out, TARGET_DBFS);
+    }
+    (out, report)
 }
 
-/// Scales to `target_dbfs` RMS when the signal is quieter; louder signals are left alone.
+/// Scales to `target_dbfs` RMS (up or down), clipping to -1..1.
 pub fn normalize_volume(mut wav: Vec<f32>, target_dbfs: f64) -> Vec<f32> {
     if wav.is_empty() {
         return wav;
@@ -67,11 +126,9 @@ pub fn normalize_volume(mut wav: Vec<f32>, target_dbfs: f64) -> Vec<f32> {
     if rms <= 0.0 {
         return wav;
     }
-    let change = target_dbfs - 20.0 * rms.log10();
-    if change > 0.0 {
-        let gain = 10f64.powf(change / 20.0) as f32;
-        wav.iter_mut().for_each(|s| *s *= gain);
-    }
+    let gain = 10f64.powf((target_dbfs - 20.0 * rms.log10()) / 20.0) as f32;
+    wav.iter_mut()
+        .for_each(|s| *s = (*s * gain).clamp(-1.0, 1.0));
     wav
 }
 
@@ -86,26 +143,68 @@ pub fn trim_long_silences(wav: &[f32], vad: &VadConfig) -> Vec<f32> {
         .collect()
 }
 
+/// Level of each whole 30 ms window, in dBFS (mean power).
+fn window_levels(wav: &[f32]) -> Vec<f64> {
+    wav.chunks_exact(VAD_WINDOW)
+        .map(|w| {
+            let e = w.iter().map(|&s| f64::from(s) * f64::from(s)).sum::<f64>();
+            10.0 * (e / VAD_WINDOW as f64 + 1e-20).log10()
+        })
+        .collect()
+}
+
+/// The noise floor (the `floor_percentile` of the levels) and the voice threshold, in dBFS.
+fn floor_and_threshold(levels: &[f64], vad: &VadConfig) -> (f64, f64) {
+    let mut sorted = levels.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let floor =
+        sorted[((sorted.len() - 1) as f64 * vad.floor_percentile.clamp(0.0, 1.0)).round() as usize];
+    let loud = sorted[((sorted.len() - 1) as f64 * 0.9).round() as usize];
+    // A floor within 10 dB of the loud windows is no noise floor: the recording is (nearly) all
+    // voice, and the floor rule would cut its softer half.
+    let floor_rule = if loud - floor >= 10.0 {
+        floor + vad.above_floor_db
+    } else {
+        f64::NEG_INFINITY
+    };
+    let threshold = (loud - vad.below_loud_db)
+        .max(floor_rule)
+        .max(vad.silence_dbfs);
+    (floor, threshold)
+}
+
+/// Mean power of the voiced windows and of the windows at or below the noise floor.
+fn speech_and_noise_power(levels: &[f64], vad: &VadConfig) -> (f64, f64) {
+    if levels.is_empty() {
+        return (0.0, 0.0);
+    }
+    let (floor, threshold) = floor_and_threshold(levels, vad);
+    let mean = |pick: &dyn Fn(f64) -> bool| {
+        let v: Vec<f64> = levels
+            .iter()
+            .filter(|&&l| pick(l))
+            .map(|&l| 10f64.powf(l / 10.0))
+            .collect();
+        if v.is_empty() {
+            0.0
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    (mean(&|l| l >= threshold), mean(&|l| l <= floor))
+}
+
 /// Which 30 ms windows [`trim_long_silences`] keeps.
 pub fn keep_mask(wav: &[f32], vad: &VadConfig) -> Vec<bool> {
-    let n_windows = wav.len() / VAD_WINDOW;
+    keep_mask_of_levels(&window_levels(wav), vad)
+}
+
+fn keep_mask_of_levels(levels: &[f64], vad: &VadConfig) -> Vec<bool> {
+    let n_windows = levels.len();
     if n_windows == 0 {
         return Vec::new();
     }
-    let levels: Vec<f64> = wav
-        .chunks_exact(VAD_WINDOW)
-        .map(|w| {
-            // resemblyzer's VAD sees 16-bit PCM: quantise the same way.
-            let e = w
-                .iter()
-                .map(|&s| (f64::from(s) * 32767.0).round().clamp(-32768.0, 32767.0) / 32768.0)
-                .map(|s| s * s)
-                .sum::<f64>();
-            10.0 * (e / VAD_WINDOW as f64 + 1e-20).log10()
-        })
-        .collect();
-    let peak = levels.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let threshold = (peak - vad.below_peak_db).max(vad.floor_dbfs);
+    let (_, threshold) = floor_and_threshold(levels, vad);
     let flags: Vec<f64> = levels
         .iter()
         .map(|&l| if l >= threshold { 1.0 } else { 0.0 })
@@ -143,13 +242,54 @@ mod tests {
     use super::*;
 
     #[test]
-    fn volume_is_raised_but_never_lowered() {
-        let quiet = vec![0.001f32; 1000];
-        let raised = normalize_volume(quiet, TARGET_DBFS);
-        let rms = (raised.iter().map(|s| s * s).sum::<f32>() / 1000.0).sqrt();
-        assert!((20.0 * rms.log10() + 30.0).abs() < 0.01, "{rms}");
-        let loud = vec![0.5f32; 10];
-        assert_eq!(normalize_volume(loud.clone(), TARGET_DBFS), loud);
+    fn volume_is_brought_to_the_target_both_ways() {
+        for level in [0.001f32, 0.5] {
+            let out = normalize_volume(vec![level; 1000], TARGET_DBFS);
+            let rms = (out.iter().map(|s| s * s).sum::<f32>() / 1000.0).sqrt();
+            assert!((20.0 * rms.log10() + 30.0).abs() < 0.01, "{level}: {rms}");
+        }
+    }
+
+    /// A quiet recording and a loud one of the same speech give the same preprocessed waveform,
+    /// and noise well below the speech is found as the floor.
+    #[test]
+    fn preprocessing_does_not_depend_on_the_level() {
+        let mut speechy = Vec::new();
+        for burst in 0..6 {
+            speechy.extend((0..8000).map(|i| {
+                0.2 * (i as f32 * 0.05 * (1.0 + burst as f32 * 0.1)).sin()
+                    * (i as f32 / 8000.0 * 3.1).sin()
+            }));
+            speechy.extend(vec![0.0f32; 6000]);
+        }
+        let mut rng = crate::perturb::Rng::new(1);
+        let noise = crate::perturb::white_noise(speechy.len(), &mut rng);
+        let noisy: Vec<f32> = speechy
+            .iter()
+            .zip(&noise)
+            .map(|(s, n)| s + 0.002 * n)
+            .collect();
+        let (loud, report_loud) = preprocess_wav_report(&Audio::new(noisy.clone(), 16_000));
+        let quiet_in: Vec<f32> = noisy.iter().map(|s| s * 0.01).collect();
+        let (quiet, report_quiet) = preprocess_wav_report(&Audio::new(quiet_in, 16_000));
+        assert_eq!(loud.len(), quiet.len());
+        let worst = loud
+            .iter()
+            .zip(&quiet)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0f32, f32::max);
+        assert!(worst < 1e-4, "{worst}");
+        assert!((report_loud.snr_db - report_quiet.snr_db).abs() < 0.01);
+        assert!((report_loud.speech_dbfs - report_quiet.speech_dbfs - 40.0).abs() < 0.01);
+        // Speech 3 of the 5.25 s (plus kept margins), SNR about 10 log10(0.2^2 / 4 / 0.002^2) = 34 dB.
+        assert!(
+            report_loud.speech_seconds > 3.0 && report_loud.speech_seconds < 4.5,
+            "{report_loud:?}"
+        );
+        assert!(
+            report_loud.snr_db > 25.0 && report_loud.snr_db < 40.0,
+            "{report_loud:?}"
+        );
     }
 
     #[test]

@@ -10,7 +10,7 @@ use axum::routing::{get, post};
 use serde::{Deserialize, Serialize};
 use service_kit::Json;
 use speech::audio::{Audio, AudioError, load_wav};
-use speech::identify::SpeakerProfile;
+use speech::identify::{EnrollmentRefused, SpeakerProfile};
 use uuid::Uuid;
 
 use crate::store::{Gender, MetadataPatch, ProfileRecord, StoreOutcome};
@@ -88,14 +88,20 @@ pub struct EnrollmentView {
 pub struct EnrollmentAnswer {
     /// The profile.
     pub profile_id: Uuid,
-    /// Speech this upload added, in seconds.
+    /// Seconds of audio received in this upload.
+    pub received_seconds: f64,
+    /// Speech this upload added (kept after silence trimming), in seconds.
     pub added_seconds: f64,
+    /// Estimated signal-to-noise ratio of this upload, in dB (60 for a silent background).
+    pub estimated_snr_db: f64,
     /// Speech held in total.
     pub speech_seconds: f64,
     /// Seconds still needed.
     pub remaining_seconds: f64,
     /// True when enough speech is enrolled.
     pub enough: bool,
+    /// What to do next, for the person enrolling ("record about N s more speech" or complete).
+    pub message: String,
 }
 
 /// One candidate of an identification.
@@ -120,6 +126,8 @@ pub struct IdentifyAnswer {
     pub threshold: f32,
     /// Seconds of speech the decision rests on.
     pub speech_seconds: f64,
+    /// Estimated SNR of the audio in dB (the threshold depends on it).
+    pub estimated_snr_db: f64,
     /// Every enrolled profile, best first.
     pub ranking: Vec<RankedProfile>,
 }
@@ -308,16 +316,22 @@ async fn enroll(
             return Err(RegistrationError::UnknownProfile(id));
         }
         let audio = decode_audio(&bytes)?;
-        let wav = speech::encoder::preprocess_wav(&audio);
-        if wav.is_empty() {
-            return Err(RegistrationError::NoSpeech {
-                seconds: audio.duration_seconds(),
-            });
-        }
         // The embedding of the new audio does not depend on the stored profile: compute it once
-        // into an empty profile, then add it to whatever is stored (retrying on a race).
+        // into an empty profile, then add it to whatever is stored (retrying on a race). Too little
+        // speech or too much noise is refused before anything is stored.
         let mut added = SpeakerProfile::default();
-        identifier.enroll_preprocessed(&mut added, &wav);
+        let (_, report) = match identifier.enroll_checked(&mut added, &audio) {
+            Ok(done) => done,
+            Err(EnrollmentRefused::TooLittleSpeech {
+                speech_seconds: 0.0,
+                ..
+            }) => {
+                return Err(RegistrationError::NoSpeech {
+                    seconds: audio.duration_seconds(),
+                });
+            }
+            Err(refused) => return Err(RegistrationError::Refused(refused)),
+        };
         for _ in 0..ENROLL_ATTEMPTS {
             let Some((mut profile, version)) = store.voice(uuid)? else {
                 return Err(RegistrationError::UnknownProfile(id));
@@ -327,12 +341,23 @@ async fn enroll(
                 StoreOutcome::Stored => {
                     let status = identifier.status(&profile);
                     tracing::info!(profile_id = %uuid, seconds = status.speech_seconds, "enrolled");
+                    let message = if status.enough {
+                        "enrollment complete".to_owned()
+                    } else {
+                        format!(
+                            "not enough speech yet: record about {:.0} s more",
+                            status.remaining_seconds.ceil()
+                        )
+                    };
                     return Ok(Json(EnrollmentAnswer {
                         profile_id: uuid,
+                        received_seconds: report.input_seconds,
                         added_seconds: added.speech_seconds,
+                        estimated_snr_db: report.snr_db,
                         speech_seconds: status.speech_seconds,
                         remaining_seconds: status.remaining_seconds,
                         enough: status.enough,
+                        message,
                     }));
                 }
                 StoreOutcome::Missing => return Err(RegistrationError::UnknownProfile(id)),
@@ -382,6 +407,7 @@ async fn identify(
                 score: 0.0,
                 threshold: identifier.config().threshold,
                 speech_seconds: 0.0,
+                estimated_snr_db: 0.0,
                 ranking: Vec::new(),
             }));
         }
@@ -405,6 +431,7 @@ async fn identify(
             score,
             threshold: result.threshold,
             speech_seconds: result.speech_seconds,
+            estimated_snr_db: query.snr_db,
             ranking: result
                 .ranking
                 .into_iter()

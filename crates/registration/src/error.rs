@@ -65,6 +65,9 @@ pub enum RegistrationError {
         /// Duration of the decoded audio.
         seconds: f64,
     },
+    /// The upload is unusable for enrollment (too little speech, too noisy); nothing was stored.
+    #[error("{0}")]
+    Refused(speech::identify::EnrollmentRefused),
     /// Concurrent enrollments of one profile kept colliding.
     #[error("profile {0} is being enrolled by another request; retry")]
     Busy(String),
@@ -83,7 +86,9 @@ impl RegistrationError {
             Self::BadProfileId(_) | Self::InvalidField(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::UnknownProfile(_) => StatusCode::NOT_FOUND,
             Self::Body { status, .. } => *status,
-            Self::BadAudio(_) | Self::NoSpeech { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            Self::BadAudio(_) | Self::NoSpeech { .. } | Self::Refused(_) => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
             Self::Busy(_) => StatusCode::CONFLICT,
             Self::Store(_) | Self::Task(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
@@ -109,6 +114,10 @@ impl RegistrationError {
             Self::BadAudio(A::TooLong { .. }) => "audio_too_long",
             Self::BadAudio(A::Decode(_)) => "bad_wav_samples",
             Self::NoSpeech { .. } => "no_speech",
+            Self::Refused(speech::identify::EnrollmentRefused::TooLittleSpeech { .. }) => {
+                "too_little_speech"
+            }
+            Self::Refused(speech::identify::EnrollmentRefused::TooNoisy { .. }) => "too_noisy",
             Self::Busy(_) => "busy",
             Self::Store(_) => "store_error",
             Self::Task(_) => "internal_error",

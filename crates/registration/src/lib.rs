@@ -10,15 +10,21 @@
 //! | `GET /profiles` | none | `{"profiles": [profile...]}` |
 //! | `GET /profiles/{id}` | none | profile: metadata and enrollment status, no voice data |
 //! | `PATCH /profiles/{id}` | JSON `{name?, gender?, age?}` | profile |
-//! | `POST /profiles/{id}/enrollment` | WAV | `{profile_id, added_seconds, speech_seconds, remaining_seconds, enough}` |
+//! | `POST /profiles/{id}/enrollment` | WAV | `{profile_id, received_seconds, added_seconds, estimated_snr_db, speech_seconds, remaining_seconds, enough, message}` |
 //! | `DELETE /profiles/{id}` | none | `{"deleted": 1}`; the voice data is erased from the file |
 //! | `DELETE /profiles` | none | `{"deleted": n}` |
-//! | `POST /identify` | WAV | `{profile_id, confidence, score, threshold, speech_seconds, ranking: [{profile_id, score}]}` |
+//! | `POST /identify` | WAV | `{profile_id, confidence, score, threshold, speech_seconds, estimated_snr_db, ranking: [{profile_id, score}]}` |
 //! | `GET /health` | none | `{"status": "ok", ...}` |
 //!
 //! Errors are `{"error", "detail"}` JSON: 404 unknown profile, 413 body over the limit (16 MiB by
 //! default), 422 bad audio naming the problem (not a WAV, empty, zero channels or rate, rate out
-//! of range, truncated, too long, no speech), 422 bad fields.
+//! of range, truncated, too long, no speech), 422 bad fields. An enrollment upload with less than
+//! 1 s of speech (`too_little_speech`) or an estimated SNR below 12 dB (`too_noisy`) is refused with
+//! 422 and a `detail` asking for more speech or a quieter recording; nothing is stored, so a weak
+//! profile is never made silently. A stored upload answers the speech kept (`added_seconds`), its
+//! estimated SNR and, until 20 s are held, how much more to record (`message`).
+//!
+//! The threshold depends on the segment's estimated SNR (`speech::identify::IdentifierConfig::threshold_at`).
 //!
 //! `confidence` maps the best cosine score onto 0..1 so that the calibrated threshold lands on
 //! 0.3, the value above which the original recorder accepted a speaker: `0.3 * score /

@@ -317,3 +317,79 @@ async fn bad_requests_answer_4xx_json_and_the_service_stays_up() {
         (Some("Ada L."), Some(36))
     );
 }
+
+/// An upload too noisy or too short is refused with a JSON error that asks for more, and nothing
+/// is stored; a usable one answers the speech kept, its estimated SNR and what is still missing.
+#[tokio::test]
+async fn weak_enrollment_uploads_are_refused_with_a_clear_answer() {
+    use speech::perturb::{NoiseKind, Perturbation};
+    let dir = tempfile::tempdir().unwrap();
+    let app = app(dir.path());
+    let (_, created) = json_call(
+        &app,
+        "POST",
+        "/profiles",
+        json!({"name": "theo", "gender": "m"}),
+    )
+    .await;
+    let id = created["profile_id"].as_str().unwrap().to_owned();
+    let uri = format!("/profiles/{id}/enrollment");
+    let speech: Vec<f32> = (5..8)
+        .flat_map(|i| (0..10).map(move |d| (d, i)))
+        .flat_map(|(d, i)| {
+            let mut r = recording(d, "theo", i);
+            r.extend(vec![0.0; 1600]);
+            r
+        })
+        .collect();
+
+    let noisy = Perturbation {
+        gain_db: -6.0,
+        noise: Some((NoiseKind::White, 3.0)),
+        rt60: None,
+    }
+    .apply(&speech, 8000, &[], 1);
+    let (status, body) = wav_call(&app, &uri, write_wav_16bit(&Audio::new(noisy, 8000))).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    assert_eq!(body["error"], "too_noisy", "{body}");
+    assert!(
+        body["detail"].as_str().unwrap().contains("quieter"),
+        "{body}"
+    );
+
+    let short = recording(3, "theo", 5);
+    let (status, body) = wav_call(&app, &uri, write_wav_16bit(&Audio::new(short, 8000))).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    assert_eq!(body["error"], "too_little_speech", "{body}");
+    assert!(
+        body["detail"].as_str().unwrap().contains("record more"),
+        "{body}"
+    );
+
+    // Nothing was stored by the refused uploads.
+    let (_, profile) = json_call(&app, "GET", &format!("/profiles/{id}"), json!({})).await;
+    assert_eq!(profile["enrollment"]["speech_seconds"], 0.0, "{profile}");
+
+    // A quiet speaker at -12 dB in a quiet room: accepted, nearly all of his speech kept.
+    let quiet = Perturbation {
+        gain_db: -12.0,
+        noise: Some((NoiseKind::Pink, 30.0)),
+        rt60: None,
+    }
+    .apply(&speech, 8000, &[], 2);
+    let speech_seconds = (5..8)
+        .flat_map(|i| (0..10).map(move |d| (d, i)))
+        .map(|(d, i)| recording(d, "theo", i).len() as f64 / 8000.0)
+        .sum::<f64>();
+    let (status, body) = wav_call(&app, &uri, write_wav_16bit(&Audio::new(quiet, 8000))).await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    let kept = body["added_seconds"].as_f64().unwrap();
+    assert!(
+        kept >= 0.9 * speech_seconds,
+        "kept {kept} of {speech_seconds} s: {body}"
+    );
+    let snr = body["estimated_snr_db"].as_f64().unwrap();
+    assert!((20.0..45.0).contains(&snr), "{body}");
+    assert_eq!(body["enough"], false);
+    assert!(body["message"].as_str().unwrap().contains("more"), "{body}");
+}

@@ -1,23 +1,45 @@
-//! Open-set speaker identification on top of the GE2E encoder.
+//! Open-set speaker identification on top of the GE2E encoder, for rooms.
 //!
 //! Enrollment accumulates speech into a [`SpeakerProfile`] (more audio can be added at any time);
 //! the profile is plain data ([`SpeakerProfile::to_bytes`]) for the Registration service to keep in
 //! SQLite. Identification embeds a segment, scores it against every candidate profile (cosine
 //! similarity), ranks them, and answers "unknown" (the generic speaker) when the best score is below
-//! a calibrated threshold.
+//! the threshold for the segment's estimated SNR.
 //!
-//! Two embeddings are kept per profile, because the encoder's output depends on the length of what it
-//! has heard: resemblyzer's 1.6 s partials for segments of normal length, and 0.5 s windows for short
-//! clips (a single word, ~0.4 s). resemblyzer itself zero-pads such a clip to 1.6 s, which drowns it.
-//! Embedding the clip as it is and comparing it with the profile's short-window mean keeps both sides
-//! in the same condition. On FSDD single digits (4 speakers, 20 s enrollments; `cargo bench -p speech
-//! --bench speaker_id`): padded like resemblyzer 82 %, unpadded against the 1.6 s profile 93 %,
-//! unpadded against the short-window profile 99.5 %.
+//! **Level.** Preprocessing ([`crate::encoder::preprocess`]) finds speech relative to the
+//! recording's own noise floor and brings it to -30 dBFS, so the microphone gain does not matter
+//! (the encoder itself is level-sensitive: cosine 0.95 between one recording at -23 and -30 dBFS).
 //!
-//! Segments of 1 to 3.2 s are embedded whole (one LSTM pass over the segment, no padding): on 2 s
-//! FSDD tests it separates speakers more widely than resemblyzer's overlapping partials (lowest
-//! genuine score 0.79 vs highest impostor 0.71, against 0.75 vs 0.74). Longer segments use
-//! non-overlapping 1.6 s partials, half resemblyzer's cost.
+//! **Enrollment** (multi-condition): the kept speech is cut into whole 2.5 s chunks, the length of
+//! a typical query, each embedded as one sequence; the same is done for three copies of it with
+//! white and pink noise at 15 dB and a reverberant room ([`ENROLLMENT_AUGMENTATIONS`]), so that a
+//! profile also holds the voice as a noisy room delivers it. On the `speaker_id` benchmark with
+//! enrollments drawn across FSDD's sessions (`SPEAKER_ID_ENROLL=mixed`), top-1 pooled over all
+//! conditions went from 91.3 % (resemblyzer's 1.6 s partials) to 94.7 % (2.5 s chunks) and 95.6 %
+//! (chunks and the noisy copies). Uploads
+//! with less than 1 s of speech or an estimated SNR under 12 dB are refused
+//! ([`SpeakerIdentifier::enroll_checked`]).
+//!
+//! **Open-set rule**: a quality measure function (QMF) threshold, i.e. score calibration that
+//! depends on a measured quality of the trial (Mandasari, Saeidi, McLaren, van Leeuwen, "Quality
+//! Measure Functions for Calibration of Speaker Recognition Systems in Various Duration
+//! Conditions", IEEE TASLP 2013, used there with duration; SNR is the other common quality
+//! measure). The threshold is piecewise linear in the segment's estimated SNR through anchors at
+//! 10, 20 and 30 dB, each the equal-error threshold of speakers held out of the evaluation
+//! (`benches/speaker_id.rs`, leave two speakers out, six rotations; the defaults are their mean).
+//! Why not cohort score normalisation (T-norm / AS-norm): the only human voices here are the four
+//! FSDD speakers, which any check also enrolls, so a shipped cohort would contain the targets; a
+//! cohort of 80 espeak-ng voices was tried and barely moved the equal error rate (24.8 % to 22.0 %
+//! pooled over conditions), and the other enrolled profiles are too few (one to three) for the
+//! cohort statistics. Noise raises impostor scores more than this rule can follow: the benchmark's
+//! false acceptance of unenrolled speakers stays far above 5 % under noise (see its tables).
+//!
+//! **Short clips** (a single word, ~0.4 s): resemblyzer zero-pads such a clip to 1.6 s, which
+//! drowns it; it is embedded as it is and compared with the profile's mean of 0.5 s windows, and
+//! judged by `short_threshold`.
+//!
+//! Segments of 1 to 3.2 s are embedded whole (one LSTM pass, no padding); longer ones in
+//! non-overlapping 2.5 s partials.
 
 use crate::audio::Audio;
 use crate::encoder::preprocess::{
@@ -201,9 +223,10 @@ pub enum ProfileError {
 pub struct SpeakerProfile {
     /// Seconds of speech (after silence trimming) enrolled so far.
     pub speech_seconds: f64,
-    /// Number of 1.6 s partials summed in `partial_sum`.
+    /// Number of enrollment chunk embeddings summed in `partial_sum` (2.5 s chunks of the speech and
+    /// of its augmented copies; 1.6 s partials in profiles made before).
     pub partial_count: u32,
-    /// Sum of the partial embeddings.
+    /// Sum of the chunk embeddings.
     pub partial_sum: Vec<f32>,
     /// Number of short windows summed in `short_sum`.
     pub short_count: u32,

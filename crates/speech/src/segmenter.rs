@@ -41,14 +41,16 @@ impl Threshold {
 }
 
 impl Default for Threshold {
-    /// Adaptive: 3 x the 10th percentile of the last 10 s of chunk RMS, at least 2.
+    /// Adaptive: 3 x the 10th percentile of the last 10 s of chunk RMS (the recording's own noise
+    /// floor, +9.5 dB), at least 0.05 (about -86 dBFS: only digital silence is below it).
     ///
-    /// Chosen on FSDD: background between words sits at RMS 0.5-10 depending on the speaker, theo's
-    /// speech peaks at 6-11, the others' at 45-330.
+    /// On FSDD the background between words sits at RMS 0.5-10 depending on the speaker, theo's
+    /// speech at 6-11 and the others' at 45-330; a microphone 12 dB quieter divides all of them by
+    /// 4, so no absolute level (the original 40, or a minimum of 2) can tell theo from silence.
     fn default() -> Self {
         Threshold::Adaptive {
             factor: 3.0,
-            min: 2.0,
+            min: 0.05,
             percentile: 0.1,
             window_seconds: 10.0,
         }
@@ -519,6 +521,26 @@ mod tests {
         assert_eq!(segs.len(), 2);
         near(segs[0].speech_start, 1.0, "quiet speech start");
         near(segs[1].speech_end, 3.3, "quiet speech end");
+    }
+
+    #[test]
+    fn the_adaptive_threshold_does_not_depend_on_the_level() {
+        // theo's speech (RMS 8) over a noise floor of 0.5, then the same 12 dB and 24 dB quieter:
+        // the same segments every time.
+        let mut base = two_bursts(8.0);
+        let n = noise(base.len() as f64 / f64::from(RATE), 0.5, 4);
+        mix(&mut base, &n);
+        let found = |gain: f32| {
+            let signal: Vec<f32> = base.iter().map(|s| s * gain).collect();
+            segments(&segment_all(&signal, RATE, SegmenterConfig::default()))
+                .iter()
+                .map(|s| (s.speech_start, s.speech_end))
+                .collect::<Vec<_>>()
+        };
+        let loud = found(1.0);
+        assert_eq!(loud.len(), 2, "{loud:?}");
+        assert_eq!(found(0.25), loud);
+        assert_eq!(found(0.063), loud);
     }
 
     #[test]

@@ -33,15 +33,15 @@ fn noise(seconds: f64, seed: u64) -> Vec<f32> {
 }
 
 /// Where a recording's speech is, independently of the segmenter: first and last 10 ms frame whose
-/// RMS on the recorder's scale reaches 2 (the adaptive threshold's minimum, which the low noise bed
-/// leaves in force). FSDD files keep some quiet lead-in and tail around the speech.
+/// RMS on the recorder's scale reaches 1.2 (three times the noise bed's 0.4: what the adaptive
+/// threshold settles at over this bed). FSDD files keep some quiet lead-in and tail around the speech.
 fn speech_span(speech: &[f32]) -> (f64, f64) {
     let frame = RATE as usize / 100;
     let loud: Vec<usize> = speech
         .chunks(frame)
         .enumerate()
         .filter(|(_, c)| {
-            1000.0 * (c.iter().map(|s| s * s).sum::<f32>() / c.len() as f32).sqrt() >= 2.0
+            1000.0 * (c.iter().map(|s| s * s).sum::<f32>() / c.len() as f32).sqrt() >= 1.2
         })
         .map(|(i, _)| i)
         .collect();
@@ -113,10 +113,13 @@ fn a_multi_speaker_turn_is_cut_into_its_segments() {
             None
         }
     });
-    near(
-        turn_end.expect("the turn ends"),
-        spans[2].1 + 2.0,
-        "turn end",
+    // The last loud chunk ends up to a chunk after the speech, and 2 s of silence are 87 whole
+    // chunks (2.02 s): up to two chunks late.
+    let turn_end = turn_end.expect("the turn ends");
+    assert!(
+        turn_end >= spans[2].1 + 2.0 - CHUNK && turn_end <= spans[2].1 + 2.0 + 2.0 * CHUNK + 1e-9,
+        "turn end {turn_end:.4} s, speech end {:.4} s",
+        spans[2].1
     );
 
     // The original fixed threshold of 40 does not hear theo.

@@ -509,8 +509,12 @@ impl Bridge {
                 if v["enough"].as_bool() == Some(true) {
                     break;
                 }
-            } else if v["error"].as_str() == Some("no_speech") {
-                tracing::info!("enrollment recording held no speech; recording again");
+            } else if matches!(
+                v["error"].as_str(),
+                Some("no_speech" | "too_little_speech" | "too_noisy")
+            ) {
+                // Registration refused the recording (nothing stored): record another.
+                tracing::info!(detail = ?v["detail"].as_str(), "enrollment recording refused; recording again");
             } else {
                 return Err(service(
                     "registration",

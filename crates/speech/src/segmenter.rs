@@ -22,7 +22,8 @@ pub enum Threshold {
     /// The original recorder's rule: a fixed RMS threshold (it used 40).
     Fixed(f32),
     /// `max(min, factor * noise_floor)`, where the noise floor is the `percentile` of the chunk RMS
-    /// over the last `window_seconds` (all chunks so far at the start).
+    /// over the last `window_seconds` (all chunks so far at the start), digitally silent chunks
+    /// (below `min`) left out.
     Adaptive {
         /// Multiple of the noise floor a chunk must reach to be loud.
         factor: f32,
@@ -42,7 +43,7 @@ impl Threshold {
 
 impl Default for Threshold {
     /// Adaptive: 3 x the 10th percentile of the last 10 s of chunk RMS (the recording's own noise
-    /// floor, +9.5 dB), at least 0.05 (about -86 dBFS: only digital silence is below it).
+    /// floor, +9.5 dB), at least 0.01 (-100 dBFS, below 16-bit dither: only digital silence is under it).
     ///
     /// On FSDD the background between words sits at RMS 0.5-10 depending on the speaker, theo's
     /// speech at 6-11 and the others' at 45-330; a microphone 12 dB quieter divides all of them by
@@ -50,7 +51,7 @@ impl Default for Threshold {
     fn default() -> Self {
         Threshold::Adaptive {
             factor: 3.0,
-            min: 0.05,
+            min: 0.01,
             percentile: 0.1,
             window_seconds: 10.0,
         }
@@ -277,9 +278,16 @@ impl Segmenter {
                 percentile,
                 ..
             } => {
-                self.history.push_back(rms);
-                if self.history.len() > self.history_len {
-                    self.history.pop_front();
+                // Digital silence (below `min`) says nothing about the room's noise: a source that
+                // pads with zeros between noisy stretches must not pull the floor to zero.
+                if rms >= min {
+                    self.history.push_back(rms);
+                    if self.history.len() > self.history_len {
+                        self.history.pop_front();
+                    }
+                }
+                if self.history.is_empty() {
+                    return min;
                 }
                 let mut sorted: Vec<f32> = self.history.iter().copied().collect();
                 sorted.sort_by(f32::total_cmp);
@@ -435,12 +443,15 @@ mod tests {
     }
 
     /// silence 1 s, tone 1 s, silence 1 s, tone 0.3 s, silence 3 s.
+    /// (Over a faint noise bed at RMS 0.1, as any microphone has: digital silence is no noise floor.)
     fn two_bursts(rms: f32) -> Vec<f32> {
         let mut s = vec![0.0; RATE as usize];
         s.extend(tone(1.0, rms));
         s.extend(vec![0.0; RATE as usize]);
         s.extend(tone(0.3, rms));
         s.extend(vec![0.0; 3 * RATE as usize]);
+        let bed = noise(s.len() as f64 / f64::from(RATE), 0.1, 11);
+        mix(&mut s, &bed);
         s
     }
 
@@ -541,6 +552,20 @@ mod tests {
         assert_eq!(loud.len(), 2, "{loud:?}");
         assert_eq!(found(0.25), loud);
         assert_eq!(found(0.063), loud);
+    }
+
+    #[test]
+    fn digital_silence_does_not_pull_the_noise_floor_down() {
+        // Zeros, then a burst, then 3 s of noise at RMS 0.7: the noise is no speech, so the turn
+        // ends 2 s after the burst.
+        let mut signal = noise(2.0, 0.7, 6);
+        signal.extend(vec![0.0; 2 * RATE as usize]);
+        signal.extend(tone(0.5, 50.0));
+        signal.extend(vec![0.0; RATE as usize / 2]);
+        signal.extend(noise(3.0, 0.7, 5));
+        let events = segment_all(&signal, RATE, SegmenterConfig::default());
+        assert_eq!(segments(&events).len(), 1);
+        assert!(events.iter().any(|e| matches!(e, Event::TurnEnded { .. })));
     }
 
     #[test]

@@ -155,7 +155,15 @@ fn window_levels(wav: &[f32]) -> Vec<f64> {
 
 /// The noise floor (the `floor_percentile` of the levels) and the voice threshold, in dBFS.
 fn floor_and_threshold(levels: &[f64], vad: &VadConfig) -> (f64, f64) {
-    let mut sorted = levels.to_vec();
+    // Digitally silent windows say nothing about the noise floor (zero padding between noisy parts).
+    let mut sorted: Vec<f64> = levels
+        .iter()
+        .copied()
+        .filter(|&l| l >= vad.silence_dbfs)
+        .collect();
+    if sorted.is_empty() {
+        return (vad.silence_dbfs, vad.silence_dbfs);
+    }
     sorted.sort_by(f64::total_cmp);
     let floor =
         sorted[((sorted.len() - 1) as f64 * vad.floor_percentile.clamp(0.0, 1.0)).round() as usize];
@@ -191,7 +199,10 @@ fn speech_and_noise_power(levels: &[f64], vad: &VadConfig) -> (f64, f64) {
             v.iter().sum::<f64>() / v.len() as f64
         }
     };
-    (mean(&|l| l >= threshold), mean(&|l| l <= floor))
+    (
+        mean(&|l| l >= threshold),
+        mean(&|l| l <= floor && l >= vad.silence_dbfs),
+    )
 }
 
 /// Which 30 ms windows [`trim_long_silences`] keeps.

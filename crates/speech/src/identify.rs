@@ -162,7 +162,7 @@ impl IdentifierConfig {
 impl IdentifierConfig {
     /// High-SNR threshold: the mean over the `speaker_id` benchmark's six leave-two-speakers-out
     /// calibrations of the equal-error threshold on queries of 30 dB SNR and cleaner.
-    pub const DEFAULT_THRESHOLD: f32 = 0.666;
+    pub const DEFAULT_THRESHOLD: f32 = 0.667;
     /// Mid-SNR threshold: the same on queries of 20 dB SNR (and the reverberant room).
     pub const DEFAULT_MID_SNR_THRESHOLD: f32 = 0.718;
     /// Low-SNR threshold: the same on queries of 10 dB SNR.

@@ -13,7 +13,7 @@
 //!   kept in `extra`.
 //! - `statistics`: [`DialogueStatistics`] (serde, [`validate`](DialogueStatistics::validate),
 //!   [`update`](DialogueStatistics::update) with the 2023 client's exact semantics, checked
-//!   against `shared/reference/client_statistics_trace.json` by `tests/client_trace.rs`),
+//!   against `crates/test-support/fixtures/reference/client_statistics_trace.json` by `tests/client_trace.rs`),
 //!   registration ([`add_speaker`](DialogueStatistics::add_speaker)), the server's
 //!   [`update_average_topic_distance`](DialogueStatistics::update_average_topic_distance), and
 //!   the helpers the policies read ([`window_totals`](DialogueStatistics::window_totals),

@@ -1,5 +1,5 @@
 //! The dialogue statistics and their update, exactly as the 2023 multi-party client keeps
-//! them (checked against `shared/reference/client_statistics_trace.json`).
+//! them (checked against `crates/test-support/fixtures/reference/client_statistics_trace.json`).
 //!
 //! How the client treats the generic speaker (read from the trace): it is an ordinary
 //! row/column of `same_turn` and `successive_turn` (also as the previous turn's last

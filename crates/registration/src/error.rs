@@ -65,6 +65,9 @@ pub enum RegistrationError {
         /// Duration of the decoded audio.
         seconds: f64,
     },
+    /// The upload is unusable for enrollment (too little speech, too noisy); nothing was stored.
+    #[error("{0}")]
+    Refused(speech::identify::EnrollmentRefused),
     /// Concurrent enrollments of one profile kept colliding.
     #[error("profile {0} is being enrolled by another request; retry")]
     Busy(String),
@@ -82,7 +85,9 @@ impl service_kit::ServiceError for RegistrationError {
             Self::BadProfileId(_) | Self::InvalidField(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::UnknownProfile(_) => StatusCode::NOT_FOUND,
             Self::Body { status, .. } => *status,
-            Self::BadAudio(_) | Self::NoSpeech { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            Self::BadAudio(_) | Self::NoSpeech { .. } | Self::Refused(_) => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
             Self::Busy(_) => StatusCode::CONFLICT,
             Self::Store(_) | Self::Task(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
@@ -96,6 +101,10 @@ impl service_kit::ServiceError for RegistrationError {
             Self::Body { status, .. } => service_kit::body_error_name(*status),
             Self::BadAudio(e) => e.code(),
             Self::NoSpeech { .. } => "no_speech",
+            Self::Refused(speech::identify::EnrollmentRefused::TooLittleSpeech { .. }) => {
+                "too_little_speech"
+            }
+            Self::Refused(speech::identify::EnrollmentRefused::TooNoisy { .. }) => "too_noisy",
             Self::Busy(_) => "busy",
             Self::Store(_) => "store_error",
             Self::Task(_) => "internal_error",

@@ -22,8 +22,11 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use policies::PolicyKind;
+use std::fmt::Write as _;
+
+use policies::{PolicyConfig, PolicyKind};
 use serde_json::json;
+use simulator::fit::{self, Candidate, FitParameter, NeutralRow, Point};
 use simulator::{SessionConfig, SessionReport, SimulationParams};
 use tokio::sync::Semaphore;
 use tokio::task::JoinSet;
@@ -61,6 +64,28 @@ pub struct ExperimentArgs {
     /// Give every policy the same groups, instead of different groups per policy.
     #[arg(long)]
     pub paired: bool,
+    /// The policy parameters of every session: `paper` (the paper's rules: Balancing
+    /// always addresses argmin D, no give-up) or `deployment` (the server's default).
+    #[arg(long, default_value = "paper")]
+    pub preset: String,
+    /// Also run the same sessions with the other preset and report its table (under
+    /// OUT/<preset>/).
+    #[arg(long)]
+    pub compare_presets: bool,
+    /// First fit the simulated groups to the paper's N row alone (see `simulator::fit`),
+    /// on fitting groups disjoint from the experiment's, then run the experiment with the
+    /// fitted parameters (written to OUT/fit.json and OUT/fitted-params.json).
+    #[arg(long)]
+    pub fit: bool,
+    /// Neutral groups per fit candidate.
+    #[arg(long, default_value_t = 15)]
+    pub fit_groups: usize,
+    /// Latin-hypercube candidates of the fit.
+    #[arg(long, default_value_t = 12)]
+    pub fit_candidates: usize,
+    /// Compass-search rounds of the fit after the hypercube.
+    #[arg(long, default_value_t = 3)]
+    pub fit_rounds: usize,
     /// Delete the session logs already in OUT/sessions instead of refusing to run.
     #[arg(long)]
     pub overwrite: bool,
@@ -85,6 +110,10 @@ pub struct ExperimentOutcome {
     pub reports: Vec<SessionReport>,
     pub analysis: study::Analysis,
     pub outputs: study::Outputs,
+    /// `OUT/report.md`.
+    pub report: PathBuf,
+    /// The fit, with `--fit`.
+    pub fit: Option<FitOutcome>,
     /// Wall-clock time of the sessions and of the whole run (sessions + analysis).
     pub sessions_elapsed: Duration,
     pub elapsed: Duration,
@@ -133,71 +162,65 @@ fn prepare_sessions_dir(dir: &Path, overwrite: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs the experiment and writes its outputs.
-pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
-    let started = Instant::now();
-    if args.policies.is_empty() || args.groups == 0 {
-        bail!("nothing to run: give at least one policy and one group");
-    }
-    if !(args.minutes.is_finite() && args.minutes > 0.0) {
-        bail!("--minutes must be positive");
-    }
-    let params = match &args.params {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            SimulationParams::from_json(&text).with_context(|| format!("{}", path.display()))?
-        }
-        None => SimulationParams::default(),
-    };
-    let sessions_dir = args.out.join("sessions");
-    prepare_sessions_dir(&sessions_dir, args.overwrite)?;
+/// The sessions of one batch: their configuration, through one running system.
+struct Batch<'a> {
+    policies: &'a [PolicyKind],
+    groups: usize,
+    seed: u64,
+    paired: bool,
+    params: &'a SimulationParams,
+    participants: usize,
+    minutes: f64,
+    jobs: usize,
+}
+
+/// Starts the whole system with session logs under `data_dir/sessions` and every new
+/// session on `policy_config`.
+async fn start_system(
+    data_dir: &Path,
+    policy_config: &PolicyConfig,
+    overwrite: bool,
+) -> anyhow::Result<system::System> {
+    let sessions_dir = data_dir.join("sessions");
+    prepare_sessions_dir(&sessions_dir, overwrite)?;
     std::fs::create_dir_all(&sessions_dir)
         .with_context(|| format!("creating {}", sessions_dir.display()))?;
-
-    let system = system::start(SystemConfig {
+    system::start(SystemConfig {
         hub_port: 0,
         dialogue_manager_port: 0,
         plan_manager_port: 0,
         registration_port: 0,
         audio_recorder_port: 0,
-        data_dir: args.out.clone(),
+        data_dir: data_dir.to_owned(),
         session_logs: true,
+        policy_config: policy_config.clone(),
         ..SystemConfig::default()
     })
-    .await?;
-    let hub_url = system.hub_url();
+    .await
+}
 
+/// Runs a batch through the Hub at `hub_url`; the reports in plan order.
+async fn run_batch(
+    hub_url: &str,
+    batch: &Batch<'_>,
+    bar: &ProgressBar,
+) -> anyhow::Result<Vec<SessionReport>> {
     let mut plan = Vec::new();
-    for &policy in &args.policies {
-        for group in 0..args.groups {
+    for &policy in batch.policies {
+        for group in 0..batch.groups {
             let mut config = SessionConfig::new(
-                hub_url.clone(),
+                hub_url.to_owned(),
                 policy.code(),
-                session_seed(args.seed, policy, group, args.paired),
+                session_seed(batch.seed, policy, group, batch.paired),
             )
-            .with_params(&params);
-            config.participants = args.participants;
-            config.duration_s = args.minutes * 60.0;
+            .with_params(batch.params);
+            config.participants = batch.participants;
+            config.duration_s = batch.minutes * 60.0;
             config.validate()?;
             plan.push((policy, group, config));
         }
     }
-
-    let bar = if args.quiet {
-        ProgressBar::with_draw_target(Some(plan.len() as u64), ProgressDrawTarget::hidden())
-    } else {
-        ProgressBar::new(plan.len() as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} sessions  {msg}",
-        )
-        .context("the progress bar's template")?,
-    );
-    bar.enable_steady_tick(Duration::from_millis(200));
-
-    let permits = Arc::new(Semaphore::new(args.jobs.max(1)));
+    let permits = Arc::new(Semaphore::new(batch.jobs.max(1)));
     let mut tasks = JoinSet::new();
     for (index, (policy, group, config)) in plan.iter().cloned().enumerate() {
         let permits = permits.clone();
@@ -230,17 +253,16 @@ pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
             }
         }
     }
-    bar.finish_and_clear();
-    let sessions_elapsed = started.elapsed();
-    system.shutdown().await?;
     if let Some(error) = failure {
         return Err(error);
     }
-    let reports: Vec<SessionReport> = reports.into_iter().flatten().collect();
+    Ok(reports.into_iter().flatten().collect())
+}
 
-    // Exactly this run's logs, even if other files share the directory.
+/// The log files of exactly these sessions.
+fn session_logs(sessions_dir: &Path, reports: &[SessionReport]) -> anyhow::Result<Vec<PathBuf>> {
     let mut logs = Vec::with_capacity(reports.len());
-    for report in &reports {
+    for report in reports {
         let id = report.session_id.as_deref().with_context(|| {
             format!(
                 "the Hub gave session {} (seed {}) no id",
@@ -258,16 +280,370 @@ pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
         }
         logs.push(path);
     }
+    Ok(logs)
+}
+
+fn progress_bar(quiet: bool, len: u64) -> anyhow::Result<ProgressBar> {
+    let bar = if quiet {
+        ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden())
+    } else {
+        ProgressBar::new(len)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} sessions  {msg}",
+        )
+        .context("the progress bar's template")?,
+    );
+    bar.enable_steady_tick(Duration::from_millis(200));
+    Ok(bar)
+}
+
+/// The stream of the fitting groups' seeds: disjoint from the experiment's sessions.
+const FIT_STREAM: u64 = 0xF17;
+
+/// The N row of Table I from an analysis.
+fn neutral_row(analysis: &study::Analysis) -> anyhow::Result<NeutralRow> {
+    let n = analysis
+        .policies
+        .get(&study::Policy::N)
+        .context("the fit's sessions have no N row")?;
+    let get = |m: study::Metric| {
+        let v = n.metric(m);
+        (v.mean.unwrap_or(f64::NAN), v.sd.unwrap_or(0.0))
+    };
+    let (st, st_sd) = get(study::Metric::SpeakingTimeError);
+    let (wc, wc_sd) = get(study::Metric::WordCountError);
+    let (c, c_sd) = get(study::Metric::Communities);
+    Ok(NeutralRow {
+        sessions: n.sessions,
+        speaking_time_error_mean: st,
+        speaking_time_error_sd: st_sd,
+        word_count_error_mean: wc,
+        word_count_error_sd: wc_sd,
+        communities_mean: c,
+        communities_sd: c_sd,
+    })
+}
+
+/// What the fit did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FitOutcome {
+    pub target: NeutralRow,
+    pub fit_seed: u64,
+    pub groups: usize,
+    pub parameters: Vec<&'static str>,
+    pub bounds: Vec<(f64, f64)>,
+    pub candidates: Vec<Candidate>,
+    pub best: Candidate,
+    pub params: SimulationParams,
+}
+
+/// Fits the simulated groups to the paper's N row: see `simulator::fit`.
+async fn fit(
+    args: &ExperimentArgs,
+    base: &SimulationParams,
+    policy_config: &PolicyConfig,
+) -> anyhow::Result<FitOutcome> {
+    let dir = args.out.join("fit");
+    let system = start_system(&dir, policy_config, true).await?;
+    let hub_url = system.hub_url();
+    let sessions_dir = dir.join("sessions");
+    let fit_seed = simulator::mix_seed(args.seed, FIT_STREAM);
+    let target = NeutralRow::PAPER;
+    let total = (args.fit_candidates + 1 + args.fit_rounds * 8) * args.fit_groups;
+    let bar = progress_bar(args.quiet, total as u64)?;
+    let mut candidates: Vec<Candidate> = Vec::new();
+
+    let evaluate = async |point: Point, stage: String| -> anyhow::Result<Candidate> {
+        let params = fit::apply(base, &point);
+        params.traits.validate()?;
+        params.behaviour.validate()?;
+        let batch = Batch {
+            policies: &[PolicyKind::Neutral],
+            groups: args.fit_groups,
+            seed: fit_seed,
+            paired: false,
+            params: &params,
+            participants: args.participants,
+            minutes: args.minutes,
+            jobs: args.jobs,
+        };
+        let reports = run_batch(&hub_url, &batch, &bar).await?;
+        let logs = session_logs(&sessions_dir, &reports)?;
+        let analysis = study::analyze_paths(&logs)?;
+        for log in &logs {
+            // Reproducible from fit.json; only the candidates' rows are kept.
+            let _ = std::fs::remove_file(log);
+        }
+        let row = neutral_row(&analysis)?;
+        Ok(Candidate {
+            stage,
+            point,
+            z: fit::z_scores(&row, &target),
+            loss: fit::loss(&row, &target),
+            row,
+        })
+    };
+
+    // The prior first, then the hypercube.
+    let mut points = vec![(fit::point_of(base), "prior".to_owned())];
+    points.extend(
+        fit::latin_hypercube(fit_seed, args.fit_candidates)
+            .into_iter()
+            .map(|p| (p, "latin_hypercube".to_owned())),
+    );
+    for (point, stage) in points {
+        candidates.push(evaluate(point, stage).await?);
+    }
+    let best_of = |c: &[Candidate]| {
+        c.iter()
+            .min_by(|a, b| a.loss.total_cmp(&b.loss))
+            .cloned()
+            .expect("at least the prior")
+    };
+    let mut best = best_of(&candidates);
+    let mut step = 0.125;
+    for round in 1..=args.fit_rounds {
+        for point in fit::compass(&best.point, step) {
+            let c = evaluate(point, format!("compass round {round}")).await?;
+            candidates.push(c);
+        }
+        best = best_of(&candidates);
+        step /= 2.0;
+    }
+    bar.finish_and_clear();
+    system.shutdown().await?;
+    let outcome = FitOutcome {
+        target,
+        fit_seed,
+        groups: args.fit_groups,
+        parameters: FitParameter::ALL.iter().map(|p| p.path()).collect(),
+        bounds: FitParameter::ALL.iter().map(|p| p.bounds()).collect(),
+        params: fit::apply(base, &best.point),
+        best,
+        candidates,
+    };
+    write_json(&args.out.join("fit.json"), &outcome)?;
+    write_json(&args.out.join("fitted-params.json"), &outcome.params)?;
+    Ok(outcome)
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Runs the experiment and writes its outputs.
+pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
+    let started = Instant::now();
+    if args.policies.is_empty() || args.groups == 0 {
+        bail!("nothing to run: give at least one policy and one group");
+    }
+    if !(args.minutes.is_finite() && args.minutes > 0.0) {
+        bail!("--minutes must be positive");
+    }
+    if args.fit && (args.fit_groups < 2 || args.fit_candidates == 0) {
+        bail!("--fit needs --fit-groups ≥ 2 and --fit-candidates ≥ 1");
+    }
+    let policy_config = PolicyConfig::preset(&args.preset)?;
+    let prior = match &args.params {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            SimulationParams::from_json(&text).with_context(|| format!("{}", path.display()))?
+        }
+        None => SimulationParams::default(),
+    };
+    // Refuse before fitting, not after.
+    prepare_sessions_dir(&args.out.join("sessions"), args.overwrite)?;
+    let fitted = if args.fit {
+        Some(fit(args, &prior, &policy_config).await?)
+    } else {
+        None
+    };
+    let params = fitted.as_ref().map_or(prior.clone(), |f| f.params.clone());
+
+    let batch = Batch {
+        policies: &args.policies,
+        groups: args.groups,
+        seed: args.seed,
+        paired: args.paired,
+        params: &params,
+        participants: args.participants,
+        minutes: args.minutes,
+        jobs: args.jobs,
+    };
+    let sessions_started = Instant::now();
+    let system = start_system(&args.out, &policy_config, args.overwrite).await?;
+    let bar = progress_bar(args.quiet, (args.policies.len() * args.groups) as u64)?;
+    let result = run_batch(&system.hub_url(), &batch, &bar).await;
+    bar.finish_and_clear();
+    let sessions_elapsed = sessions_started.elapsed();
+    system.shutdown().await?;
+    let reports = result?;
+    let logs = session_logs(&args.out.join("sessions"), &reports)?;
     let analysis = study::analyze_paths(&logs)?;
     let outputs = analysis.write_outputs(&args.out)?;
     write_experiment_json(args, &params, &reports, sessions_elapsed)?;
+
+    // The other preset on the same sessions' seeds, for its own table.
+    let mut sections = Vec::new();
+    if args.compare_presets {
+        let other = if args.preset.trim() == "paper" {
+            "deployment"
+        } else {
+            "paper"
+        };
+        let dir = args.out.join(other);
+        let system = start_system(&dir, &PolicyConfig::preset(other)?, true).await?;
+        let bar = progress_bar(args.quiet, (args.policies.len() * args.groups) as u64)?;
+        let result = run_batch(&system.hub_url(), &batch, &bar).await;
+        bar.finish_and_clear();
+        system.shutdown().await?;
+        let other_logs = session_logs(&dir.join("sessions"), &result?)?;
+        let other_analysis = study::analyze_paths(&other_logs)?;
+        other_analysis.write_outputs(&dir)?;
+        sections.push((
+            format!("The `{other}` preset on the same groups"),
+            format!(
+                "Written to `{other}/` (results.json, table.md, figures). Its table:\n\n{}",
+                demote_headings(&other_analysis.table_markdown())
+            ),
+        ));
+    }
+    let variants = crate::variants::compare(&analysis.logs)?;
+    sections.push((
+        "Community graph variants on these sessions".to_owned(),
+        crate::variants::markdown(&variants),
+    ));
+    if let Some(f) = &fitted {
+        sections.push(("The fit".to_owned(), fit_markdown(f)));
+    }
+    let mut parameters = vec![(
+        if fitted.is_some() {
+            "Simulator parameters (fitted to the N row, see The fit)".to_owned()
+        } else {
+            "Simulator parameters".to_owned()
+        },
+        serde_json::to_value(&params)?,
+    )];
+    parameters.push((
+        "Experiment".to_owned(),
+        json!({"policies": args.policies.iter().map(|p| p.code()).collect::<Vec<_>>(),
+               "groups": args.groups, "participants": args.participants,
+               "minutes": args.minutes, "paired": args.paired, "preset": args.preset}),
+    ));
+    let ctx = study::ReportContext {
+        title: "CAIR-rs: the paper's experiment with simulated groups".to_owned(),
+        software: software_version(),
+        command: command_line(),
+        seed: Some(args.seed),
+        parameters,
+        sections,
+    };
+    let report = analysis.write_report(&args.out, &ctx, &outputs.figures)?;
     Ok(ExperimentOutcome {
         reports,
         analysis,
         outputs,
+        report,
+        fit: fitted,
         sessions_elapsed,
         elapsed: started.elapsed(),
     })
+}
+
+/// Headings one level down, to nest a table's Markdown in a report section.
+fn demote_headings(md: &str) -> String {
+    md.lines()
+        .map(|l| {
+            if l.starts_with('#') {
+                format!("###{l}")
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The fit as a Markdown section.
+fn fit_markdown(f: &FitOutcome) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "Fitted to the paper's N row **alone** (speaking-time error {} ± {} s, words error {} ± {}, \
+         communities {} ± {}), on {} Neutral groups whose seeds (fit seed {}) are disjoint from the \
+         experiment's. The loss is the sum of squared z-scores (means in units of the paper's \
+         standard error sd/√15, the speaking-time sd in units of its standard error); \
+         a seeded Latin hypercube, then compass search (see `simulator::fit`). Everything in \
+         Table I except the N row is a **prediction** of the fitted model; the N row is fitted.\n",
+        f.target.speaking_time_error_mean,
+        f.target.speaking_time_error_sd,
+        f.target.word_count_error_mean,
+        f.target.word_count_error_sd,
+        f.target.communities_mean,
+        f.target.communities_sd,
+        f.groups,
+        f.fit_seed
+    );
+    let _ = writeln!(
+        md,
+        "| stage | {} | N speaking time | N words | N communities | loss |\n|---|{}---|---|---|---|",
+        f.parameters.join(" | "),
+        "---|".repeat(f.parameters.len())
+    );
+    for c in &f.candidates {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.1} ± {:.1} | {:.1} ± {:.1} | {:.2} ± {:.2} | {:.2} |",
+            c.stage,
+            c.point
+                .iter()
+                .map(|v| format!("{v:.3}"))
+                .collect::<Vec<_>>()
+                .join(" | "),
+            c.row.speaking_time_error_mean,
+            c.row.speaking_time_error_sd,
+            c.row.word_count_error_mean,
+            c.row.word_count_error_sd,
+            c.row.communities_mean,
+            c.row.communities_sd,
+            c.loss
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nChosen: {} (loss {:.2}).",
+        f.parameters
+            .iter()
+            .zip(&f.best.point)
+            .map(|(p, v)| format!("{p} = {v:.3}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        f.best.loss
+    );
+    md
+}
+
+/// `cair <version>` and, when built from a git checkout, the commit.
+pub fn software_version() -> String {
+    let mut v = format!("cair {}", env!("CARGO_PKG_VERSION"));
+    if let Ok(out) = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        && out.status.success()
+    {
+        let _ = write!(v, " (git {})", String::from_utf8_lossy(&out.stdout).trim());
+    }
+    v
+}
+
+fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
 }
 
 fn write_experiment_json(
@@ -337,6 +713,22 @@ pub fn experiment_command(args: &ExperimentArgs) -> anyhow::Result<()> {
     println!("wrote {}", args.out.join("sessions").display());
     println!("wrote {}", args.out.join("experiment.json").display());
     print_outputs(&outcome.outputs);
+    println!("wrote {}", outcome.report.display());
+    if let Some(f) = &outcome.fit {
+        println!(
+            "fitted on {} N groups (fit seed {}): {} (loss {:.2}); wrote {}",
+            f.groups,
+            f.fit_seed,
+            f.parameters
+                .iter()
+                .zip(&f.best.point)
+                .map(|(p, v)| format!("{p} = {v:.3}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            f.best.loss,
+            args.out.join("fitted-params.json").display()
+        );
+    }
     Ok(())
 }
 
@@ -346,7 +738,30 @@ pub fn analyze_command(args: &AnalyzeArgs) -> anyhow::Result<()> {
     print!("{}", analysis.table_markdown());
     if let Some(out) = &args.out {
         println!();
-        print_outputs(&analysis.write_outputs(out)?);
+        let outputs = analysis.write_outputs(out)?;
+        print_outputs(&outputs);
+        let variants = crate::variants::compare(&analysis.logs)?;
+        let ctx = study::ReportContext {
+            title: "CAIR-rs: analysis of session logs".to_owned(),
+            software: software_version(),
+            command: command_line(),
+            seed: None,
+            parameters: vec![(
+                "Inputs".to_owned(),
+                json!(
+                    args.paths
+                        .iter()
+                        .map(|p| p.display().to_string())
+                        .collect::<Vec<_>>()
+                ),
+            )],
+            sections: vec![(
+                "Community graph variants on these sessions".to_owned(),
+                crate::variants::markdown(&variants),
+            )],
+        };
+        let report = analysis.write_report(out, &ctx, &outputs.figures)?;
+        println!("wrote {}", report.display());
     }
     Ok(())
 }

@@ -7,3 +7,4 @@ pub mod client;
 pub mod experiment;
 pub mod mic;
 pub mod system;
+pub mod variants;

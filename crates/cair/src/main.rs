@@ -94,6 +94,10 @@ struct ServeArgs {
     /// CH/CS (community hard/soft).
     #[arg(long, env = "CAIR_POLICY", default_value = "N")]
     policy: PolicyKind,
+    /// The policy parameters of new sessions: `deployment` (the robot gives up on someone
+    /// after 3 unanswered asks) or `paper` (the paper's rules: it never gives up).
+    #[arg(long, env = "CAIR_POLICY_PRESET", default_value = "deployment")]
+    policy_preset: String,
     /// Where data lives: voice profiles, session logs.
     #[arg(long, env = "CAIR_DATA_DIR", default_value = "data")]
     data_dir: PathBuf,
@@ -140,6 +144,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
         registration_port: args.registration_port,
         audio_recorder_port: args.audio_recorder_port,
         policy: args.policy,
+        policy_config: policies::PolicyConfig::preset(&args.policy_preset)?,
         data_dir: args.data_dir,
         ontology: args.ontology,
         session_logs: !args.no_session_logs,

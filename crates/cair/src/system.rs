@@ -25,6 +25,10 @@ pub struct SystemConfig {
     pub audio_recorder_port: u16,
     /// The default policy of sessions that name none.
     pub policy: PolicyKind,
+    /// The policy parameters every new session starts with (`PolicyConfig::deployment()`
+    /// or `PolicyConfig::paper()`, or any other); the Dialogue Manager stores them in the
+    /// session's dialogue state and the Hub logs them.
+    pub policy_config: PolicyConfig,
     /// Where data lives: voice profiles, session logs (`sessions/`).
     pub data_dir: PathBuf,
     /// The ontology file; the shipped one when `None`.
@@ -43,6 +47,7 @@ impl Default for SystemConfig {
             registration_port: 5003,
             audio_recorder_port: 5004,
             policy: PolicyKind::Neutral,
+            policy_config: PolicyConfig::deployment(),
             data_dir: PathBuf::from("data"),
             ontology: None,
             session_logs: true,
@@ -134,7 +139,7 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     let engine = dialogue_manager::DialogueEngine::new(
         Arc::new(ontology),
         config.policy,
-        PolicyConfig::default(),
+        config.policy_config.clone(),
     )?;
     let dm_state = dialogue_manager::AppState {
         engine: Arc::new(engine),

@@ -35,6 +35,10 @@ use service_api::dialogue::{StartResponse, TurnRequest, TurnResponse};
 pub const LANGUAGE_FIELD: &str = "language";
 pub const POLICY_FIELD: &str = "policy";
 pub const SAID_FIELD: &str = "said";
+/// The session's policy parameters ([`PolicyConfig`] as JSON), chosen at `/start`.
+pub const POLICY_PARAMS_FIELD: &str = "policy_params";
+/// The communities the policy saw this turn, for the session log.
+pub const COMMUNITIES_FIELD: &str = "communities";
 
 /// Everything that can be wrong with a dialogue request.
 #[derive(Debug, thiserror::Error)]
@@ -141,6 +145,11 @@ impl DialogueEngine {
         }
         state.dialogue_sentence = vec![vec!["q".into(), first.clone(), GENERIC_SPEAKER.into()]];
         state.extra.insert(SAID_FIELD.into(), Value::from(said));
+        state.extra.insert(
+            POLICY_PARAMS_FIELD.into(),
+            serde_json::to_value(&self.policy_config)
+                .map_err(|e| EngineError::InvalidState(e.to_string()))?,
+        );
         ModerationState::new(seed).store(&mut state)?;
         Ok(StartResponse {
             first_sentence: first,
@@ -197,7 +206,16 @@ impl DialogueEngine {
         let (reply_to_answer, answered_by, address, next_moderation) = match &dialogue_statistics {
             Some(stats) => {
                 stats.validate()?;
-                let moderator = Moderator::new(policy, self.policy_config.clone())?;
+                // The parameters chosen at the start of the session, else the server's.
+                let config = match dialogue_state.extra.get(POLICY_PARAMS_FIELD) {
+                    Some(value) => PolicyConfig::from_value(value.clone())?,
+                    None => self.policy_config.clone(),
+                };
+                let moderator = Moderator::new(policy, config)?;
+                let communities = moderator.communities(stats, &moderation)?;
+                dialogue_state
+                    .extra
+                    .insert(COMMUNITIES_FIELD.into(), Value::from(communities));
                 let decision = moderator.decide(stats, &turn, &moderation)?;
                 (
                     decision.reply_to_answer,

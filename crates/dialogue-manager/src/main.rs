@@ -22,6 +22,10 @@ struct Args {
     /// The policy of sessions that name none: N, BH, BS, CH or CS.
     #[arg(long, env = "CAIR_POLICY", default_value = "N")]
     policy: PolicyKind,
+    /// The policy parameters every new session starts with (stored in its dialogue
+    /// state): `deployment` (gives up after 3 unanswered asks) or `paper` (never gives up).
+    #[arg(long, env = "CAIR_POLICY_PRESET", default_value = "deployment")]
+    policy_preset: String,
     /// The ontology file (Turtle or RDF/XML); the shipped one when absent.
     #[arg(long, env = "CAIR_ONTOLOGY")]
     ontology: Option<PathBuf>,
@@ -40,7 +44,7 @@ async fn main() -> ExitCode {
         let engine = dialogue_manager::DialogueEngine::new(
             Arc::new(ontology),
             args.policy,
-            PolicyConfig::default(),
+            PolicyConfig::preset(&args.policy_preset)?,
         )?;
         let state = dialogue_manager::AppState {
             engine: Arc::new(engine),

@@ -132,9 +132,30 @@ pub fn records(info: &SessionInfo, logged: &LoggedTurn<'_>) -> Vec<LogRecord> {
             simulated: info.simulated,
             seed: info.seed,
             moving_window_s: logged.moving_window_s,
+            policy_params: logged.answer_state.extra.get("policy_params").cloned(),
         }));
     }
-    let metrics = policies::turn_metrics(stats, &PolicyConfig::default()).ok();
+    // The session's own parameters (chosen at its start), so the logged communities are
+    // the ones its policy works with.
+    let config = logged
+        .answer_state
+        .extra
+        .get("policy_params")
+        .and_then(|v| PolicyConfig::from_value(v.clone()).ok())
+        .unwrap_or_default();
+    let mut metrics = policies::turn_metrics(stats, &config).ok();
+    // The Dialogue Manager's own partition of this turn, when it reports one.
+    if let (Some(m), Some(ids)) = (
+        metrics.as_mut(),
+        logged
+            .answer_state
+            .extra
+            .get("communities")
+            .and_then(|v| serde_json::from_value::<Vec<Vec<String>>>(v.clone()).ok()),
+    ) {
+        m.number_of_communities = ids.len();
+        m.communities = ids;
+    }
     let window_totals: Vec<SpeakerAmount> = stats
         .window_totals()
         .into_iter()

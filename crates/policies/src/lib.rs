@@ -116,7 +116,9 @@ mod small;
 mod speakers;
 pub mod synthetic;
 
-pub use community::{community_graph, speaker_communities};
+pub use community::{
+    CommunityGraph, EdgeWeights, TransitionSource, community_graph, speaker_communities,
+};
 pub use error::PolicyError;
 pub use graph::Graph;
 pub use louvain::{LEVEL_THRESHOLD, Level, LouvainResult, louvain, modularity};

@@ -46,7 +46,14 @@ pub fn turn_metrics(
         })
         .map_or(0, |(lo, hi)| hi - lo);
     let mut rng = ChaCha8Rng::seed_from_u64(config.metrics_seed);
-    let communities = partition(stats, &roster, config.resolution, &mut rng)?.all(&roster);
+    let communities = partition(
+        stats,
+        &roster,
+        &config.community_graph,
+        config.resolution,
+        &mut rng,
+    )?
+    .all(&roster);
     Ok(TurnMetrics {
         speaking_time_error: spread_time,
         word_count_error: spread_words,

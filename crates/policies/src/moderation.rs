@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::community::{SpeakerPartition, partition};
+use crate::community::{CommunityGraph, SpeakerPartition, partition};
 use crate::speakers::{Roster, Totals, TurnView, last_speaker};
 use crate::{PolicyError, louvain::check_resolution};
 
@@ -108,7 +108,9 @@ impl FromStr for PolicyKind {
     }
 }
 
-/// The policies' parameters. Deserializes with every field optional (defaults below).
+/// The policies' parameters, chosen once per session (the Dialogue Manager stores them in
+/// the dialogue state at `/start`). Deserializes with every field optional (the
+/// deployment defaults below); `null` for `max_asks` or `silence_repeats` means no bound.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicyConfig {
@@ -116,31 +118,88 @@ pub struct PolicyConfig {
     pub gamma_time: f64,
     /// γ2, the weight of the word-count share in D (paper: 0.5).
     pub gamma_words: f64,
+    /// The paper's M, in seconds, for Balancing's shares and the metrics: the newest
+    /// entries of the client's `moving_window`, each kept while the entries newer than it
+    /// total at most M (the client's own rule). `None`: the client's whole window (300 s
+    /// in the 2023 client, the paper's M).
+    pub window_s: Option<f64>,
+    /// How the Community policy's graph is built (which transitions, which turns, the
+    /// diagonal, the weights): see [`CommunityGraph`].
+    pub community_graph: CommunityGraph,
     /// Louvain's resolution for the communities (1: classic modularity).
     pub resolution: f64,
     /// How many times in all one question is put to one person (first time included)
-    /// before the robot gives up and addresses someone else. At least 1.
-    pub max_asks: u32,
-    /// How many of those repeats may be for silence (nobody registered answered).
-    pub silence_repeats: u32,
+    /// before the robot gives up and addresses someone else. At least 1; `None`: never
+    /// give up (the paper's rule: the hard policies repeat the question to the intended
+    /// person until they answer).
+    pub max_asks: Option<u32>,
+    /// How many of those repeats may be for silence (nobody registered answered);
+    /// `None`: no bound.
+    pub silence_repeats: Option<u32>,
     /// Louvain's seed for [`crate::turn_metrics`] (the policies seed from the state).
     pub metrics_seed: u64,
 }
 
 impl Default for PolicyConfig {
+    /// The deployment default: [`PolicyConfig::deployment`].
     fn default() -> Self {
-        Self {
-            gamma_time: 0.5,
-            gamma_words: 0.5,
-            resolution: 1.0,
-            max_asks: 3,
-            silence_repeats: 1,
-            metrics_seed: 0,
-        }
+        Self::deployment()
     }
 }
 
 impl PolicyConfig {
+    /// The names [`PolicyConfig::preset`] knows.
+    pub const PRESETS: [&'static str; 2] = ["deployment", "paper"];
+
+    /// For a robot among people: the paper's D and community graph, and a give-up rule so
+    /// that nobody is asked one question forever (3 asks, 1 of them for silence).
+    pub fn deployment() -> Self {
+        Self {
+            gamma_time: 0.5,
+            gamma_words: 0.5,
+            window_s: None,
+            community_graph: CommunityGraph::PAPER,
+            resolution: 1.0,
+            max_asks: Some(3),
+            silence_repeats: Some(1),
+            metrics_seed: 0,
+        }
+    }
+
+    /// The paper's rules: γ1 = γ2 = 0.5, the client's 5-minute window, the public client's
+    /// community graph, and no give-up (Balancing always addresses argmin D and the hard
+    /// policies repeat the question until the intended person answers).
+    pub fn paper() -> Self {
+        Self {
+            max_asks: None,
+            silence_repeats: None,
+            ..Self::deployment()
+        }
+    }
+
+    /// A preset by name: `deployment` or `paper`.
+    pub fn preset(name: &str) -> Result<Self, PolicyError> {
+        match name.trim() {
+            "deployment" => Ok(Self::deployment()),
+            "paper" => Ok(Self::paper()),
+            other => Err(PolicyError::InvalidConfig {
+                field: "preset",
+                reason: format!("unknown preset {other:?}; expected deployment or paper"),
+            }),
+        }
+    }
+
+    /// Reads a configuration from JSON (every field optional, unknown fields refused) and
+    /// validates it.
+    pub fn from_value(value: serde_json::Value) -> Result<Self, PolicyError> {
+        let config = Self::deserialize(value).map_err(|e| PolicyError::InvalidConfig {
+            field: "policy_params",
+            reason: e.to_string(),
+        })?;
+        config.validate()?;
+        Ok(config)
+    }
+
     /// Checks every value is in range.
     pub fn validate(&self) -> Result<(), PolicyError> {
         for (field, value) in [
@@ -154,8 +213,17 @@ impl PolicyConfig {
                 });
             }
         }
+        if let Some(m) = self.window_s
+            && !(m.is_finite() && m > 0.0)
+        {
+            return Err(PolicyError::InvalidConfig {
+                field: "window_s",
+                reason: format!("{m} is not a positive number of seconds"),
+            });
+        }
+        self.community_graph.validate()?;
         check_resolution(self.resolution)?;
-        if self.max_asks == 0 {
+        if self.max_asks == Some(0) {
             return Err(PolicyError::InvalidConfig {
                 field: "max_asks",
                 reason: "a question is asked at least once".to_owned(),
@@ -371,6 +439,26 @@ impl Moderator {
         &self.config
     }
 
+    /// The communities of the registered speakers as this turn's decision sees them
+    /// (the same graph, seed and Louvain run the Community policies use), each in mapping
+    /// order; for every policy, so that a session log can record them.
+    pub fn communities(
+        &self,
+        stats: &DialogueStatistics,
+        state: &ModerationState,
+    ) -> Result<Vec<Vec<String>>, PolicyError> {
+        let roster = Roster::new(stats)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(state.turn_seed());
+        let p = partition(
+            stats,
+            &roster,
+            &self.config.community_graph,
+            self.config.resolution,
+            &mut rng,
+        )?;
+        Ok(p.all(&roster))
+    }
+
     /// Decides the robot's move after `turn`. `stats` are the statistics the client sent
     /// (already updated with this turn); `state` is the stored [`ModerationState`].
     /// Deterministic: the same inputs give the same decision.
@@ -431,8 +519,12 @@ impl Moderator {
             Strictness::Hard => (false, None),
             Strictness::Soft => (reply_all, answerer),
         };
-        let may_repeat =
-            *asked < self.config.max_asks && (!silent || *silences < self.config.silence_repeats);
+        let may_repeat = self.config.max_asks.is_none_or(|max| *asked < max)
+            && (!silent
+                || self
+                    .config
+                    .silence_repeats
+                    .is_none_or(|max| *silences < max));
         if !may_repeat {
             return chooser.fresh(next, reply, answered_by, Some(intended), TurnEvent::GaveUp);
         }
@@ -486,7 +578,13 @@ impl Chooser<'_> {
     /// in the state Louvain left it, for the random choice that follows.
     fn partition(&self) -> Result<(SpeakerPartition, ChaCha8Rng), PolicyError> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.state.turn_seed());
-        let p = partition(self.stats, self.roster, self.config.resolution, &mut rng)?;
+        let p = partition(
+            self.stats,
+            self.roster,
+            &self.config.community_graph,
+            self.config.resolution,
+            &mut rng,
+        )?;
         Ok((p, rng))
     }
 

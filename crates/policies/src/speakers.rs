@@ -150,8 +150,25 @@ impl Totals {
         let n = roster.len();
         let mut time = vec![0.0; n];
         let mut words = vec![0u64; n];
+        let mut times = Vec::with_capacity(stats.moving_window.len());
         for entry in &stats.moving_window {
-            let t = speaking_time(&entry.profile_id, &entry.speaking_time)?;
+            times.push(speaking_time(&entry.profile_id, &entry.speaking_time)?);
+        }
+        // The paper's M, by the client's rule: an entry is kept while the entries newer
+        // than it total at most M.
+        let first = match config.window_s {
+            None => 0,
+            Some(m) => {
+                let mut newer = 0.0;
+                let mut first = times.len();
+                while first > 0 && newer <= m {
+                    first -= 1;
+                    newer += times[first];
+                }
+                first
+            }
+        };
+        for (entry, &t) in stats.moving_window.iter().zip(&times).skip(first) {
             if let Some(i) = roster.index(&entry.profile_id) {
                 time[i] += t;
                 words[i] = words[i].saturating_add(entry.number_of_words);

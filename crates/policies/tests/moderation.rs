@@ -5,9 +5,9 @@ mod common;
 use common::{id, stats, turn};
 use dialogue_state::{DialogueState, GENERIC_SPEAKER};
 use policies::{
-    Decision, ModerationState, Moderator, PendingQuestion, Phase, PolicyConfig, PolicyError,
-    PolicyKind, QuestionChoice, TurnEvent, community_graph, participation, speaker_communities,
-    turn_metrics,
+    CommunityGraph, Decision, ModerationState, Moderator, PendingQuestion, Phase, PolicyConfig,
+    PolicyError, PolicyKind, QuestionChoice, TurnEvent, community_graph, participation,
+    speaker_communities, turn_metrics,
 };
 
 fn moderator(code: &str) -> Moderator {
@@ -276,7 +276,7 @@ fn two_pairs() -> dialogue_state::DialogueStatistics {
 }
 
 #[test]
-fn community_graph_follows_the_documented_rule() {
+fn community_graph_without_self_transitions_follows_the_documented_rule() {
     // 0→1, 1→0, 0→1 | G breaks | 2→3, 3→2, 2→3, then 3→3 ignored, 3→1.
     let latest = [
         Some(0),
@@ -292,7 +292,8 @@ fn community_graph_follows_the_documented_rule() {
         Some(1),
     ];
     let s = stats(5, &[], &latest);
-    let (speakers, g) = community_graph(&s).unwrap();
+    let (speakers, g) =
+        community_graph(&s, &CommunityGraph::LATEST_TURNS_WITHOUT_SELF_TRANSITIONS).unwrap();
     assert_eq!(speakers, (0..5).map(id).collect::<Vec<_>>());
     let w = |a: usize, b: usize| {
         g.neighbors(a)
@@ -307,15 +308,110 @@ fn community_graph_follows_the_documented_rule() {
     assert!((w(1, 3) - 0.5).abs() < 1e-12);
     assert_eq!(g.neighbors(4).count(), 0, "speaker 4 never spoke");
     assert_eq!(g.edges(), 3);
-    let communities = speaker_communities(&s, 1.0, 0).unwrap();
+    let communities = speaker_communities(
+        &s,
+        &CommunityGraph::LATEST_TURNS_WITHOUT_SELF_TRANSITIONS,
+        1.0,
+        0,
+    )
+    .unwrap();
     assert!(communities.contains(&vec![id(4)]), "{communities:?}");
+}
+
+#[test]
+fn the_paper_graph_keeps_the_diagonal_as_self_loops() {
+    // The same sequence: 3→3 now counts, in 3's row and as a self-loop.
+    let latest = [
+        Some(0),
+        Some(1),
+        Some(0),
+        Some(1),
+        None,
+        Some(2),
+        Some(3),
+        Some(2),
+        Some(3),
+        Some(3),
+        Some(1),
+    ];
+    let s = stats(5, &[], &latest);
+    let (_, g) = community_graph(&s, &CommunityGraph::PAPER).unwrap();
+    let w = |a: usize, b: usize| {
+        g.neighbors(a)
+            .find(|&(t, _)| t == b)
+            .map_or(0.0, |(_, w)| w)
+    };
+    // 3 went to 2, 3 and 1 once each: P(2|3) = P(3|3) = P(1|3) = 1/3; P(3|2) = 1.
+    assert!((w(2, 3) - 4.0 / 3.0).abs() < 1e-12);
+    assert!((w(1, 3) - 1.0 / 3.0).abs() < 1e-12);
+    assert!((g.self_loop(3) - 1.0 / 3.0).abs() < 1e-12);
+    assert_eq!(g.self_loop(0), 0.0);
+    // Node strength is the row sum of P + Pᵀ.
+    let strength: f64 = g.neighbors(3).map(|(_, w)| w).sum::<f64>() + 2.0 * g.self_loop(3);
+    assert!((g.strength(3) - strength).abs() < 1e-12);
+}
+
+#[test]
+fn before_anyone_speaks_every_speaker_is_a_community() {
+    for (name, graph) in CommunityGraph::NAMED {
+        let s = stats(4, &[], &[]);
+        let c = speaker_communities(&s, &graph, 1.0, 0).unwrap();
+        assert_eq!(c.len(), 4, "{name}: {c:?}");
+    }
+}
+
+#[test]
+fn a_speaker_who_mostly_follows_themselves_stays_apart_only_with_the_diagonal() {
+    // 0 talks on and on; 1, 2 and 3 talk among themselves in between.
+    let latest = [
+        0, 0, 0, 0, 0, 1, 2, 3, 1, 2, 3, 0, 0, 0, 0, 2, 1, 3, 2, 0, 0,
+    ]
+    .map(Some);
+    let s = stats(4, &[], &latest);
+    let with = speaker_communities(&s, &CommunityGraph::PAPER, 1.0, 0).unwrap();
+    let without = speaker_communities(
+        &s,
+        &CommunityGraph::LATEST_TURNS_WITHOUT_SELF_TRANSITIONS,
+        1.0,
+        0,
+    )
+    .unwrap();
+    assert!(with.contains(&vec![id(0)]), "{with:?}");
+    assert!(!without.contains(&vec![id(0)]), "{without:?}");
+}
+
+#[test]
+fn only_the_latest_turns_count() {
+    // Early on 0 and 1 alternate; lately 0 and 2 do.
+    let latest = [0, 1, 0, 1, 0, 1, 0, 2, 0, 2, 0, 2, 0].map(Some);
+    let s = stats(3, &[], &latest);
+    let recent = CommunityGraph {
+        turns: 6,
+        ..CommunityGraph::PAPER
+    };
+    let (_, g) = community_graph(&s, &recent).unwrap();
+    assert_eq!(
+        g.neighbors(1).count(),
+        0,
+        "1 is outside the latest 6 entries"
+    );
+    let (_, all) = community_graph(&s, &CommunityGraph::PAPER).unwrap();
+    assert_eq!(all.neighbors(1).count(), 1);
+    assert!(
+        CommunityGraph {
+            turns: 1,
+            ..CommunityGraph::PAPER
+        }
+        .validate()
+        .is_err()
+    );
 }
 
 #[test]
 fn community_addresses_another_community() {
     let s = two_pairs();
     assert_eq!(
-        speaker_communities(&s, 1.0, 0).unwrap(),
+        speaker_communities(&s, &CommunityGraph::default(), 1.0, 0).unwrap(),
         vec![vec![id(0), id(1)], vec![id(2), id(3)]]
     );
     let mut picked = std::collections::BTreeSet::new();
@@ -356,7 +452,12 @@ fn one_community_falls_back_to_the_least_active_other_speaker() {
         &[(0, 9.0, 9), (1, 1.0, 1), (2, 4.0, 4), (3, 0.5, 1)],
         &latest,
     );
-    assert_eq!(speaker_communities(&s, 1.0, 0).unwrap().len(), 1);
+    assert_eq!(
+        speaker_communities(&s, &CommunityGraph::default(), 1.0, 0)
+            .unwrap()
+            .len(),
+        1
+    );
     // Speaker 3 is the least active but spoke last: speaker 1.
     let d = moderator("CH")
         .decide(&s, &turn(&[(Some(3), "ok")]), &ModerationState::new(0))
@@ -474,7 +575,7 @@ fn bad_inputs_are_typed_errors() {
         })
     ));
     let bad = PolicyConfig {
-        max_asks: 0,
+        max_asks: Some(0),
         ..PolicyConfig::default()
     };
     assert!(Moderator::new(PolicyKind::BalancingHard, bad).is_err());
@@ -482,4 +583,91 @@ fn bad_inputs_are_typed_errors() {
     assert_eq!(config.gamma_time, 0.7);
     assert_eq!(config.gamma_words, 0.5);
     assert!(serde_json::from_str::<PolicyConfig>(r#"{"gama": 1}"#).is_err());
+}
+
+#[test]
+fn the_paper_preset_never_gives_up() {
+    let s = stats(3, &[(0, 5.0, 10), (1, 5.0, 10), (2, 5.0, 10)], &[]);
+    let m = Moderator::new(PolicyKind::BalancingHard, PolicyConfig::paper()).unwrap();
+    let interloper = turn(&[(Some(0), "i know")]);
+    let silence = turn(&[(None, "")]);
+    let mut state = awaiting(1);
+    for round in 0..12 {
+        let t = if round % 3 == 0 {
+            &silence
+        } else {
+            &interloper
+        };
+        let d = m.decide(&s, t, &state).unwrap();
+        assert_ne!(d.event, TurnEvent::GaveUp, "round {round}");
+        assert_eq!(addressed(&d), Some(id(1).as_str()), "round {round}");
+        state = follow(&d);
+    }
+    // The deployment default gives up within three asks.
+    let m = moderator("BH");
+    let mut state = awaiting(1);
+    let events: Vec<TurnEvent> = (0..3)
+        .map(|_| {
+            let d = m.decide(&s, &interloper, &state).unwrap();
+            state = follow(&d);
+            d.event
+        })
+        .collect();
+    assert!(events.contains(&TurnEvent::GaveUp), "{events:?}");
+}
+
+#[test]
+fn presets_and_parameters_round_trip_through_json() {
+    for name in PolicyConfig::PRESETS {
+        let config = PolicyConfig::preset(name).unwrap();
+        let value = serde_json::to_value(&config).unwrap();
+        assert_eq!(PolicyConfig::from_value(value).unwrap(), config, "{name}");
+    }
+    assert!(PolicyConfig::preset("lab").is_err());
+    let paper = serde_json::to_value(PolicyConfig::paper()).unwrap();
+    assert_eq!(paper["max_asks"], serde_json::Value::Null);
+    assert_eq!(paper["community_graph"]["source"], "latest_turns");
+    assert_eq!(paper["community_graph"]["self_transitions"], true);
+    let bad = serde_json::json!({"window_s": -3.0});
+    assert!(PolicyConfig::from_value(bad).is_err());
+    let bad = serde_json::json!({"community_graph": {"turns": 0}});
+    assert!(PolicyConfig::from_value(bad).is_err());
+}
+
+#[test]
+fn the_window_m_keeps_the_newest_entries() {
+    // Oldest first: 0 spoke 100 s, then 1 spoke 20 s, then 2 spoke 10 s.
+    let s = stats(3, &[(0, 100.0, 100), (1, 20.0, 20), (2, 10.0, 10)], &[]);
+    let all = participation(&s, &PolicyConfig::default()).unwrap();
+    assert_eq!(all[0].speaking_time, 100.0);
+    // M = 25 s: entries newer than 1's total 10 ≤ 25, newer than 0's total 30 > 25.
+    let short = PolicyConfig {
+        window_s: Some(25.0),
+        ..PolicyConfig::default()
+    };
+    let p = participation(&s, &short).unwrap();
+    assert_eq!(p[0].speaking_time, 0.0);
+    assert_eq!(p[1].speaking_time, 20.0);
+    assert_eq!(p[2].speaking_time, 10.0);
+}
+
+#[test]
+fn session_matrices_use_the_whole_session_without_the_generic_speaker() {
+    let mut s = stats(3, &[], &[]);
+    // Indices: 0 generic, 1..=3 the speakers. 1→2 often, 2→1 once, G→3 (ignored), 3→3.
+    s.same_turn[1][2] = 4;
+    s.successive_turn[2][1] = 1;
+    s.successive_turn[0][3] = 7;
+    s.same_turn[3][3] = 2;
+    let (_, g) = community_graph(&s, &CommunityGraph::SESSION_MATRICES).unwrap();
+    let w01 = g.neighbors(0).find(|&(t, _)| t == 1).map(|(_, w)| w);
+    assert_eq!(w01, Some(2.0), "P(2|1) = 1, P(1|2) = 1");
+    assert_eq!(g.self_loop(2), 1.0);
+    assert_eq!(g.neighbors(2).count(), 0);
+    let (_, g) = community_graph(
+        &s,
+        &CommunityGraph::SESSION_MATRICES_WITHOUT_SELF_TRANSITIONS,
+    )
+    .unwrap();
+    assert_eq!(g.self_loop(2), 0.0);
 }

@@ -5,8 +5,8 @@ mod common;
 use common::{id, stats};
 use dialogue_state::{DialogueStatistics, GENERIC_SPEAKER, Piece, Turn};
 use policies::{
-    Addressing, Graph, ModerationState, Moderator, PendingQuestion, Phase, PolicyConfig,
-    PolicyKind, QuestionChoice, TurnEvent, louvain, modularity, speaker_communities,
+    Addressing, CommunityGraph, Graph, ModerationState, Moderator, PendingQuestion, Phase,
+    PolicyConfig, PolicyKind, QuestionChoice, TurnEvent, louvain, modularity, speaker_communities,
 };
 use proptest::prelude::*;
 
@@ -174,7 +174,7 @@ proptest! {
             // A fresh Community choice leaves the last speaker's community when it can.
             let fresh = matches!(d.event, TurnEvent::Opened | TurnEvent::Answered | TurnEvent::AddresseeLeft);
             if kind.addressing() == Some(Addressing::Community) && fresh {
-                let communities = speaker_communities(&s.stats, 1.0, s.state.turn_seed()).unwrap();
+                let communities = speaker_communities(&s.stats, &CommunityGraph::default(), 1.0, s.state.turn_seed()).unwrap();
                 if let Some(last) = last_registered(&s) && communities.len() > 1 {
                     let theirs = communities.iter().find(|c| c.contains(&last)).unwrap();
                     prop_assert!(!theirs.contains(&a.speaker), "{} addressed {} in the community of {}", kind, a.speaker, last);
@@ -234,7 +234,7 @@ proptest! {
                         Some((who, qid, c)) if *who == a.speaker && *qid == q.id => c + 1,
                         _ => 1,
                     };
-                    prop_assert!(count <= config.max_asks, "step {}: asked {} times", step, count);
+                    prop_assert!(config.max_asks.is_none_or(|max| count <= max), "step {}: asked {} times", step, count);
                     streak = Some((a.speaker.clone(), q.id.clone(), count));
                     next = next.ask(&a.speaker, q);
                 }

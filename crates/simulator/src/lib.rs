@@ -93,6 +93,7 @@
 //! what the robot says.
 
 pub mod bank;
+pub mod fit;
 pub mod model;
 mod random;
 pub mod session;

@@ -28,6 +28,12 @@ pub struct Behaviour {
     pub follow_rate: f64,
     /// Rates towards a friend of the last speaker are multiplied by `1 + boost · affinity`.
     pub friend_boost: f64,
+    /// The participant who spoke last before the robot's answer keeps the exchange going
+    /// with the robot: their open-floor rate is multiplied by `1 + continuation_boost`
+    /// (children talking *to the robot* rather than to each other; a reaction to the
+    /// conversation, not to the policy).
+    #[serde(default)]
+    pub continuation_boost: f64,
     /// The longest silence before somebody answers the robot (s); then the most willing
     /// participant speaks anyway.
     pub max_first_latency: f64,
@@ -78,6 +84,7 @@ impl Default for Behaviour {
             addressed_rate: 1.5,
             follow_rate: 0.06,
             friend_boost: 2.5,
+            continuation_boost: 0.0,
             max_first_latency: 8.0,
             turn_end_silence: 2.0,
             max_pieces: 5,
@@ -111,6 +118,7 @@ impl Behaviour {
             self.addressed_rate,
             self.follow_rate,
             self.friend_boost,
+            self.continuation_boost,
             self.max_first_latency,
             self.turn_end_silence,
             self.duration_base,
@@ -262,6 +270,14 @@ impl Group {
         }
     }
 
+    fn continuation_factor(&self, i: usize) -> f64 {
+        if self.last_speaker == Some(i) {
+            1.0 + self.behaviour.continuation_boost
+        } else {
+            1.0
+        }
+    }
+
     /// The robot speaks (and acts): the clock advances by its speaking time.
     pub fn robot_speaks(&mut self, act: &RobotAct) {
         let b = &self.behaviour;
@@ -285,12 +301,14 @@ impl Group {
                     * t.bystander_responsiveness
                     * warm
                     * self.friend_factor(i, self.last_speaker)
+                    * self.continuation_factor(i)
             }
             None => {
                 b.open_floor_rate
                     * self.dominance_factor(i)
                     * warm
                     * self.friend_factor(i, self.last_speaker)
+                    * self.continuation_factor(i)
             }
         }
     }

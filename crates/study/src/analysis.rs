@@ -69,7 +69,7 @@ impl Metric {
     }
 
     /// Decimals shown in the Markdown table.
-    fn decimals(self) -> usize {
+    pub(crate) fn decimals(self) -> usize {
         match self {
             Self::SpeakingTimeError | Self::WordCountError => 1,
             Self::Communities => 2,
@@ -160,7 +160,7 @@ impl MeanSd {
         }
     }
 
-    fn format(self, decimals: usize) -> String {
+    pub(crate) fn format(self, decimals: usize) -> String {
         match (self.mean, self.sd) {
             (Some(m), Some(s)) => format!("{m:.decimals$} ± {s:.decimals$}"),
             (Some(m), None) => format!("{m:.decimals$}"),
@@ -677,7 +677,7 @@ fn stats_reason(e: &StatsError) -> String {
     }
 }
 
-fn format_p(p: f64) -> String {
+pub(crate) fn format_p(p: f64) -> String {
     if p >= 0.001 {
         format!("{p:.3}")
     } else {

@@ -10,6 +10,7 @@
 //! - [`log`]: [`log::LogRecord`] and friends, JSON Lines reading with line-numbered errors;
 //! - [`stats`]: Shapiro-Wilk (AS R94), Mann-Whitney U (exact and asymptotic), erfc;
 //! - [`analysis`]: [`analyze_paths`], [`Analysis`], `results.json` and `table.md`;
+//! - [`report`]: `report.md`, Table I beside the paper's with every test, parameters and figures;
 //! - `figures` (feature `figures`): plotters charts, with a font found at run time.
 //!
 //! **Architecture Invariant:** no network, no async; with `default-features = false` the
@@ -19,12 +20,14 @@ pub mod analysis;
 #[cfg(feature = "figures")]
 pub mod figures;
 pub mod log;
+pub mod report;
 pub mod stats;
 
 use std::path::PathBuf;
 
 pub use analysis::{Analysis, Metric, Outputs, analyze_paths};
 pub use log::{LogRecord, Policy, SessionLog, SessionStart, TurnRecord};
+pub use report::{PAPER_TABLE, ReportContext};
 
 /// Everything that can go wrong between log files and output files.
 #[derive(Debug, thiserror::Error)]

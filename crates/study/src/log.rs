@@ -87,6 +87,11 @@ pub struct SessionStart {
     pub seed: Option<u64>,
     /// Length of the moving window, in seconds.
     pub moving_window_s: f64,
+    /// The policy parameters the session was started with (the Dialogue Manager's
+    /// `policy_params`: γ1, γ2, the window M, the community graph, the give-up rule), as
+    /// JSON; absent in logs written before they were recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_params: Option<serde_json::Value>,
 }
 
 /// Speaking time and words of one speaker (in one turn, or summed over the moving window).
@@ -486,6 +491,7 @@ mod tests {
             simulated: true,
             seed: Some(3),
             moving_window_s: 90.0,
+            policy_params: None,
         };
         let line = LogRecord::SessionStart(start.clone())
             .to_json_line()

@@ -70,6 +70,7 @@ fn write_session(dir: &Path, id: &str, policy: Policy, turns: &[(f64, f64, usize
         simulated: true,
         seed: Some(7),
         moving_window_s: 120.0,
+        policy_params: None,
     };
     let mut text = LogRecord::SessionStart(start).to_json_line().unwrap();
     for (i, &(st, wc, c)) in turns.iter().enumerate() {

@@ -168,6 +168,57 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
     let experiment = read_json(&out.join("experiment.json"));
     assert_eq!(experiment["sessions"].as_array().unwrap().len(), 15);
 
+    // The report: Table I beside the paper's, every test, parameters, seed, version.
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "## Table I, beside the paper's",
+        "| Average speaking time error (s) |",
+        "40.0 ± 26.0",
+        "| N vs BH | speaking_time_error |",
+        "| CH vs CS | communities |",
+        "## Shapiro-Wilk",
+        "Policy parameters of the N, BH, BS, CH, CS sessions",
+        "\"max_asks\": null",
+        "- Seed: 5",
+        concat!("cair ", env!("CARGO_PKG_VERSION")),
+        "](figures/",
+        "## Community graph variants on these sessions",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report.md lacks {needle:?}:\n{report}"
+        );
+    }
+    // Every session ran on the paper preset, and logged it with the Dialogue Manager's
+    // communities: a partition of the registered speakers.
+    for log in &logs {
+        let records: Vec<Value> = std::fs::read_to_string(log)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        let params = &records[0]["policy_params"];
+        assert_eq!(params["max_asks"], Value::Null, "{}", log.display());
+        assert_eq!(params["community_graph"]["self_transitions"], true);
+        let mut speakers: Vec<&str> = records[0]["speakers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["profile_id"].as_str().unwrap())
+            .collect();
+        speakers.sort_unstable();
+        for turn in &records[1..] {
+            let communities = turn["communities"].as_array().unwrap();
+            assert_eq!(turn["number_of_communities"], communities.len());
+            let mut members: Vec<&str> = communities
+                .iter()
+                .flat_map(|c| c.as_array().unwrap().iter().map(|v| v.as_str().unwrap()))
+                .collect();
+            members.sort_unstable();
+            assert_eq!(members, speakers, "{}", log.display());
+        }
+    }
+
     // A second run into the same directory is refused rather than mixed in.
     let again = Command::new(env!("CARGO_BIN_EXE_cair"))
         .args([
@@ -204,6 +255,12 @@ fn a_small_experiment_runs_end_to_end_and_analyze_agrees() {
     assert_close(&reanalyzed["policies"], &results["policies"]);
     assert_close(&reanalyzed["tests"], &results["tests"]);
     assert!(analyzed.join("table.md").is_file());
+    let report = std::fs::read_to_string(analyzed.join("report.md")).unwrap();
+    assert!(
+        report.contains("## Table I, beside the paper's"),
+        "{report}"
+    );
+    assert!(report.contains("- Seed: none"), "{report}");
 
     // A path with no logs is an error, not an empty table.
     let empty = scratch("empty");
@@ -297,4 +354,104 @@ async fn a_simulated_session_is_reproducible_from_its_seed() {
     }
     assert!(named > 0, "BS never addressed anyone");
     std::fs::remove_dir_all(&data).unwrap();
+}
+
+#[test]
+fn the_fit_uses_the_n_row_alone_on_its_own_groups() {
+    let out = scratch("fit");
+    let status = Command::new(env!("CARGO_BIN_EXE_cair"))
+        .args([
+            "experiment",
+            "--policies",
+            "N,BH",
+            "--groups",
+            "2",
+            "--seed",
+            "9",
+        ])
+        .args([
+            "--fit",
+            "--fit-groups",
+            "2",
+            "--fit-candidates",
+            "2",
+            "--fit-rounds",
+            "1",
+        ])
+        .args(["--minutes", "1", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .expect("cair experiment runs");
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let fit = read_json(&out.join("fit.json"));
+    let candidates = fit["candidates"].as_array().unwrap();
+    // The prior, two hypercube points, then compass moves around the best of those.
+    assert!(candidates.len() >= 3, "{fit}");
+    assert_eq!(candidates[0]["stage"], "prior");
+    let losses: Vec<f64> = candidates
+        .iter()
+        .map(|c| c["loss"].as_f64().unwrap())
+        .collect();
+    let best = fit["best"]["loss"].as_f64().unwrap();
+    assert!(losses.iter().all(|&l| best <= l), "{losses:?} vs {best}");
+    assert_eq!(fit["target"]["speaking_time_error_mean"], 40.0);
+    // The fit ran Neutral sessions only, on seeds none of the experiment's sessions has.
+    let fit_seed = fit["fit_seed"].as_u64().unwrap();
+    let experiment = read_json(&out.join("experiment.json"));
+    for session in experiment["sessions"].as_array().unwrap() {
+        let seed = session["seed"].as_u64().unwrap();
+        for group in 0..2 {
+            let fitting = cair::experiment::session_seed(
+                fit_seed,
+                policies::PolicyKind::Neutral,
+                group,
+                false,
+            );
+            assert_ne!(seed, fitting);
+        }
+    }
+    // The experiment ran on the fitted parameters, which `--params` reads back.
+    let fitted = read_json(&out.join("fitted-params.json"));
+    assert_eq!(experiment["params"], fitted);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## The fit"), "{report}");
+    assert!(report.contains("fitted to the N row"), "{report}");
+
+    let again = out.join("deployment");
+    let status = Command::new(env!("CARGO_BIN_EXE_cair"))
+        .args([
+            "experiment",
+            "--policies",
+            "BH",
+            "--groups",
+            "1",
+            "--minutes",
+            "1",
+        ])
+        .args(["--preset", "deployment", "--quiet", "--params"])
+        .arg(out.join("fitted-params.json"))
+        .arg("--out")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let log = &jsonl_files(&again.join("sessions"))[0];
+    let start: Value = serde_json::from_str(
+        std::fs::read_to_string(log)
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(start["policy_params"]["max_asks"], 3);
+    std::fs::remove_dir_all(&out).unwrap();
 }

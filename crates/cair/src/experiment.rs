@@ -81,7 +81,7 @@ pub struct ExperimentArgs {
     #[arg(long, default_value_t = 15)]
     pub fit_groups: usize,
     /// Latin-hypercube candidates of the fit.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = 16)]
     pub fit_candidates: usize,
     /// Compass-search rounds of the fit after the hypercube.
     #[arg(long, default_value_t = 3)]
@@ -351,7 +351,8 @@ async fn fit(
     let sessions_dir = dir.join("sessions");
     let fit_seed = simulator::mix_seed(args.seed, FIT_STREAM);
     let target = NeutralRow::PAPER;
-    let total = (args.fit_candidates + 1 + args.fit_rounds * 8) * args.fit_groups;
+    let total =
+        (args.fit_candidates + 1 + args.fit_rounds * 2 * FitParameter::ALL.len()) * args.fit_groups;
     let bar = progress_bar(args.quiet, total as u64)?;
     let mut candidates: Vec<Candidate> = Vec::new();
 

@@ -25,6 +25,8 @@ pub struct VariantSummary {
     /// Mean and sample sd over sessions of the session's mean number of communities.
     pub mean: f64,
     pub sd: f64,
+    /// Mean number of communities at the first turn.
+    pub first_turn_mean: f64,
     /// Share of sessions whose first turn has as many communities as registered speakers.
     pub first_turn_all_apart: f64,
     /// Share of turns with at least three communities.
@@ -67,7 +69,9 @@ pub fn replay(log: &SessionLog, graph: &CommunityGraph) -> anyhow::Result<Vec<us
 pub fn compare(logs: &[SessionLog]) -> anyhow::Result<Vec<VariantSummary>> {
     let mut out = Vec::new();
     for (name, graph) in CommunityGraph::NAMED {
-        let mut per_policy: BTreeMap<Policy, Vec<(f64, bool, usize, usize)>> = BTreeMap::new();
+        // Per session: mean, first turn, first turn == speakers, turns with ≥ 3, turns.
+        type Row = (f64, usize, bool, usize, usize);
+        let mut per_policy: BTreeMap<Policy, Vec<Row>> = BTreeMap::new();
         for log in logs {
             let counts = replay(log, &graph)?;
             if counts.is_empty() {
@@ -78,6 +82,7 @@ pub fn compare(logs: &[SessionLog]) -> anyhow::Result<Vec<VariantSummary>> {
             let three = counts.iter().filter(|&&c| c >= 3).count();
             per_policy.entry(log.start.policy).or_default().push((
                 mean,
+                counts[0],
                 apart,
                 three,
                 counts.len(),
@@ -91,7 +96,7 @@ pub fn compare(logs: &[SessionLog]) -> anyhow::Result<Vec<VariantSummary>> {
             } else {
                 0.0
             };
-            let turns: usize = rows.iter().map(|r| r.3).sum();
+            let turns: usize = rows.iter().map(|r| r.4).sum();
             out.push(VariantSummary {
                 variant: name.to_owned(),
                 description: graph.describe(),
@@ -99,8 +104,9 @@ pub fn compare(logs: &[SessionLog]) -> anyhow::Result<Vec<VariantSummary>> {
                 sessions: rows.len(),
                 mean,
                 sd,
-                first_turn_all_apart: rows.iter().filter(|r| r.1).count() as f64 / n,
-                turns_at_least_three: rows.iter().map(|r| r.2).sum::<usize>() as f64
+                first_turn_mean: rows.iter().map(|r| r.1 as f64).sum::<f64>() / n,
+                first_turn_all_apart: rows.iter().filter(|r| r.2).count() as f64 / n,
+                turns_at_least_three: rows.iter().map(|r| r.3).sum::<usize>() as f64
                     / turns.max(1) as f64,
             });
         }
@@ -118,18 +124,19 @@ pub fn markdown(rows: &[VariantSummary]) -> String {
          3.0 ± 0.5, \"never below three\", starting at the number of speakers.\n\n",
     );
     md.push_str(
-        "| variant | construction | policy | sessions | communities | first turn = speakers | turns with ≥ 3 |\n|---|---|---|---|---|---|---|\n",
+        "| variant | construction | policy | sessions | communities | at the first turn | first turn = speakers | turns with ≥ 3 |\n|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.2} ± {:.2} | {:.0} % | {:.0} % |",
+            "| {} | {} | {} | {} | {:.2} ± {:.2} | {:.2} | {:.0} % | {:.0} % |",
             r.variant,
             r.description,
             r.policy,
             r.sessions,
             r.mean,
             r.sd,
+            r.first_turn_mean,
             100.0 * r.first_turn_all_apart,
             100.0 * r.turns_at_least_three
         );

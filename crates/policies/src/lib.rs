@@ -59,7 +59,7 @@
 //! mapping order. Only they are ever addressed. A piece of a turn counts as speech only if
 //! its text is not blank.
 //!
-//! **Balancing.** T_i and W_i are speaker i's shares of the moving window's speaking time
+//! **Balancing.** T_i and W_i are speaker i's shares of the moving window's (M: [`PolicyConfig::window_s`]) speaking time
 //! and words, the totals taken over registered speakers only (window entries of anyone
 //! else are left out); a share is 0 when its total is 0, so at the start of a session (or
 //! for someone who has not spoken) D = 0. The addressee is argmin D; D values within 1e-12
@@ -68,9 +68,10 @@
 //! last, the lowest mapping index. At the start every D is 0, so the first registered
 //! speaker is addressed first.
 //!
-//! **Community.** The graph is built from `latest_turns` as [`community_graph`] documents:
-//! P(b|a) = count(a→b) / count(a→·) over consecutive registered pairs, a generic (or
-//! unregistered) entry breaking the pair, self-transitions ignored, and
+//! **Community.** The speakers' graph is built as the `community` module documents, in
+//! one place, with its options ([`CommunityGraph`]: which transitions, which turns, the
+//! diagonal, speakers not yet heard, the weights). The default, [`CommunityGraph::PAPER`],
+//! is the public client's: the consecutive entries of `latest_turns`, diagonal kept,
 //! w(a, b) = P(b|a) + P(a|b). Every registered speaker is a node, so someone who never
 //! appears is a community of their own. The addressee is drawn uniformly (seeded) among
 //! all speakers outside the last speaker's community (everyone when there is no last
@@ -90,15 +91,22 @@
 //! | Awaiting, someone else registered spoke | hard: ignore (no reply); soft: reply to them; both: repeat the question to the addressee |
 //! | Awaiting, nobody registered spoke (empty turn, or only the generic speaker) | hard: no reply; soft: reply to the generic speaker's words if any; repeat the question |
 //!
-//! Repeats are bounded: a question is put to one person at most
-//! [`PolicyConfig::max_asks`] times (3), of which at most
-//! [`PolicyConfig::silence_repeats`] (1) repeats for silence ("repeat once"); past that the
-//! robot gives up ([`TurnEvent::GaveUp`]) and chooses someone else, the given-up person
-//! excluded, with a new question. So the robot never asks one question forever, and never
-//! addresses an unregistered speaker. The generic speaker counts as nobody because the
+//! Repeats are bounded in the deployment default ([`PolicyConfig::deployment`]): a
+//! question is put to one person at most [`PolicyConfig::max_asks`] times (3), of which at
+//! most [`PolicyConfig::silence_repeats`] (1) repeats for silence ("repeat once"); past
+//! that the robot gives up ([`TurnEvent::GaveUp`]) and chooses someone else, the given-up
+//! person excluded, with a new question, so the robot never asks one question forever.
+//! The `paper` preset ([`PolicyConfig::paper`]) has no bound: as the paper describes,
+//! the robot repeats the question to the intended person until they answer. Either way
+//! it never addresses an unregistered speaker. The generic speaker counts as nobody because the
 //! robot cannot tell who it was (possibly the addressee, unrecognised).
 //!
 //! **Neutral** addresses nobody; it replies to whoever spoke, and leaves the state Idle.
+//!
+//! **Per-session parameters.** [`PolicyConfig`] (γ1, γ2, the window M, the community
+//! graph and its turns, the give-up rule) is chosen when a session starts: the Dialogue
+//! Manager stores it in the dialogue state (`policy_params`) and reads it back every turn,
+//! and the Hub writes it in the session log.
 //!
 //! **Seeds.** [`ModerationState::seed`] is chosen once per session by the Dialogue
 //! Manager; each turn's seed is [`ModerationState::turn_seed`], the session seed mixed

@@ -1,10 +1,13 @@
 //! Fitting the simulated groups to the paper's baseline (the N row of Table I) alone.
 //!
-//! **What is fitted.** Four parameters of the participant model, the ones the Neutral
-//! sessions can tell apart ([`FitParameter`]): the spread of talkativeness
-//! (`traits.dominance_sd`), the tendency of the last speaker to go on talking to the robot
-//! (`behaviour.continuation_boost`), the tendency to follow another child within a turn
-//! (`behaviour.follow_rate`) and to follow a friend (`behaviour.friend_boost`). The
+//! **What is fitted.** Six parameters of the participant model, the ones the Neutral
+//! sessions can tell apart ([`FitParameter`]): the spread of talkativeness in taking the
+//! floor (`traits.dominance_sd`) and in the length of what one says
+//! (`behaviour.duration_per_dominance`), the tendency of the last speaker to go on talking
+//! to the robot (`behaviour.continuation_boost`), the tendency to follow another child
+//! within a turn (`behaviour.follow_rate`) and to follow a friend
+//! (`behaviour.friend_boost`), and the speaking rate (`traits.rate_mean`, words per second,
+//! which the words error tells apart from the speaking-time error). The
 //! response to being addressed (`addressed_*`, `bystander_*`) cannot be fitted from N: the
 //! robot names nobody under N. It keeps its prior values, and everything the other
 //! policies do differently is a prediction.
@@ -33,23 +36,29 @@ use crate::SimulationParams;
 #[serde(rename_all = "snake_case")]
 pub enum FitParameter {
     DominanceSd,
+    DurationPerDominance,
     ContinuationBoost,
     FollowRate,
     FriendBoost,
+    RateMean,
 }
 
 impl FitParameter {
-    pub const ALL: [Self; 4] = [
+    pub const ALL: [Self; 6] = [
         Self::DominanceSd,
+        Self::DurationPerDominance,
         Self::ContinuationBoost,
         Self::FollowRate,
         Self::FriendBoost,
+        Self::RateMean,
     ];
 
     /// Where the parameter lives in [`SimulationParams`].
     pub fn path(self) -> &'static str {
         match self {
             Self::DominanceSd => "traits.dominance_sd",
+            Self::DurationPerDominance => "behaviour.duration_per_dominance",
+            Self::RateMean => "traits.rate_mean",
             Self::ContinuationBoost => "behaviour.continuation_boost",
             Self::FollowRate => "behaviour.follow_rate",
             Self::FriendBoost => "behaviour.friend_boost",
@@ -60,15 +69,21 @@ impl FitParameter {
     pub fn bounds(self) -> (f64, f64) {
         match self {
             Self::DominanceSd => (0.05, 0.35),
+            // Mean piece length 1.5 + this × dominance seconds.
+            Self::DurationPerDominance => (0.5, 6.0),
             Self::ContinuationBoost => (0.0, 8.0),
-            Self::FollowRate => (0.01, 0.2),
+            Self::FollowRate => (0.0, 0.2),
             Self::FriendBoost => (0.0, 6.0),
+            // Children of 11-13 articulate about 1.8-2.8 words/s.
+            Self::RateMean => (1.8, 2.8),
         }
     }
 
     pub fn get(self, params: &SimulationParams) -> f64 {
         match self {
             Self::DominanceSd => params.traits.dominance_sd,
+            Self::DurationPerDominance => params.behaviour.duration_per_dominance,
+            Self::RateMean => params.traits.rate_mean,
             Self::ContinuationBoost => params.behaviour.continuation_boost,
             Self::FollowRate => params.behaviour.follow_rate,
             Self::FriendBoost => params.behaviour.friend_boost,
@@ -78,6 +93,8 @@ impl FitParameter {
     pub fn set(self, params: &mut SimulationParams, value: f64) {
         match self {
             Self::DominanceSd => params.traits.dominance_sd = value,
+            Self::DurationPerDominance => params.behaviour.duration_per_dominance = value,
+            Self::RateMean => params.traits.rate_mean = value,
             Self::ContinuationBoost => params.behaviour.continuation_boost = value,
             Self::FollowRate => params.behaviour.follow_rate = value,
             Self::FriendBoost => params.behaviour.friend_boost = value,
@@ -86,7 +103,7 @@ impl FitParameter {
 }
 
 /// A point of the search: one value per [`FitParameter::ALL`], in order.
-pub type Point = [f64; 4];
+pub type Point = [f64; 6];
 
 /// `base` with the fitted parameters set to `point`.
 pub fn apply(base: &SimulationParams, point: &Point) -> SimulationParams {
@@ -152,7 +169,7 @@ pub fn loss(simulated: &NeutralRow, target: &NeutralRow) -> f64 {
 /// is cut into `count` strata, each used once, at a random place within it.
 pub fn latin_hypercube(seed: u64, count: usize) -> Vec<Point> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut points = vec![[0.0; 4]; count];
+    let mut points = vec![[0.0; 6]; count];
     for (d, p) in FitParameter::ALL.iter().enumerate() {
         let (lo, hi) = p.bounds();
         let mut strata: Vec<usize> = (0..count).collect();
@@ -235,7 +252,7 @@ mod tests {
     fn compass_moves_one_coordinate_within_the_box() {
         let lo = FitParameter::ALL.map(|p| p.bounds().0);
         let n = compass(&lo, 0.25);
-        assert_eq!(n.len(), 4, "only upward moves from the lower corner");
+        assert_eq!(n.len(), 6, "only upward moves from the lower corner");
         for q in &n {
             assert_eq!(q.iter().zip(&lo).filter(|(a, b)| a != b).count(), 1);
         }

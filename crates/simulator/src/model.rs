@@ -635,6 +635,38 @@ mod tests {
     }
 
     #[test]
+    fn the_continuation_boost_makes_the_last_speaker_go_on_talking_to_the_robot() {
+        // Four equal participants, no friends: how often does a turn start with the last
+        // speaker of the previous one?
+        let share = |boost: f64| {
+            let traits = (0..4).map(|i| person(0.5, 0.0, i, 0.0)).collect();
+            let behaviour = Behaviour {
+                continuation_boost: boost,
+                ..Behaviour::default()
+            };
+            let mut group = Group::new(traits, behaviour).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(8);
+            let (mut again, mut turns) = (0usize, 0usize);
+            let mut last = None;
+            for _ in 0..800 {
+                let act = open();
+                group.robot_speaks(&act);
+                let turn = group.respond(&act, &mut rng);
+                if let (Some(l), Some(first)) = (last, turn.first()) {
+                    turns += 1;
+                    again += usize::from(first.speaker == l);
+                }
+                last = turn.last().map(|u| u.speaker);
+            }
+            again as f64 / turns as f64
+        };
+        let (none, strong) = (share(0.0), share(4.0));
+        // Without it, one in four by chance; with 1 + 4 against three others, 5/8.
+        assert!((0.15..0.35).contains(&none), "{none:.2}");
+        assert!(strong > 0.5, "{strong:.2}");
+    }
+
+    #[test]
     fn the_named_participant_usually_answers_first() {
         let traits = vec![
             person(0.9, 0.0, 0, 0.0),

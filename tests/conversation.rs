@@ -130,7 +130,9 @@ async fn community_addresses_someone_outside_the_last_speakers_community() {
             let index = session.ids.iter().position(|id| *id == addressed);
             assert!(index.is_some(), "{policy}: addressed {addressed:?}");
             let stats = session.client.statistics();
-            let communities = policies::speaker_communities(stats, 1.0, 0).unwrap();
+            let communities =
+                policies::speaker_communities(stats, &policies::CommunityGraph::default(), 1.0, 0)
+                    .unwrap();
             if communities.len() > 1 {
                 let of_last = communities.iter().find(|c| c.contains(&b)).unwrap();
                 assert!(

@@ -84,7 +84,7 @@ pub struct ExperimentArgs {
     #[arg(long, default_value_t = 16)]
     pub fit_candidates: usize,
     /// Compass-search rounds of the fit after the hypercube.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 4)]
     pub fit_rounds: usize,
     /// Delete the session logs already in OUT/sessions instead of refusing to run.
     #[arg(long)]
@@ -577,8 +577,8 @@ fn fit_markdown(f: &FitOutcome) -> String {
         md,
         "Fitted to the paper's N row **alone** (speaking-time error {} ± {} s, words error {} ± {}, \
          communities {} ± {}), on {} Neutral groups whose seeds (fit seed {}) are disjoint from the \
-         experiment's. The loss is the sum of squared z-scores (means in units of the paper's \
-         standard error sd/√15, the speaking-time sd in units of its standard error); \
+         experiment's. The loss is the sum of the squared z-scores of the three means (in units \
+         of the paper's standard error sd/√15; the sds are shown, not fitted); \
          a seeded Latin hypercube, then compass search (see `simulator::fit`). Everything in \
          Table I except the N row is a **prediction** of the fitted model; the N row is fitted.\n",
         f.target.speaking_time_error_mean,

@@ -13,10 +13,12 @@
 //! policies do differently is a prediction.
 //!
 //! **Against what.** The paper's N row: speaking-time error 40 ± 26 s, words error
-//! 66 ± 42, communities 3.0 ± 0.5 (15 sessions). The loss is a sum of squared z-scores:
-//! each simulated mean against the paper's mean in units of the paper's standard error
-//! (sd/√15), plus the simulated sd of the speaking-time error against the paper's 26 s
-//! (in units of its standard error, sd/√(2·14)).
+//! 66 ± 42, communities 3.0 ± 0.5 (15 sessions). The loss is the sum of the squared
+//! z-scores of the three means: each simulated mean against the paper's in units of the
+//! paper's standard error (sd/√15). The spread of the speaking-time error across sessions
+//! is reported as a fourth z-score (against 26 s, in units of its standard error
+//! sd/√(2·14)) but not fitted: fitting it as well traded the communities away (a first fit
+//! with it reached N communities of only 2.6-2.7 on unseen groups).
 //!
 //! **How.** Seeded and deterministic: a Latin hypercube of candidates over the box
 //! [`FitParameter::bounds`] (ChaCha8 from the fit seed), then rounds of a compass search
@@ -160,9 +162,10 @@ pub fn z_scores(simulated: &NeutralRow, target: &NeutralRow) -> [f64; 4] {
     ]
 }
 
-/// The loss: the sum of the squared z-scores.
+/// The loss: the sum of the squared z-scores of the three means (the fourth, the
+/// speaking-time sd, is reported only).
 pub fn loss(simulated: &NeutralRow, target: &NeutralRow) -> f64 {
-    z_scores(simulated, target).iter().map(|z| z * z).sum()
+    z_scores(simulated, target)[..3].iter().map(|z| z * z).sum()
 }
 
 /// `count` points of a Latin hypercube over the box, seeded: in each dimension the range
@@ -246,6 +249,12 @@ mod tests {
             ..paper
         };
         assert!((loss(&off, &paper) - 1.0).abs() < 1e-12);
+        let spread = NeutralRow {
+            speaking_time_error_sd: 10.0,
+            ..paper
+        };
+        assert_eq!(loss(&spread, &paper), 0.0, "the sd is reported, not fitted");
+        assert!(z_scores(&spread, &paper)[3] < -3.0);
     }
 
     #[test]

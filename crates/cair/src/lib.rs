@@ -6,3 +6,4 @@
 pub mod client;
 pub mod experiment;
 pub mod system;
+pub mod variants;

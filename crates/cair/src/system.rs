@@ -29,6 +29,10 @@ pub struct SystemConfig {
     pub audio_recorder_port: u16,
     /// The default policy of sessions that name none.
     pub policy: PolicyKind,
+    /// The policy parameters every new session starts with (`PolicyConfig::deployment()`
+    /// or `PolicyConfig::paper()`, or any other); the Dialogue Manager stores them in the
+    /// session's dialogue state and the Hub logs them.
+    pub policy_config: PolicyConfig,
     /// Where data lives: voice profiles, session logs (`sessions/`).
     pub data_dir: PathBuf,
     /// The ontology file; the shipped one when `None`.
@@ -52,6 +56,7 @@ impl Default for SystemConfig {
             registration_port: 5003,
             audio_recorder_port: 5004,
             policy: PolicyKind::Neutral,
+            policy_config: PolicyConfig::deployment(),
             data_dir: PathBuf::from("data"),
             ontology: None,
             session_logs: true,
@@ -155,7 +160,7 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     let engine = dialogue_manager::DialogueEngine::new(
         Arc::new(ontology),
         config.policy,
-        PolicyConfig::default(),
+        config.policy_config.clone(),
     )?;
     let llm = match &config.llm {
         Some(llm) => Some(Arc::new(dialogue_manager::LlmClient::new(llm.clone())?)),

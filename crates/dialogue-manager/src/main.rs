@@ -22,6 +22,10 @@ struct Args {
     /// The policy of sessions that name none: N, BH, BS, CH or CS.
     #[arg(long, env = "CAIR_POLICY", default_value = "N")]
     policy: PolicyKind,
+    /// The policy parameters every new session starts with (stored in its dialogue
+    /// state): `deployment` (gives up after 3 unanswered asks) or `paper` (never gives up).
+    #[arg(long, env = "CAIR_POLICY_PRESET", default_value = "deployment")]
+    policy_preset: String,
     /// The ontology file (Turtle or RDF/XML); the shipped one when absent.
     #[arg(long, env = "CAIR_ONTOLOGY")]
     ontology: Option<PathBuf>,
@@ -42,7 +46,7 @@ async fn main() -> ExitCode {
         let engine = dialogue_manager::DialogueEngine::new(
             Arc::new(ontology),
             args.policy,
-            PolicyConfig::default(),
+            PolicyConfig::preset(&args.policy_preset)?,
         )?;
         let llm = match args.llm.config().map_err(anyhow::Error::msg)? {
             Some(config) => Some(Arc::new(dialogue_manager::LlmClient::new(config)?)),

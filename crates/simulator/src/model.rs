@@ -28,6 +28,12 @@ pub struct Behaviour {
     pub follow_rate: f64,
     /// Rates towards a friend of the last speaker are multiplied by `1 + boost · affinity`.
     pub friend_boost: f64,
+    /// The participant who spoke last before the robot's answer keeps the exchange going
+    /// with the robot: their open-floor rate is multiplied by `1 + continuation_boost`
+    /// (children talking *to the robot* rather than to each other; a reaction to the
+    /// conversation, not to the policy).
+    #[serde(default)]
+    pub continuation_boost: f64,
     /// The longest silence before somebody answers the robot (s); then the most willing
     /// participant speaks anyway.
     pub max_first_latency: f64,
@@ -78,6 +84,7 @@ impl Default for Behaviour {
             addressed_rate: 1.5,
             follow_rate: 0.06,
             friend_boost: 2.5,
+            continuation_boost: 0.0,
             max_first_latency: 8.0,
             turn_end_silence: 2.0,
             max_pieces: 5,
@@ -111,6 +118,7 @@ impl Behaviour {
             self.addressed_rate,
             self.follow_rate,
             self.friend_boost,
+            self.continuation_boost,
             self.max_first_latency,
             self.turn_end_silence,
             self.duration_base,
@@ -262,6 +270,14 @@ impl Group {
         }
     }
 
+    fn continuation_factor(&self, i: usize) -> f64 {
+        if self.last_speaker == Some(i) {
+            1.0 + self.behaviour.continuation_boost
+        } else {
+            1.0
+        }
+    }
+
     /// The robot speaks (and acts): the clock advances by its speaking time.
     pub fn robot_speaks(&mut self, act: &RobotAct) {
         let b = &self.behaviour;
@@ -285,12 +301,14 @@ impl Group {
                     * t.bystander_responsiveness
                     * warm
                     * self.friend_factor(i, self.last_speaker)
+                    * self.continuation_factor(i)
             }
             None => {
                 b.open_floor_rate
                     * self.dominance_factor(i)
                     * warm
                     * self.friend_factor(i, self.last_speaker)
+                    * self.continuation_factor(i)
             }
         }
     }
@@ -614,6 +632,38 @@ mod tests {
             share > 0.5,
             "friend follows in {share:.2} of the transitions"
         );
+    }
+
+    #[test]
+    fn the_continuation_boost_makes_the_last_speaker_go_on_talking_to_the_robot() {
+        // Four equal participants, no friends: how often does a turn start with the last
+        // speaker of the previous one?
+        let share = |boost: f64| {
+            let traits = (0..4).map(|i| person(0.5, 0.0, i, 0.0)).collect();
+            let behaviour = Behaviour {
+                continuation_boost: boost,
+                ..Behaviour::default()
+            };
+            let mut group = Group::new(traits, behaviour).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(8);
+            let (mut again, mut turns) = (0usize, 0usize);
+            let mut last = None;
+            for _ in 0..800 {
+                let act = open();
+                group.robot_speaks(&act);
+                let turn = group.respond(&act, &mut rng);
+                if let (Some(l), Some(first)) = (last, turn.first()) {
+                    turns += 1;
+                    again += usize::from(first.speaker == l);
+                }
+                last = turn.last().map(|u| u.speaker);
+            }
+            again as f64 / turns as f64
+        };
+        let (none, strong) = (share(0.0), share(4.0));
+        // Without it, one in four by chance; with 1 + 4 against three others, 5/8.
+        assert!((0.15..0.35).contains(&none), "{none:.2}");
+        assert!(strong > 0.5, "{strong:.2}");
     }
 
     #[test]

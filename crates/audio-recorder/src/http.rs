@@ -1,5 +1,8 @@
 //! `POST /turn`: a whole turn as one WAV.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
@@ -8,6 +11,7 @@ use axum::routing::post;
 use service_kit::Json;
 use speech::audio::{AudioError, load_wav};
 use speech::segmenter::{segment_all, segments};
+use tokio::sync::Semaphore;
 
 use crate::turn::{TurnAnswer, TurnParams, assemble, process_segment};
 use crate::{AppState, RecorderError};
@@ -50,11 +54,24 @@ async fn turn(
     .await
     .map_err(|e| RecorderError::Task(e.to_string()))??;
     tracing::info!(segments = segs.len(), "turn segmented");
+    // Segments go through speech-to-text a few at a time, each only while the client still
+    // waits: when it goes, axum drops this future, `abandoned` is set, and the segments not
+    // yet started are skipped (the ones running finish).
+    let abandoned = AbandonedOnDrop::default();
+    let slots = Arc::new(Semaphore::new(
+        std::thread::available_parallelism().map_or(2, |n| n.get()),
+    ));
     let tasks: Vec<_> = segs
         .into_iter()
         .map(|seg| {
-            let state = state.clone();
-            tokio::spawn(async move { process_segment(&state, seg, rate, settings).await })
+            let (state, slots, abandoned) = (state.clone(), slots.clone(), abandoned.0.clone());
+            tokio::spawn(async move {
+                let _slot = slots.acquire_owned().await;
+                if abandoned.load(Ordering::Relaxed) {
+                    return Err(RecorderError::Task("the client went away".into()));
+                }
+                process_segment(&state, seg, rate, settings).await
+            })
         })
         .collect();
     let mut results = Vec::with_capacity(tasks.len());
@@ -62,4 +79,14 @@ async fn turn(
         results.push(t.await.map_err(|e| RecorderError::Task(e.to_string()))??);
     }
     Ok(Json(assemble(results)))
+}
+
+/// Set when the request's future is dropped (its client disconnected).
+#[derive(Default)]
+struct AbandonedOnDrop(Arc<AtomicBool>);
+
+impl Drop for AbandonedOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
 }

@@ -24,6 +24,13 @@ pub enum HubError {
         error: String,
         detail: String,
     },
+    /// A turn over one of the limits of [`crate::limits::TurnLimits`].
+    #[error("{detail} (limit {limit})")]
+    LimitExceeded { limit: &'static str, detail: String },
+    #[error(
+        "the conversation's state has grown to {bytes} bytes, over the {limit} the Hub accepts back; start a new session"
+    )]
+    StateTooLarge { bytes: usize, limit: usize },
     #[error("the Dialogue Manager is unavailable: {0}")]
     DialogueManagerUnavailable(String),
 }
@@ -35,6 +42,8 @@ impl HubError {
             Self::NotZlib(_) | Self::BadJson(_) => StatusCode::BAD_REQUEST,
             Self::MissingOrInvalidField(_) | Self::Dialogue(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::Rejected { status, .. } => *status,
+            Self::LimitExceeded { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            Self::StateTooLarge { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             Self::DialogueManagerUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
         }
     }
@@ -56,6 +65,8 @@ impl HubError {
             ) => "bad_turn_xml",
             Self::Dialogue(_) => "invalid_dialogue",
             Self::Rejected { error, .. } => error,
+            Self::LimitExceeded { .. } => "turn_too_large",
+            Self::StateTooLarge { .. } => "state_too_large",
             Self::DialogueManagerUnavailable(_) => "dialogue_manager_unavailable",
         }
     }

@@ -27,6 +27,7 @@ pub mod codec;
 pub mod compat;
 mod error;
 pub mod json_api;
+pub mod limits;
 mod openapi;
 pub mod session_log;
 pub mod turn;
@@ -55,6 +56,8 @@ pub struct HubConfig {
     pub statistics: StatisticsConfig,
     /// Where session logs go (one JSON Lines file per session); `None` turns logging off.
     pub session_log_dir: Option<PathBuf>,
+    /// Speakers, pieces, words and state size of a turn.
+    pub limits: limits::TurnLimits,
 }
 
 impl Default for HubConfig {
@@ -69,6 +72,7 @@ impl Default for HubConfig {
             max_inflated_bytes: 8 << 20,
             statistics: StatisticsConfig::default(),
             session_log_dir: None,
+            limits: limits::TurnLimits::default(),
         }
     }
 }

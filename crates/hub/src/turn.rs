@@ -191,6 +191,12 @@ pub async fn continuation(
     dialogue_state: DialogueState,
     speakers: BTreeMap<String, SpeakerTraits>,
 ) -> Result<ContinuationOutput, HubError> {
+    if speakers.len() > state.config.limits.max_speakers_info {
+        return Err(HubError::LimitExceeded {
+            limit: "max_speakers_info",
+            detail: format!("speakers_info has {} entries", speakers.len()),
+        });
+    }
     let request = ContinueRequest {
         dialogue_state,
         speakers,
@@ -210,6 +216,7 @@ pub async fn continuation(
         fit_to_speakers(&mut said, &request.speakers);
         dialogue_state.dialogue_sentence = triples(&said);
     }
+    crate::limits::check_answer(&state.config.limits, &dialogue_state, None)?;
     Ok(ContinuationOutput {
         dialogue_sentence: answer.dialogue_sentence,
         dialogue_state,
@@ -272,6 +279,7 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
     if input.turn.pieces.is_empty() {
         return Err(dialogue_state::DialogueError::EmptyTurn.into());
     }
+    crate::limits::check_turn(&state.config.limits, &input)?;
     let mut statistics = prepare_statistics(state, &mut input)?;
     settle_language(state, &mut input.dialogue_state, &input.turn);
     let language = language_of(state, &input.dialogue_state);
@@ -326,6 +334,7 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
     }
 
     let mut dialogue_state = dialogue.dialogue_state;
+    crate::limits::check_answer(&state.config.limits, &dialogue_state, statistics.as_ref())?;
     if let (Some(dir), Some(stats)) = (&state.config.session_log_dir, &statistics) {
         let mut info =
             SessionInfo::load(&dialogue_state).unwrap_or_else(|| SessionInfo::new(false, None));

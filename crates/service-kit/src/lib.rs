@@ -13,6 +13,8 @@
 
 use std::future::Future;
 
+pub mod protect;
+
 use axum::Router;
 use axum::extract::rejection::JsonRejection;
 use axum::extract::{FromRequest, Request};
@@ -128,15 +130,15 @@ pub async fn shutdown_signal() {
 }
 
 /// Serves `router` on an already-bound listener until `shutdown` resolves, then lets
-/// requests in flight finish.
+/// requests in flight finish; with the limits of [`protect::Protection::from_env`].
 pub async fn serve(
     listener: TcpListener,
     router: Router,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    axum::serve(listener, router)
-        .with_graceful_shutdown(shutdown)
-        .await
+    let protection = protect::Protection::from_env()
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+    protect::serve_protected(listener, router, protection, shutdown).await
 }
 
 #[cfg(test)]

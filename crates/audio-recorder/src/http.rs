@@ -10,7 +10,7 @@ use axum::extract::{Query, State};
 use axum::routing::post;
 use service_kit::Json;
 use speech::audio::{AudioError, load_wav};
-use speech::segmenter::{segment_all, segments};
+use speech::segmenter::{Segmenter, segments};
 use tokio::sync::Semaphore;
 
 use crate::turn::{TurnAnswer, TurnParams, assemble, process_segment};
@@ -45,19 +45,37 @@ async fn turn(
     if bytes.is_empty() {
         return Err(AudioError::NotWav("the body is empty".into()).into());
     }
+    // The work runs only while the client still waits: when it goes, axum drops this
+    // future, `abandoned` is set, and the segmenter (checked every second of audio) and the
+    // segments not yet started stop (a segment already in speech-to-text finishes).
+    let abandoned = AbandonedOnDrop::default();
+    let flag = abandoned.0.clone();
+    let max_seconds = state.config.max_audio_seconds;
     let (segs, rate) = tokio::task::spawn_blocking(move || {
         let audio = load_wav(&bytes)?;
-        let events = segment_all(&audio.samples, audio.sample_rate, settings.segmenter);
+        let seconds = audio.samples.len() as f64 / f64::from(audio.sample_rate.max(1));
+        if seconds > max_seconds {
+            return Err(AudioError::TooLong {
+                seconds,
+                max: max_seconds,
+            }
+            .into());
+        }
+        let mut segmenter = Segmenter::new(settings.segmenter, audio.sample_rate);
+        let mut events = Vec::new();
+        for second in audio.samples.chunks(audio.sample_rate.max(1) as usize) {
+            if flag.load(Ordering::Relaxed) {
+                return Err(RecorderError::Task("the client went away".into()));
+            }
+            events.extend(segmenter.push(second));
+        }
+        events.extend(segmenter.finish());
         let segs: Vec<_> = segments(&events).into_iter().cloned().collect();
         Ok::<_, RecorderError>((segs, audio.sample_rate))
     })
     .await
     .map_err(|e| RecorderError::Task(e.to_string()))??;
     tracing::info!(segments = segs.len(), "turn segmented");
-    // Segments go through speech-to-text a few at a time, each only while the client still
-    // waits: when it goes, axum drops this future, `abandoned` is set, and the segments not
-    // yet started are skipped (the ones running finish).
-    let abandoned = AbandonedOnDrop::default();
     let slots = Arc::new(Semaphore::new(
         std::thread::available_parallelism().map_or(2, |n| n.get()),
     ));
@@ -87,6 +105,9 @@ struct AbandonedOnDrop(Arc<AtomicBool>);
 
 impl Drop for AbandonedOnDrop {
     fn drop(&mut self) {
-        self.0.store(true, Ordering::Relaxed);
+        if !self.0.swap(true, Ordering::Relaxed) && std::thread::panicking() {
+            return;
+        }
+        tracing::debug!("turn request ended; work not yet started is skipped");
     }
 }

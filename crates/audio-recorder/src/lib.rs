@@ -42,6 +42,9 @@ pub use error::RecorderError;
 /// Largest accepted WAV body by default (16 MiB: over 3 minutes of 44.1 kHz 16-bit mono).
 pub const DEFAULT_MAX_BODY_BYTES: usize = 16 << 20;
 
+/// Longest accepted turn by default: four maximal segments (a turn ends after 2 s of silence).
+pub const DEFAULT_MAX_AUDIO_SECONDS: f64 = 120.0;
+
 /// How the service runs.
 #[derive(Debug, Clone)]
 pub struct RecorderConfig {
@@ -51,6 +54,9 @@ pub struct RecorderConfig {
     pub default_language: Language,
     /// Largest accepted request body.
     pub max_body_bytes: usize,
+    /// Longest accepted turn of `POST /turn`, in seconds of audio: a longer WAV is refused
+    /// at once, before any speech-to-text work.
+    pub max_audio_seconds: f64,
 }
 
 impl Default for RecorderConfig {
@@ -59,6 +65,7 @@ impl Default for RecorderConfig {
             registration_url: "http://127.0.0.1:5003".into(),
             default_language: Language::English,
             max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+            max_audio_seconds: DEFAULT_MAX_AUDIO_SECONDS,
         }
     }
 }

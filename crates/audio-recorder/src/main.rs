@@ -16,6 +16,9 @@ struct Args {
     /// Address to listen on.
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
     host: String,
+    /// Listen on a non-loopback address although no authentication protects the service.
+    #[arg(long, env = "CAIR_INSECURE")]
+    insecure: bool,
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_AUDIO_RECORDER_PORT", default_value_t = 5004)]
     port: u16,
@@ -45,6 +48,7 @@ async fn main() -> ExitCode {
             ..audio_recorder::RecorderConfig::default()
         };
         let state = audio_recorder::AppState::new(config, Arc::from(engine))?;
+        service_kit::protect::check_bind(&args.host, args.insecure).map_err(anyhow::Error::msg)?;
         let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
         audio_recorder::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())

@@ -76,6 +76,10 @@ struct ServeArgs {
     /// Address every service listens on.
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
     host: String,
+    /// Listen on a non-loopback address although no authentication protects the services
+    /// (voice profiles and conversation logs are then open to the whole network).
+    #[arg(long, env = "CAIR_INSECURE")]
+    insecure: bool,
     /// The Hub's port: the one the robot clients call.
     #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
     hub_port: u16,
@@ -148,6 +152,7 @@ fn main() -> ExitCode {
 
 fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
     service_kit::init_tracing();
+    service_kit::protect::check_bind(&args.host, args.insecure).map_err(anyhow::Error::msg)?;
     let config = cair::system::SystemConfig {
         host: args.host,
         hub_port: args.hub_port,

@@ -12,6 +12,9 @@ struct Args {
     /// Address to listen on.
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
     host: String,
+    /// Listen on a non-loopback address although no authentication protects the service.
+    #[arg(long, env = "CAIR_INSECURE")]
+    insecure: bool,
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
     port: u16,
@@ -54,6 +57,7 @@ async fn main() -> ExitCode {
     };
     let result = async {
         let state = hub::AppState::new(config)?;
+        service_kit::protect::check_bind(&args.host, args.insecure).map_err(anyhow::Error::msg)?;
         let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
         hub::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())

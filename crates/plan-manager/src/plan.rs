@@ -70,7 +70,9 @@ async fn plan(
     let Some((utterance, request)) = found else {
         return Ok(Json(PlanAnswer::default()));
     };
-    tracing::info!(action = %request.action, plan = %request.plan, speaker = %utterance.profile_id, "request recognised");
+    // Speaker ids (and words) only at DEBUG: INFO logs hold no personal data.
+    tracing::info!(action = %request.action, plan = %request.plan, "request recognised");
+    tracing::debug!(speaker = %utterance.profile_id, "request recognised from");
     let parameters = request
         .parameters
         .into_iter()

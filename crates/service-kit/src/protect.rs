@@ -143,6 +143,26 @@ impl Protection {
     }
 }
 
+/// Refuses to listen on a non-loopback address unless told `insecure`: with no
+/// authentication, anyone who can reach the port can read and delete voice profiles.
+pub fn check_bind(host: &str, insecure: bool) -> Result<(), String> {
+    let loopback = host.eq_ignore_ascii_case("localhost")
+        || host_name(host)
+            .parse::<IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback());
+    if loopback || insecure {
+        if !loopback {
+            tracing::warn!(%host, "listening beyond loopback with no authentication (--insecure)");
+        }
+        return Ok(());
+    }
+    Err(format!(
+        "refusing to listen on {host}: it is not a loopback address and the services have no authentication; \
+         listen on 127.0.0.1 (and put a TLS proxy or the compose file's published Hub in front), \
+         or pass --insecure (CAIR_INSECURE=true) to accept that anyone on the network can use them"
+    ))
+}
+
 /// Three quarters of the process's open-file limit (Linux: `/proc/self/limits`), so the
 /// cap is reached before `accept` fails; 768 when the limit cannot be read.
 pub fn default_max_connections() -> usize {
@@ -212,6 +232,9 @@ fn request_id(headers: &HeaderMap) -> String {
 /// The host part of a `Host` value, without port or IPv6 brackets.
 fn host_name(host: &str) -> &str {
     let host = host.trim();
+    if host.parse::<IpAddr>().is_ok() {
+        return host;
+    }
     if let Some(rest) = host.strip_prefix('[') {
         return rest.split(']').next().unwrap_or(rest);
     }
@@ -633,6 +656,18 @@ mod tests {
         })
         .unwrap_err();
         assert!(err.to_string().contains("CAIR_MAX_CONNECTIONS"));
+    }
+
+    #[test]
+    fn only_loopback_binds_without_insecure() {
+        for host in ["127.0.0.1", "::1", "localhost", "127.0.0.2"] {
+            assert!(check_bind(host, false).is_ok(), "{host}");
+        }
+        for host in ["0.0.0.0", "::", "192.168.1.4"] {
+            let err = check_bind(host, false).unwrap_err();
+            assert!(err.contains("--insecure"), "{err}");
+            assert!(check_bind(host, true).is_ok());
+        }
     }
 
     #[test]

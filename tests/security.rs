@@ -640,3 +640,42 @@ async fn an_abandoned_long_wav_stops_costing_cpu() {
     let _ = stop.send(());
     server.await.unwrap().unwrap();
 }
+
+/// A retried turn (the same request twice, as a client does after a timeout) is logged once.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_retried_turn_is_logged_once() {
+    let data_dir = tempfile::tempdir().unwrap();
+    let system = cair::system::start(cair::system::SystemConfig {
+        hub_port: 0,
+        dialogue_manager_port: 0,
+        plan_manager_port: 0,
+        registration_port: 0,
+        audio_recorder_port: 0,
+        data_dir: data_dir.path().to_owned(),
+        session_logs: true,
+        ..cair::system::SystemConfig::default()
+    })
+    .await
+    .unwrap();
+    let hub = system.hub_url();
+    let request = json!({
+        "client_sentence": turn_xml(&[("a1".into(), "ciao a tutti come state")]),
+        "dialogue_state": start_session(&hub).await,
+        "prev_speaker_info": {"id": "", "topic": ""},
+    });
+    for _ in 0..3 {
+        assert_eq!(put_turn(&hub, &request).await.status(), 200);
+    }
+    let dir = data_dir.path().join("sessions");
+    let mut turns = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        turns += text
+            .lines()
+            .filter(|l| l.contains("\"turn\"") && !l.contains("session_start"))
+            .count();
+    }
+    println!("one turn sent three times: {turns} turn record(s) logged");
+    assert_eq!(turns, 1);
+    system.shutdown().await.unwrap();
+}

@@ -192,6 +192,17 @@ pub fn records(info: &SessionInfo, logged: &LoggedTurn<'_>) -> Vec<LogRecord> {
 pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
     let path = dir.join(format!("{session_id}.jsonl"));
+    // A retried request carries the same state, so the same turn number: it is written once.
+    let turn = records.iter().find_map(|r| match r {
+        LogRecord::Turn(t) => Some(t.turn),
+        LogRecord::SessionStart(_) => None,
+    });
+    if let (Some(turn), Some(logged)) = (turn, last_logged_turn(&path)) {
+        if logged >= turn {
+            tracing::debug!(turn, logged, "turn already logged (a retried request)");
+            return Ok(path);
+        }
+    }
     let mut buffer = Vec::new();
     for record in records {
         serde_json::to_writer(&mut buffer, record)?;
@@ -203,6 +214,17 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
         .open(&path)?;
     file.write_all(&buffer)?;
     Ok(path)
+}
+
+/// The number of the last turn in a session's log, if it has one.
+fn last_logged_turn(path: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines()
+        .rev()
+        .find_map(|line| match serde_json::from_str::<LogRecord>(line) {
+            Ok(LogRecord::Turn(t)) => Some(t.turn),
+            _ => None,
+        })
 }
 
 #[cfg(test)]

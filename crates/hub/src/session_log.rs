@@ -197,11 +197,11 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
         LogRecord::Turn(t) => Some(t.turn),
         LogRecord::SessionStart(_) => None,
     });
-    if let (Some(turn), Some(logged)) = (turn, last_logged_turn(&path)) {
-        if logged >= turn {
-            tracing::debug!(turn, logged, "turn already logged (a retried request)");
-            return Ok(path);
-        }
+    if let (Some(turn), Some(logged)) = (turn, last_logged_turn(&path))
+        && logged >= turn
+    {
+        tracing::debug!(turn, logged, "turn already logged (a retried request)");
+        return Ok(path);
     }
     let mut buffer = Vec::new();
     for record in records {

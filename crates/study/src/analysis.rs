@@ -301,18 +301,32 @@ pub fn comparisons() -> Vec<(Policy, Policy)> {
 /// Read the logs under `paths` (files, or directories searched recursively for `.jsonl`)
 /// and analyse them.
 ///
+/// A log file that cannot be read or parsed is reported on stderr and skipped: one bad
+/// file must not hide every other session of the study.
+///
 /// # Errors
-/// Unreadable paths or malformed logs ([`StudyError::Io`], [`StudyError::Malformed`]), a
-/// session id seen twice ([`StudyError::DuplicateSession`]), or no session at all
-/// ([`StudyError::NoSessions`]).
+/// Unreadable paths ([`StudyError::Io`]), a session id seen twice
+/// ([`StudyError::DuplicateSession`]), no session at all ([`StudyError::NoSessions`]), or,
+/// when no file could be read, the first file's problem ([`StudyError::Malformed`]).
 pub fn analyze_paths(paths: &[PathBuf]) -> Result<Analysis, StudyError> {
     let mut files = Vec::new();
     for path in paths {
         collect_log_files(path, &mut files)?;
     }
     let mut logs = Vec::new();
+    let mut first_error = None;
     for file in &files {
-        logs.extend(read_log_file(file)?);
+        match read_log_file(file) {
+            Ok(read) => logs.extend(read),
+            Err(error) => {
+                eprintln!("skipping {error}");
+                first_error.get_or_insert(error);
+            }
+        }
+    }
+    // Nothing readable: the first problem says more than "no sessions".
+    if let (true, Some(error)) = (logs.is_empty(), first_error) {
+        return Err(error);
     }
     if logs.is_empty() {
         let shown: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();

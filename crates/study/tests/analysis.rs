@@ -371,6 +371,17 @@ mod malformed {
         assert!(text.contains(needle), "{text} does not mention {needle:?}");
     }
 
+    /// One bad file among good ones is skipped (reported on stderr); the rest is analysed.
+    #[test]
+    fn a_bad_file_is_skipped_and_the_rest_analysed() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = [START.to_owned(), turn_line(1), turn_line(2)].join("\n");
+        std::fs::write(dir.path().join("a-good.jsonl"), good).unwrap();
+        std::fs::write(dir.path().join("b-bad.jsonl"), "{not json\n").unwrap();
+        let analysis = analyze_paths(&[dir.path().to_owned()]);
+        assert!(analysis.is_ok(), "{:?}", analysis.err());
+    }
+
     #[test]
     fn unknown_kinds_and_fields_are_ignored() {
         let extra = turn_line(2).replace(r#""topic":null"#, r#""topic":null,"new_field":[1,2]"#);

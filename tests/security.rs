@@ -16,9 +16,11 @@ use tokio::net::{TcpListener, TcpStream};
 
 const GENERIC: &str = "00000000-0000-0000-0000-000000000000";
 
-async fn start_system() -> cair::system::System {
-    let data_dir = tempfile::tempdir().unwrap().keep();
-    cair::system::start(cair::system::SystemConfig {
+/// The whole system on free loopback ports, with its data directory (removed when dropped).
+async fn start_system() -> (cair::system::System, tempfile::TempDir) {
+    let data = tempfile::tempdir().unwrap();
+    let data_dir = data.path().to_owned();
+    let system = cair::system::start(cair::system::SystemConfig {
         hub_port: 0,
         dialogue_manager_port: 0,
         plan_manager_port: 0,
@@ -29,7 +31,8 @@ async fn start_system() -> cair::system::System {
         ..cair::system::SystemConfig::default()
     })
     .await
-    .expect("the system starts")
+    .expect("the system starts");
+    (system, data)
 }
 
 /// One client per test thread: building one loads the TLS roots (some 100 ms), which
@@ -118,7 +121,7 @@ async fn fresh_turn(hub: &str) -> Duration {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_turn_naming_five_thousand_speakers_is_refused_fast() {
-    let system = start_system().await;
+    let (system, _data) = start_system().await;
     let hub = system.hub_url();
     let state = start_session(&hub).await;
     let ids: Vec<String> = (0..5000).map(|i| format!("s{i}")).collect();
@@ -198,7 +201,7 @@ async fn a_turn_naming_five_thousand_speakers_is_refused_fast() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_thousand_idle_connections_leave_a_fresh_turn_answered() {
-    let system = start_system().await;
+    let (system, _data) = start_system().await;
     let hub = system.hub_url();
     let mut idle = Vec::new();
     let mut refused = 0;
@@ -225,7 +228,7 @@ async fn two_thousand_idle_connections_leave_a_fresh_turn_answered() {
 /// client out, and an idle connection is closed after the timeout.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn over_the_connection_cap_the_longest_idle_goes_first() {
-    let system = start_system().await;
+    let (system, _data) = start_system().await;
     let state = hub::AppState::new(hub::HubConfig {
         dialogue_manager_url: format!("http://{}", system.dialogue_manager),
         plan_manager_url: format!("http://{}", system.plan_manager),
@@ -276,7 +279,7 @@ async fn over_the_connection_cap_the_longest_idle_goes_first() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn browsers_are_kept_out() {
-    let system = start_system().await;
+    let (system, _data) = start_system().await;
     let hub = system.hub_url();
     let client = http();
 
@@ -346,7 +349,7 @@ async fn form_has_no_cors(client: &reqwest::Client, hub: &str) -> bool {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_error_is_json_with_a_request_id() {
-    let system = start_system().await;
+    let (system, _data) = start_system().await;
     let hub = system.hub_url();
     let client = http();
     let cases: Vec<(&str, reqwest::RequestBuilder, u16)> = vec![

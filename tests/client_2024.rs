@@ -18,7 +18,7 @@ use serde_json::{Value, json};
 
 use common::turn;
 
-async fn start(policy: PolicyKind, language: Language, data_dir: &Path) -> System {
+async fn start(policy: PolicyKind, language: Option<Language>, data_dir: &Path) -> System {
     cair::system::start(SystemConfig {
         hub_port: 0,
         dialogue_manager_port: 0,
@@ -100,7 +100,7 @@ fn turn_records(dir: &Path) -> Vec<Value> {
 /// once and logged once, and the robot speaks Italian.
 async fn forty_turns(policy: PolicyKind) {
     let dir = tempfile::tempdir().unwrap();
-    let system = start(policy, Language::It, dir.path()).await;
+    let system = start(policy, Some(Language::It), dir.path()).await;
     let (mut client, first) = PepperClient::connect(client_2024(&system.hub_url(), true))
         .await
         .expect("the 2024 client starts");
@@ -186,7 +186,7 @@ async fn forty_italian_turns_under_community_hard() {
 #[tokio::test]
 async fn the_first_state_has_every_field_the_client_touches() {
     let dir = tempfile::tempdir().unwrap();
-    let system = start(PolicyKind::Neutral, Language::It, dir.path()).await;
+    let system = start(PolicyKind::Neutral, None, dir.path()).await;
     let first: Value = reqwest::get(format!("{}/CAIR_hub", system.hub_url()))
         .await
         .unwrap()
@@ -208,7 +208,7 @@ async fn the_first_state_has_every_field_the_client_touches() {
 #[tokio::test]
 async fn stop_talking_and_repeat_are_the_clients_own() {
     let dir = tempfile::tempdir().unwrap();
-    let system = start(PolicyKind::Neutral, Language::It, dir.path()).await;
+    let system = start(PolicyKind::Neutral, None, dir.path()).await;
     let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), true))
         .await
         .unwrap();
@@ -235,7 +235,7 @@ async fn stop_talking_and_repeat_are_the_clients_own() {
 #[tokio::test]
 async fn without_openai_one_request_a_turn() {
     let dir = tempfile::tempdir().unwrap();
-    let system = start(PolicyKind::BalancingHard, Language::It, dir.path()).await;
+    let system = start(PolicyKind::BalancingHard, Some(Language::It), dir.path()).await;
     let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), false))
         .await
         .unwrap();
@@ -249,21 +249,33 @@ async fn without_openai_one_request_a_turn() {
 }
 
 #[tokio::test]
-async fn a_default_english_server_follows_an_italian_group() {
+async fn a_server_without_a_language_follows_the_groups_words() {
+    let english = "i really like playing football with my friends after school";
+    // Unset: Italian until an English group's words say otherwise.
     let dir = tempfile::tempdir().unwrap();
-    let system = start(PolicyKind::Neutral, Language::En, dir.path()).await;
+    let system = start(PolicyKind::Neutral, None, dir.path()).await;
     let (mut client, first) = PepperClient::connect(client_2024(&system.hub_url(), true))
         .await
         .unwrap();
-    assert_eq!(detect_language(&first), Some(Language::En), "{first}");
+    assert_eq!(detect_language(&first), Some(Language::It), "{first}");
     let ids = register_four(&mut client);
-    let answer = client
-        .say(&turn(&[(&ids[0], ITALIAN_LINES[0], 3.0)]))
+    let answer = client.say(&turn(&[(&ids[0], english, 3.0)])).await.unwrap();
+    let state = serde_json::to_value(client.dialogue_state()).unwrap();
+    assert_eq!(state["language"], "en");
+    assert_eq!(state["language_source"], "detected");
+    assert_ne!(detect_language(&answer.dialogue_text), Some(Language::It));
+    system.shutdown().await.unwrap();
+    // Set by the operator: the session keeps it whatever the words.
+    let dir = tempfile::tempdir().unwrap();
+    let system = start(PolicyKind::Neutral, Some(Language::It), dir.path()).await;
+    let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), true))
         .await
         .unwrap();
+    let ids = register_four(&mut client);
+    let answer = client.say(&turn(&[(&ids[0], english, 3.0)])).await.unwrap();
     let state = serde_json::to_value(client.dialogue_state()).unwrap();
     assert_eq!(state["language"], "it");
-    assert_eq!(state["language_source"], "detected");
+    assert_eq!(state["language_source"], "server");
     assert_ne!(detect_language(&answer.dialogue_text), Some(Language::En));
     system.shutdown().await.unwrap();
 }
@@ -271,7 +283,7 @@ async fn a_default_english_server_follows_an_italian_group() {
 #[tokio::test]
 async fn a_bad_req_type_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
-    let system = start(PolicyKind::Neutral, Language::It, dir.path()).await;
+    let system = start(PolicyKind::Neutral, None, dir.path()).await;
     let first: Value = reqwest::get(format!("{}/CAIR_hub", system.hub_url()))
         .await
         .unwrap()
@@ -451,7 +463,7 @@ async fn put(hub: &str, body: &Value) -> Value {
 #[tokio::test]
 async fn the_second_request_decides_counts_and_logs_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let system = start(PolicyKind::BalancingHard, Language::It, dir.path()).await;
+    let system = start(PolicyKind::BalancingHard, Some(Language::It), dir.path()).await;
     let hub = system.hub_url();
     let first: Value = reqwest::get(format!("{hub}/CAIR_hub"))
         .await

@@ -110,6 +110,32 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
     .unwrap();
     let hub = system.hub_url();
     let mut session = common::Session::start(&hub, "CS", 3).await;
+    // A fifth participant registered with the Registration service: the page names them and
+    // says they are not voice-enrolled yet.
+    let registration = system
+        .registration
+        .expect("the voice services run (scripts/setup.sh)");
+    let created: Value = reqwest::Client::new()
+        .post(format!("http://{registration}/profiles"))
+        .json(&json!({"name": "Elena", "gender": "f", "age": 12}))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let elena = created["profile_id"]
+        .as_str()
+        .expect("a profile id")
+        .to_owned();
+    session
+        .client
+        .register(pepper_client::Speaker {
+            profile_id: elena.clone(),
+            name: "Elena".into(),
+            gender: pepper_client::Gender::Female,
+        })
+        .unwrap();
     let ids = session.ids.clone();
     // The first turn opens the session's log; the page then follows it live.
     session.say(&[(&ids[0], "i love football", 2.0)]).await;
@@ -203,7 +229,18 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
         )
         .await
         .unwrap();
-    assert_eq!(nodes, json!(4), "one graph node per participant");
+    assert_eq!(nodes, json!(5), "one graph node per participant");
+    let elena_row = client
+        .execute(
+            &format!(
+                "const r = document.querySelector('tr.participant[data-profile-id=\"{elena}\"]'); \
+                 return [r.cells[0].textContent, r.dataset.enrolled];"
+            ),
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert_eq!(elena_row, json!(["Elena", "false"]));
     let communities: Vec<(String, String, String, String)> = shown(&client).await;
     assert!(communities.iter().all(|(_, _, _, c)| !c.is_empty()));
     let turns = client

@@ -69,7 +69,7 @@ pub struct ExperimentArgs {
     #[arg(long, default_value = "paper")]
     pub preset: String,
     /// Also run the same sessions with the other preset and report its table (under
-    /// OUT/<preset>/).
+    /// `OUT/<preset>/`).
     #[arg(long)]
     pub compare_presets: bool,
     /// First fit the simulated groups to the paper's N row alone (see `simulator::fit`),

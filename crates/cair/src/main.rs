@@ -125,9 +125,9 @@ struct ServeArgs {
     )]
     hub_extra_ports: Vec<u16>,
     /// The language of sessions whose client names none (it-IT, en-US, or any spelling of
-    /// them); the first turns' words may still switch a session to the other.
-    #[arg(long, env = "CAIR_LANGUAGE", default_value = "it-IT")]
-    language: dialogue_state::Language,
+    /// them). Unset: Italian, until a session's first turns' words clearly say English.
+    #[arg(long, env = "CAIR_LANGUAGE")]
+    language: Option<dialogue_state::Language>,
     #[command(flatten)]
     llm: dialogue_manager::llm::LlmArgs,
 }

@@ -39,8 +39,9 @@ pub struct SystemConfig {
     pub ontology: Option<PathBuf>,
     /// Whether the Hub writes session logs under `data_dir/sessions`.
     pub session_logs: bool,
-    /// The language of sessions whose client names none, until their words say otherwise.
-    pub language: Language,
+    /// The language of sessions whose client names none; `None`: Italian until the first
+    /// turns' words say otherwise.
+    pub language: Option<Language>,
     /// The LLM that phrases sentences, when configured.
     pub llm: Option<dialogue_manager::LlmConfig>,
 }
@@ -60,7 +61,7 @@ impl Default for SystemConfig {
             data_dir: PathBuf::from("data"),
             ontology: None,
             session_logs: true,
-            language: Language::It,
+            language: None,
             llm: None,
         }
     }
@@ -181,11 +182,14 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
         stopped(stop_rx.clone()),
     ));
 
+    let (registration, audio_recorder) = start_voice(&config, &mut tasks, &stop_rx).await?;
     let hub_config = hub::HubConfig {
         dialogue_manager_url: format!("http://{dialogue_manager}"),
+        registration_url: registration.map(|a| format!("http://{a}")),
         plan_manager_url: format!("http://{plan_manager}"),
         default_policy: Some(config.policy.code().to_owned()),
-        default_language: config.language,
+        default_language: config.language.unwrap_or(Language::It),
+        detect_language: config.language.is_none(),
         session_log_dir: config
             .session_logs
             .then(|| config.data_dir.join("sessions")),
@@ -200,7 +204,6 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
         ));
     }
     tasks.spawn(hub::run(hub_listener, hub_state, stopped(stop_rx.clone())));
-    let (registration, audio_recorder) = start_voice(&config, &mut tasks, &stop_rx).await?;
     tracing::info!(%hub, %dialogue_manager, %plan_manager, policy = %config.policy.code(), "cair is serving");
 
     Ok(System {

@@ -115,11 +115,14 @@ pub(crate) async fn start_session(
     state: &AppState,
     options: StartOptions,
 ) -> Result<service_api::dialogue::StartResponse, HubError> {
-    // A client that names no language gets the server's default until its words say otherwise.
+    // A client that names no language gets the server's: the operator's `--language` as set,
+    // or the default until the first turns' words say otherwise.
     let source = if options.language.is_some() {
         "client"
-    } else {
+    } else if state.config.detect_language {
         "default"
+    } else {
+        "server"
     };
     let request = StartRequest {
         language: options

@@ -227,7 +227,45 @@ async fn session(
     let records = tokio::task::spawn_blocking(move || read_records(&dir, &id))
         .await
         .map_err(|e| HubError::Internal(e.to_string()))??;
-    Ok(axum::Json(serde_json::json!({ "records": records })).into_response())
+    let profiles = profiles(&state).await;
+    Ok(axum::Json(serde_json::json!({ "records": records, "profiles": profiles })).into_response())
+}
+
+/// Name and enrolment of each profile, from the Registration service when there is one:
+/// `{profile_id: {"name", "enrolled"}}`; empty when it is not configured or not answering
+/// (the page then shows short ids).
+async fn profiles(state: &AppState) -> serde_json::Map<String, Value> {
+    let mut out = serde_json::Map::new();
+    let Some(url) = &state.config.registration_url else {
+        return out;
+    };
+    let answer = state
+        .http
+        .get(format!("{url}/profiles"))
+        .timeout(std::time::Duration::from_secs(2))
+        .send()
+        .await;
+    let body: Option<Value> = match answer {
+        Ok(response) if response.status().is_success() => response.json().await.ok(),
+        _ => None,
+    };
+    for profile in body
+        .as_ref()
+        .and_then(|b| b["profiles"].as_array())
+        .into_iter()
+        .flatten()
+    {
+        if let Some(id) = profile["profile_id"].as_str() {
+            out.insert(
+                id.to_owned(),
+                serde_json::json!({
+                    "name": profile["name"],
+                    "enrolled": profile["enrollment"]["enough"].as_bool().unwrap_or(false),
+                }),
+            );
+        }
+    }
+    out
 }
 
 async fn session_log_file(

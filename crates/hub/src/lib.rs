@@ -45,6 +45,9 @@ pub struct HubConfig {
     pub plan_manager_url: String,
     /// The language of a session whose client names none (until its words say otherwise).
     pub default_language: Language,
+    /// Whether a session whose client names no language may follow its first turns' words
+    /// (false when the operator set the language explicitly).
+    pub detect_language: bool,
     /// The policy of a session that names none (`None`: the Dialogue Manager's default).
     pub default_policy: Option<String>,
     /// How long one call to a service behind the Hub may take.
@@ -59,6 +62,8 @@ pub struct HubConfig {
     pub session_log_dir: Option<PathBuf>,
     /// Speakers, pieces, words and state size of a turn.
     pub limits: limits::TurnLimits,
+    /// The Registration service, whose profiles give the dashboard names and enrolment.
+    pub registration_url: Option<String>,
 }
 
 impl Default for HubConfig {
@@ -67,6 +72,7 @@ impl Default for HubConfig {
             dialogue_manager_url: "http://127.0.0.1:5001".into(),
             plan_manager_url: "http://127.0.0.1:5002".into(),
             default_language: Language::It,
+            detect_language: true,
             default_policy: None,
             upstream_timeout: Duration::from_secs(10),
             max_body_bytes: 1 << 20,
@@ -74,6 +80,7 @@ impl Default for HubConfig {
             statistics: StatisticsConfig::default(),
             session_log_dir: None,
             limits: limits::TurnLimits::default(),
+            registration_url: None,
         }
     }
 }

@@ -10,8 +10,8 @@ const TEXT = {
     download_log: "Download log", download_figure: "Download figure", turn: "Turn",
     follow: "follow live", participants: "Participants", name: "Name",
     speaking_time: "Speaking time (s)", words: "Words", last_spoke: "Last spoke",
-    community: "Community", enrolled: "Registered", communities: "Communities",
-    curves: "Speaking-time error and communities per turn", yes: "yes", never: "never",
+    community: "Community", enrolled: "Voice enrolled", communities: "Communities",
+    curves: "Speaking-time error and communities per turn", yes: "yes", no: "no", never: "never",
     turns_ago: (n) => (n === 0 ? "this turn" : `${n} turn${n === 1 ? "" : "s"} ago`),
     window: (m) => `window ${m} s`, addressed: "Addressed", nobody: "nobody in particular",
     reason_B: "lowest D = γ1·T + γ2·W in the window", reason_C: "outside the last speaker's community",
@@ -25,8 +25,8 @@ const TEXT = {
     download_log: "Scarica il log", download_figure: "Scarica la figura", turn: "Turno",
     follow: "segui in diretta", participants: "Partecipanti", name: "Nome",
     speaking_time: "Tempo di parola (s)", words: "Parole", last_spoke: "Ultimo intervento",
-    community: "Comunità", enrolled: "Registrato", communities: "Comunità",
-    curves: "Errore sul tempo di parola e comunità per turno", yes: "sì", never: "mai",
+    community: "Comunità", enrolled: "Voce registrata", communities: "Comunità",
+    curves: "Errore sul tempo di parola e comunità per turno", yes: "sì", no: "no", never: "mai",
     turns_ago: (n) => (n === 0 ? "in questo turno" : `${n} turn${n === 1 ? "o" : "i"} fa`),
     window: (m) => `finestra ${m} s`, addressed: "Si rivolge a", nobody: "nessuno in particolare",
     reason_B: "D = γ1·T + γ2·W più basso nella finestra", reason_C: "fuori dalla comunità di chi ha parlato",
@@ -47,7 +47,7 @@ const t = (key, ...args) => {
 const $ = (id) => document.getElementById(id);
 const svgNs = "http://www.w3.org/2000/svg";
 
-const view = { id: null, start: null, turns: [], shown: 0 };
+const view = { id: null, start: null, turns: [], shown: 0, profiles: {} };
 
 function applyText() {
   document.documentElement.lang = lang;
@@ -112,6 +112,7 @@ async function openSession(id) {
   $("download-log").href = `/dashboard/api/sessions/${encodeURIComponent(id)}/log`;
   try {
     const session = await getJson(`/dashboard/api/sessions/${encodeURIComponent(id)}`);
+    view.profiles = session.profiles || {};
     addRecords(session.records);
   } catch (e) {
     // A session with no logged turn yet: the live feed fills it.
@@ -137,6 +138,8 @@ async function openSession(id) {
 }
 
 function speakerName(id) {
+  const profile = view.profiles[id];
+  if (profile && profile.name) return profile.name;
   const known = view.start && view.start.speakers.find((s) => s.profile_id === id);
   return (known && known.name) || id.slice(0, 8);
 }
@@ -202,7 +205,9 @@ function render(k) {
     const swatch = row.insertCell();
     swatch.textContent = row.dataset.community === "" ? "" : Number(row.dataset.community) + 1;
     swatch.style.color = COLORS[Number(row.dataset.community) % COLORS.length];
-    row.insertCell().textContent = t("yes");
+    const profile = view.profiles[w.profile_id];
+    row.dataset.enrolled = profile ? String(profile.enrolled) : "";
+    row.insertCell().textContent = profile ? t(profile.enrolled ? "yes" : "no") : "—";
   }
   const addressed = record.addressed_speaker ? speakerName(record.addressed_speaker) : "";
   $("decision").textContent = `${t("addressed")}: ${addressed || t("nobody")}` +

@@ -416,10 +416,15 @@ impl Bridge {
                 if outcome.enough {
                     break;
                 }
-            } else if v["error"].as_str() == Some("no_speech") {
+            } else if matches!(
+                v["error"].as_str(),
+                Some("no_speech" | "too_little_speech" | "too_noisy")
+            ) {
+                // Registration refused the recording (nothing stored): record another.
                 tracing::info!(
                     profile_id = id,
-                    "enrollment recording held no speech; recording again"
+                    detail = ?v["detail"].as_str(),
+                    "enrollment recording refused; recording again"
                 );
             } else {
                 return Err(service(

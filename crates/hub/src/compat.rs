@@ -95,10 +95,8 @@ pub struct PutRequest {
     /// 2024 client: gender and age of each registered speaker (no names).
     #[serde(default)]
     pub speakers_info: Option<BTreeMap<String, SpeakerTraits>>,
-    /// 2024 client: what its camera's dense captioning saw (kept out of the dialogue).
-    #[serde(default)]
-    #[allow(dead_code)]
-    pub dense_cap_result: Option<Value>,
+    // The 2024 client's `dense_cap_result` (camera captions) is not read: serde skips it,
+    // bounded like the rest by the body limits.
 }
 
 /// The answer to a multi-party client's PUT.

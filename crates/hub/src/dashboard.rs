@@ -196,6 +196,15 @@ async fn list_sessions(State(state): State<AppState>) -> Result<Response, HubErr
     Ok(axum::Json(sessions).into_response())
 }
 
+/// Where the session logs are; a 404 when this server writes none.
+fn log_dir(state: &AppState) -> Result<std::path::PathBuf, HubError> {
+    state
+        .config
+        .session_log_dir
+        .clone()
+        .ok_or_else(|| HubError::NotFound("session logs are off on this server".into()))
+}
+
 /// The session's log records, parsed; unreadable lines are skipped.
 fn read_records(dir: &Path, id: &str) -> Result<Vec<Value>, HubError> {
     let path = dir.join(format!("{id}.jsonl"));
@@ -219,11 +228,7 @@ async fn session(
     UrlPath(id): UrlPath<String>,
 ) -> Result<Response, HubError> {
     let id = checked_id(&id)?.to_owned();
-    let dir = state
-        .config
-        .session_log_dir
-        .clone()
-        .ok_or_else(|| HubError::NotFound("session logs are off on this server".into()))?;
+    let dir = log_dir(&state)?;
     let records = tokio::task::spawn_blocking(move || read_records(&dir, &id))
         .await
         .map_err(|e| HubError::Internal(e.to_string()))??;
@@ -273,11 +278,7 @@ async fn session_log_file(
     UrlPath(id): UrlPath<String>,
 ) -> Result<Response, HubError> {
     let id = checked_id(&id)?.to_owned();
-    let dir = state
-        .config
-        .session_log_dir
-        .clone()
-        .ok_or_else(|| HubError::NotFound("session logs are off on this server".into()))?;
+    let dir = log_dir(&state)?;
     let path = dir.join(format!("{id}.jsonl"));
     let bytes = tokio::fs::read(&path)
         .await

@@ -438,41 +438,14 @@ impl PepperClient {
             "dialogue_statistics": statistics,
             "prev_speaker_info": {"id": self.prev_speaker, "topic": self.prev_topic},
         });
-        let body = compress(
-            &serde_json::to_vec(&request).map_err(|e| ClientError::BadAnswer(e.to_string()))?,
-        );
-        let response = self
-            .http
-            .put(format!("{}/CAIR_hub", self.config.hub_url))
-            .body(body)
-            .send()
-            .await?;
-        let answer = read_json(response).await?;
-        let answer: HubAnswer =
-            serde_json::from_value(answer).map_err(|e| ClientError::BadAnswer(e.to_string()))?;
-        for piece in &answer.dialogue_sentence {
-            let known =
-                piece.profile_id() == GENERIC_SPEAKER || self.speaker(piece.profile_id()).is_some();
-            if !known {
-                return Err(ClientError::BadAnswer(format!(
-                    "a sentence piece names profile id {} the client does not know",
-                    piece.profile_id()
-                )));
-            }
-        }
+        let answer = self.put(&request).await?;
         self.statistics = answer.dialogue_statistics.unwrap_or(statistics);
         self.prev_topic = answer.dialogue_state.topic.clone();
         self.dialogue_state = answer.dialogue_state;
         if let Some(last) = turn.last_speaker() {
             self.prev_speaker = last.to_owned();
         }
-        let dialogue_text = answer
-            .dialogue_sentence
-            .iter()
-            .map(|p| self.render(p.text(), p.profile_id()))
-            .filter(|t| !t.is_empty())
-            .collect::<Vec<_>>()
-            .join(" ");
+        let dialogue_text = self.render_pieces(&answer.dialogue_sentence);
         Ok(RobotAnswer {
             plan_sentence: self.render(&answer.plan_sentence, GENERIC_SPEAKER),
             plan: parse_plan(&answer.plan),

@@ -4,7 +4,8 @@
 //! are then left out of the evaluation.
 //!
 //! Run: `scripts/setup/voice-encoder.sh && cargo bench -p speech --bench speaker_id`
-//! (`CAIR_FSDD_DIR` names the recordings folder, default `../shared/data/fsdd/recordings`;
+//! (recordings from the repository's FSDD subset, indices 0-12; `CAIR_FSDD_DIR` names a folder
+//! holding the whole dataset's `recordings/`, for enrolment from indices 5-49;
 //! `SPEAKER_ID_UTTERANCES` the utterances per speaker and condition, default 12).
 //!
 //! Protocol (leave two speakers out): the recordings here hold four speakers (george, jackson,
@@ -13,15 +14,15 @@
 //! the four are enrolled, the calibration pair only as distractor profiles (none of their utterances
 //! is scored); an unenrolled trial scores an evaluation speaker's utterance with his own profile
 //! removed. "Pair only": only the evaluation pair is enrolled (so an unenrolled trial faces one
-//! profile). Enrollment uses FSDD's training split (index 5-49), tests its test split (0-4).
+//! profile). Enrollment uses FSDD's training split (index 5-12 here, 5-49 with the whole set), tests its
+//! test split (0-4).
 //! Enrollment reads the training recordings in the dataset's order (one session); with
-//! `SPEAKER_ID_ENROLL=mixed` it draws them from all of index 5-49 (FSDD's sessions differ: theo's
+//! `SPEAKER_ID_ENROLL=mixed` it draws them from all training indices (FSDD's sessions differ: theo's
 //! later indices match his test recordings much less). Prints tables; asserts nothing.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
-use speech::audio::{Audio, load_wav};
+use speech::audio::Audio;
 use speech::encoder::preprocess::preprocess_wav_report;
 use speech::identify::{IdentifierConfig, Query, SpeakerIdentifier, SpeakerProfile};
 use speech::perturb::{NoiseKind, Perturbation, Rng};
@@ -30,25 +31,18 @@ const SPEAKERS: [&str; 4] = ["george", "jackson", "nicolas", "theo"];
 const RATE: u32 = 8000;
 const ENROLL_SPEECH: f64 = 20.0;
 
-fn fsdd_dir() -> PathBuf {
-    std::env::var_os("CAIR_FSDD_DIR").map_or_else(
-        || {
-            PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../../shared/data/fsdd/recordings"
-            ))
-        },
-        PathBuf::from,
-    )
+/// Training indices: 5-12 from the repository's subset (about 35 s of speech per speaker), or
+/// 5-49 when `CAIR_FSDD_DIR` names the whole dataset.
+fn training_indices() -> std::ops::Range<usize> {
+    if std::env::var_os(test_support::fsdd::DIR_VARIABLE).is_some() {
+        5..50
+    } else {
+        5..13
+    }
 }
 
 fn recording(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
-    let path = fsdd_dir().join(format!("{digit}_{speaker}_{index}.wav"));
-    let bytes =
-        std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    load_wav(&bytes)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .samples
+    test_support::fsdd::recording(digit, speaker, index, RATE)
 }
 
 /// CPU time of this thread in seconds (Linux schedstat), falling back to wall time elsewhere.
@@ -277,13 +271,16 @@ fn main() {
             .collect()
     };
     // Index-major (index 5 digits 0-9, index 6, ...), so that `in_order` reads one session.
-    let train: Vec<Vec<Vec<f32>>> = SPEAKERS.iter().map(|s| pool(5..50, s)).collect();
+    let train: Vec<Vec<Vec<f32>>> = SPEAKERS
+        .iter()
+        .map(|s| pool(training_indices(), s))
+        .collect();
     let test: Vec<Vec<Vec<f32>>> = SPEAKERS.iter().map(|s| pool(0..5, s)).collect();
 
     println!(
         "## Enrollment: 20 s of speech ({}) with pauses, gain -12..+6 dB, pink noise at 30 dB\n",
         if mixed_enrollment {
-            "recordings drawn from index 5-49, SPEAKER_ID_ENROLL=mixed"
+            "recordings drawn from every training index, SPEAKER_ID_ENROLL=mixed"
         } else {
             "index 5, 6, ... in order"
         }

@@ -5,7 +5,7 @@
 # manifest or Cargo.lock changes; then the sources), and the slim runtime, run by an unprivileged user.
 FROM rust:1-bookworm AS chef
 RUN apt-get update && apt-get install -y --no-install-recommends \
-      pkg-config libssl-dev libpocketsphinx-dev libsphinxbase-dev libasound2-dev python3-pip \
+      pkg-config cmake libpocketsphinx-dev libsphinxbase-dev libasound2-dev python3-pip \
     && rm -rf /var/lib/apt/lists/* \
     && cargo install cargo-chef --locked
 WORKDIR /src
@@ -16,8 +16,8 @@ RUN cargo chef prepare --recipe-path recipe.json
 
 FROM chef AS build
 # The voice encoder weights, fetched apart from the sources so a code change does not fetch them again.
-COPY scripts/setup/voice-encoder.sh scripts/setup/voice-encoder.sh
-RUN bash scripts/setup/voice-encoder.sh
+COPY scripts/setup/voice-encoder.sh scripts/setup/whisper.sh scripts/setup/
+RUN bash scripts/setup/voice-encoder.sh && bash scripts/setup/whisper.sh
 COPY --from=plan /src/recipe.json recipe.json
 RUN cargo chef cook --release --recipe-path recipe.json
 COPY . .
@@ -27,7 +27,7 @@ RUN cargo build --release --locked \
 FROM debian:bookworm-slim
 # SQLite is compiled into the Registration service (rusqlite `bundled`): no libsqlite3 here.
 RUN apt-get update && apt-get install -y --no-install-recommends \
-      ca-certificates libssl3 libpocketsphinx3 pocketsphinx-en-us libasound2 \
+      ca-certificates libpocketsphinx3 pocketsphinx-en-us libasound2 \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --system --uid 10001 --home-dir /var/lib/cair --shell /usr/sbin/nologin cair \
     && mkdir -p /var/lib/cair && chown cair:cair /var/lib/cair
@@ -35,6 +35,7 @@ COPY --from=build /src/target/release/cair /src/target/release/hub /src/target/r
      /src/target/release/plan-manager /src/target/release/registration /src/target/release/audio-recorder /usr/local/bin/
 COPY --from=build /src/models /opt/cair/models
 ENV CAIR_HOST=0.0.0.0 CAIR_DATA_DIR=/var/lib/cair CAIR_VOICE_ENCODER=/opt/cair/models/voice-encoder/pretrained.pt \
+    CAIR_WHISPER_MODEL=/opt/cair/models/whisper-base \
     CAIR_HEALTH_PORT=5000
 USER cair
 VOLUME /var/lib/cair

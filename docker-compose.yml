@@ -7,9 +7,11 @@
 # profiles (Registration) or the Audio Recorder. Every service runs as an unprivileged
 # user (CAIR_UID:CAIR_GID, default 10001), has a health check on GET /health, and answers
 # only Host names it is told (CAIR_ALLOWED_HOSTS; IP literals always pass).
-# CAIR_INSECURE: the services listen on 0.0.0.0 inside their containers and have no
-# authentication yet, so they must be told so; keep the published port on a trusted
-# network (CAIR_HUB_BIND, default 127.0.0.1: set it to the robots' LAN address).
+# CAIR_INSECURE: the services listen on 0.0.0.0 inside their containers; without an auth
+# file they must be told so. For sites and tokens, mount a file (`cair auth token` makes
+# its lines) and set CAIR_AUTH_FILE on the hub, registration and audio-recorder, e.g.
+#   volumes: ["./sites.toml:/etc/cair/sites.toml:ro"]  CAIR_AUTH_FILE: /etc/cair/sites.toml
+# Keep the published port on a trusted network otherwise (CAIR_HUB_BIND, default 127.0.0.1).
 x-cair: &cair
   build: .
   image: cair-rs:latest

@@ -11,7 +11,7 @@ if command -v apt-get >/dev/null 2>&1; then
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq --no-install-recommends \
-    pkg-config libssl-dev ca-certificates >/dev/null
+    pkg-config ca-certificates cmake build-essential >/dev/null
 fi
 
 for step in scripts/setup/*.sh; do

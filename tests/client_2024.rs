@@ -85,7 +85,11 @@ const ITALIAN_LINES: [&str; 10] = [
 fn turn_records(dir: &Path) -> Vec<Value> {
     let mut records = Vec::new();
     for entry in std::fs::read_dir(dir.join("sessions")).expect("a sessions folder") {
-        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "jsonl") {
+            continue; // the Hub's session key
+        }
+        let text = std::fs::read_to_string(path).unwrap();
         for line in text.lines() {
             let value: Value = serde_json::from_str(line).expect("a JSON line");
             if value["kind"] == "turn" {

@@ -452,3 +452,168 @@ async fn cair_serve_answers_the_2023_client() {
         assert_eq!(client.dialogue_state().extra["policy"], "CS");
     }
 }
+
+#[tokio::test]
+async fn a_session_chooses_its_policy_parameters_at_the_start_and_its_log_keeps_them() {
+    let data_dir = tempfile::tempdir().unwrap();
+    // The server's own parameters: the deployment preset (3 asks).
+    let system = cair::system::start(cair::system::SystemConfig {
+        hub_port: 0,
+        dialogue_manager_port: 0,
+        plan_manager_port: 0,
+        registration_port: 0,
+        audio_recorder_port: 0,
+        data_dir: data_dir.path().to_owned(),
+        session_logs: true,
+        policy_config: policies::PolicyConfig::deployment(),
+        ..cair::system::SystemConfig::default()
+    })
+    .await
+    .expect("the system starts");
+    let hub = system.hub_url();
+
+    // One session names the paper's preset with two fields over it, another names nothing.
+    let mut chosen = Session::start_with(ClientConfig {
+        policy: Some("BH".into()),
+        seed: Some(4),
+        preset: Some("paper".into()),
+        policy_params: Some(serde_json::json!({"max_asks": 5, "gamma_time": 0.8})),
+        ..ClientConfig::new(hub.clone())
+    })
+    .await;
+    let mut plain = Session::start(&hub, "BH", 4).await;
+    for session in [&mut chosen, &mut plain] {
+        let speaker = session.ids[0].clone();
+        session.say(&[(&speaker, LINES[0], 4.0)]).await;
+    }
+    let params = |s: &Session| s.client.dialogue_state().extra["policy_params"].clone();
+    let (p, q) = (params(&chosen), params(&plain));
+    assert_eq!(p["max_asks"], 5);
+    assert_eq!(p["gamma_time"], 0.8);
+    assert_eq!(
+        p["gamma_words"], 0.5,
+        "the preset's value where none is given"
+    );
+    assert!(p["silence_repeats"].is_null(), "the paper's rule: {p}");
+    assert_eq!(q["max_asks"], 3, "the server's preset: {q}");
+    assert_eq!(q["silence_repeats"], 1);
+
+    // The log's session_start holds each session's own parameters.
+    for (session, expected) in [(&chosen, &p), (&plain, &q)] {
+        let id = session.client.dialogue_state().extra["session"]["id"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        let text =
+            std::fs::read_to_string(data_dir.path().join("sessions").join(format!("{id}.jsonl")))
+                .unwrap();
+        let start: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+        assert_eq!(start["kind"], "session_start");
+        assert_eq!(&start["policy_params"], expected);
+    }
+
+    // The 2024 client's first request names a preset in the query string.
+    let http = reqwest::Client::new();
+    let answer: serde_json::Value = http
+        .get(format!("{hub}/CAIR_hub?preset=paper"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert!(answer["dialogue_state"]["policy_params"]["max_asks"].is_null());
+
+    // Wrong parameters: a 422 naming what is wrong, and the Hub stays up.
+    for (body, names) in [
+        (r#"{"language": "en-US", "preset": "fast"}"#, "preset"),
+        (
+            r#"{"language": "en-US", "policy_params": {"max_asks": 0}}"#,
+            "max_asks",
+        ),
+        (
+            r#"{"language": "en-US", "policy_params": {"gama_time": 1}}"#,
+            "gama_time",
+        ),
+        (
+            r#"{"language": "en-US", "policy_params": [1, 2]}"#,
+            "JSON object",
+        ),
+    ] {
+        let response = http
+            .get(format!("{hub}/CAIR_hub/start"))
+            .body(body)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(response.status(), 422, "{body}");
+        let error: serde_json::Value = response.json().await.unwrap();
+        assert_eq!(error["error"], "invalid_policy_params", "{body}: {error}");
+        assert!(
+            error["detail"].as_str().unwrap().contains(names),
+            "{body}: {error}"
+        );
+    }
+    // Fields are an object of the body; a query-string value is refused the same way.
+    let response = http
+        .get(format!("{hub}/CAIR_hub?policy_params=max_asks"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 422);
+    let error: serde_json::Value = response.json().await.unwrap();
+    assert_eq!(error["error"], "invalid_policy_params", "{error}");
+    let health = http.get(format!("{hub}/health")).send().await.unwrap();
+    assert_eq!(health.status(), 200);
+    system.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ready_names_the_service_that_is_down() {
+    use test_support::http::get;
+    let mut split = common::start_split(true).await;
+    let client = reqwest::Client::new();
+    let ready = format!("{}/ready", split.hub_url);
+    let (status, body) = get(&client, &ready).await;
+    assert_eq!(status, 200, "{body}");
+    assert_eq!(body["checks"]["dialogue_manager"], "ok", "{body}");
+    assert_eq!(body["checks"]["plan_manager"], "ok", "{body}");
+
+    split.stop_dialogue_manager().await;
+    let (status, body) = get(&client, &ready).await;
+    assert_eq!(status, 503, "{body}");
+    assert_eq!(body["error"], "not_ready", "{body}");
+    assert_eq!(body["checks"]["dialogue_manager"], "failing", "{body}");
+    assert_eq!(body["checks"]["plan_manager"], "ok", "{body}");
+    assert!(body["request_id"].is_string(), "{body}");
+    // Liveness does not depend on the services behind.
+    let (status, _) = get(&client, &format!("{}/health", split.hub_url)).await;
+    assert_eq!(status, 200);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_service_of_cair_serve_is_ready() {
+    use test_support::http::get;
+    let system = common::start_system().await;
+    let client = reqwest::Client::new();
+    let mut addresses = vec![
+        ("hub", system.hub),
+        ("dialogue-manager", system.dialogue_manager),
+        ("plan-manager", system.plan_manager),
+    ];
+    addresses.extend(system.registration.map(|a| ("registration", a)));
+    addresses.extend(system.audio_recorder.map(|a| ("audio-recorder", a)));
+    assert_eq!(addresses.len(), 5, "the voice services run");
+    for (service, address) in addresses {
+        let (status, body) = get(&client, &format!("http://{address}/ready")).await;
+        assert_eq!(
+            (status, body["service"].as_str()),
+            (200, Some(service)),
+            "{body}"
+        );
+        if service == "registration" {
+            assert_eq!(body["checks"]["database"], "ok", "{body}");
+        }
+    }
+    system.shutdown().await.unwrap();
+}

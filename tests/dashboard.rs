@@ -64,7 +64,8 @@ async fn browser(profile: &std::path::Path) -> (Driver, Client) {
     );
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
-        match ClientBuilder::native()
+        match ClientBuilder::rustls()
+            .expect("the TLS roots load")
             .capabilities(capabilities.clone())
             .connect(&format!("http://127.0.0.1:{port}"))
             .await

@@ -1,5 +1,6 @@
 //! The paper's findings, in small: with the simulator fitted to the paper's N row alone
-//! (`crates/simulator/data/fitted-n-row.json`, written by `cair experiment --fit --seed 1`)
+//! (`crates/simulator/data/fitted-n-row.json`, written by `cair experiment --fit --seed 1
+//! --fit-groups 30 --policies N`; see `docs/research-fidelity.md`)
 //! and the `paper` preset, on a seed neither the fit nor its evaluation used, a few short
 //! sessions per policy already show what Table I shows. The bounds are loose (three
 //! 8-minute sessions per policy); the full check is `cair experiment --fit` (see the
@@ -63,7 +64,11 @@ fn the_fitted_groups_under_the_paper_preset_show_table_i_in_small() {
     let mut apart = 0;
     let mut sessions = 0;
     for entry in std::fs::read_dir(out.join("sessions")).unwrap() {
-        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "jsonl") {
+            continue; // the Hub's session key
+        }
+        let text = std::fs::read_to_string(path).unwrap();
         let mut lines = text.lines();
         let start: Value = serde_json::from_str(lines.next().unwrap()).unwrap();
         if start["policy"] != "N" {

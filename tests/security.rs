@@ -3,8 +3,8 @@
 //! Times and CPU figures are printed (`cargo test -p cair --test security -- --nocapture`);
 //! the assertions use generous bounds so a loaded machine does not make them flaky.
 //!
-//! Not tried here because not built yet: sites and tokens (no access across sites), the
-//! session-log ownership and caps.
+//! Sites and tokens (no access across sites), session-log ownership and caps, retention,
+//! the audit log and INFO logs without personal data: `tests/sites.rs`.
 
 use std::io::Write as _;
 use std::net::SocketAddr;
@@ -672,7 +672,11 @@ async fn a_retried_turn_is_logged_once() {
     let dir = data_dir.path().join("sessions");
     let mut turns = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
-        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "jsonl") {
+            continue; // the Hub's session key
+        }
+        let text = std::fs::read_to_string(path).unwrap();
         turns += text
             .lines()
             .filter(|l| l.contains("\"turn\"") && !l.contains("session_start"))

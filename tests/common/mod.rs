@@ -53,6 +53,11 @@ impl Session {
             seed: Some(seed),
             ..ClientConfig::new(hub_url)
         };
+        Self::start_with(config).await
+    }
+
+    /// A session started with `config`, the four speakers registered.
+    pub async fn start_with(config: ClientConfig) -> Session {
         let (mut client, first) = PepperClient::connect(config).await.expect("session starts");
         assert!(!first.is_empty());
         let ids = [

@@ -9,6 +9,7 @@ use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Query, State};
 use axum::routing::post;
 use service_kit::Json;
+use service_kit::auth::Caller;
 use speech::audio::{AudioError, load_wav};
 use speech::segmenter::{Segmenter, segments};
 use tokio::sync::Semaphore;
@@ -28,6 +29,7 @@ pub fn query_error(r: &QueryRejection) -> RecorderError {
 
 async fn turn(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     params: Result<Query<TurnParams>, QueryRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<TurnAnswer>, RecorderError> {
@@ -83,12 +85,13 @@ async fn turn(
         .into_iter()
         .map(|seg| {
             let (state, slots, abandoned) = (state.clone(), slots.clone(), abandoned.0.clone());
+            let caller = caller.clone();
             tokio::spawn(async move {
                 let _slot = slots.acquire_owned().await;
                 if abandoned.load(Ordering::Relaxed) {
                     return Err(RecorderError::Task("the client went away".into()));
                 }
-                process_segment(&state, seg, rate, settings).await
+                process_segment(&state, &caller, seg, rate, settings).await
             })
         })
         .collect();

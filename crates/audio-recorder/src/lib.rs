@@ -12,9 +12,11 @@
 //! |---|---|---|
 //! | `POST /turn?threshold=&pre_roll_chunks=&segment_end_silence=&max_segment=&turn_end_silence=&language=&min_confidence=` | WAV of one turn | [`turn::TurnAnswer`] |
 //! | `GET /stream?rate=44100&...` (WebSocket) | binary frames of 16-bit little-endian mono PCM; text `{"event":"end"}` to flush | JSON messages, see [`stream`] |
-//! | `GET /health` | none | `{"status": "ok", ...}` |
+//! | `GET /health` | none | `{"status": "ok", ..., "speech_to_text": {"engine": "whisper", "compute_type": "int8"}}` |
 //!
-//! Every query parameter has the original recorder's default (adaptive threshold instead of the
+//! `language` is `it-IT`, `en-US` or `auto` (Whisper transcribes whichever of the two is spoken;
+//! each piece says which); without it, the service's default (`auto`; `cair serve --language`
+//! pins it). Every other query parameter has the original recorder's default (adaptive threshold instead of the
 //! fixed 40, see `speech::segmenter`). `POST /turn` treats the whole body as one turn: segments
 //! after a turn-ending silence are kept in it. A turn with no speech (no segment, or nothing
 //! recognised) answers `200` with `client_sentence: ""` and no pieces: no error, since silence is
@@ -29,8 +31,7 @@ use std::time::Duration;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
-use speech_to_text::{Language, SpeechToText};
-use tokio::net::TcpListener;
+use speech_to_text::{Language, LanguageChoice, SpeechToText};
 
 mod error;
 pub mod http;
@@ -50,22 +51,29 @@ pub const DEFAULT_MAX_AUDIO_SECONDS: f64 = 120.0;
 pub struct RecorderConfig {
     /// Base URL of the Registration service (`http://127.0.0.1:5003`).
     pub registration_url: String,
-    /// Language of requests that name none.
-    pub default_language: Language,
+    /// Language of requests that name none (`language=auto` asks for detection).
+    pub default_language: LanguageChoice,
     /// Largest accepted request body.
     pub max_body_bytes: usize,
     /// Longest accepted turn of `POST /turn`, in seconds of audio: a longer WAV is refused
     /// at once, before any speech-to-text work.
     pub max_audio_seconds: f64,
+    /// The sites and their tokens; `None`: every caller is the local site. The caller's
+    /// token is passed on to the Registration service, which identifies against that
+    /// site's profiles only.
+    pub auth: Option<Arc<service_kit::auth::Auth>>,
 }
 
 impl Default for RecorderConfig {
     fn default() -> Self {
         Self {
             registration_url: "http://127.0.0.1:5003".into(),
-            default_language: Language::En,
+            default_language: LanguageChoice::Detect {
+                fallback: Language::En,
+            },
             max_body_bytes: DEFAULT_MAX_BODY_BYTES,
             max_audio_seconds: DEFAULT_MAX_AUDIO_SECONDS,
+            auth: None,
         }
     }
 }
@@ -99,20 +107,47 @@ impl AppState {
 /// The service's routes.
 pub fn app(state: AppState) -> Router {
     let limit = state.config.max_body_bytes;
-    Router::new()
+    let mut stt = serde_json::Map::new();
+    stt.insert("engine".into(), state.stt.name().into());
+    stt.insert("compute_type".into(), state.stt.compute_type().into());
+    let mut details = serde_json::Map::new();
+    details.insert("speech_to_text".into(), stt.into());
+    let auth = state.config.auth.clone();
+    let registration = service_kit::ready::Check::http_health(
+        "registration",
+        state.http.clone(),
+        &state.config.registration_url,
+    );
+    let router = Router::new()
         .merge(http::router())
         .merge(stream::router())
-        .merge(service_kit::health_router("audio-recorder"))
+        .merge(service_kit::health_router_with("audio-recorder", details))
+        .merge(service_kit::ready::ready_router(
+            "audio-recorder",
+            vec![registration],
+        ))
         .layer(DefaultBodyLimit::max(limit))
-        .with_state(state)
+        .with_state(state);
+    service_kit::auth::require(router, auth, access)
+}
+
+/// Every route but `/health` and `/ready` is the robot's (`service_kit::auth`).
+pub fn access(_: &axum::http::Method, path: &str) -> service_kit::auth::Access {
+    use service_kit::auth::{Access, Scope};
+    if path == "/health" || path == "/ready" {
+        Access::Public
+    } else {
+        Access::Needs(Scope::Robot)
+    }
 }
 
 /// Serves the service on an already-bound listener until `shutdown` resolves.
 pub async fn run(
-    listener: TcpListener,
+    listener: impl Into<service_kit::Listener>,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    tracing::info!(address = ?listener.local_addr().ok(), "audio recorder listening");
+    let listener = listener.into();
+    tracing::info!(address = ?listener.local_addr().ok(), tls = listener.is_tls(), "audio recorder listening");
     service_kit::serve(listener, app(state), shutdown).await
 }

@@ -35,6 +35,7 @@ use tokio::task::JoinHandle;
 use crate::http::query_error;
 use crate::turn::{SegmentResult, TurnParams, TurnSettings, assemble, process_segment};
 use crate::{AppState, RecorderError};
+use service_kit::auth::{Caller, Principal};
 
 /// Largest accepted WebSocket message (1 MiB: about 12 s of 44.1 kHz PCM).
 pub const MAX_FRAME_BYTES: usize = 1 << 20;
@@ -46,6 +47,7 @@ pub fn router() -> Router<AppState> {
 
 async fn stream(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     params: Result<Query<TurnParams>, QueryRejection>,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, RecorderError> {
@@ -67,7 +69,7 @@ async fn stream(
     let ws = ws.map_err(|r| RecorderError::InvalidParameter(r.body_text()))?;
     Ok(ws
         .max_message_size(MAX_FRAME_BYTES)
-        .on_upgrade(move |socket| session(socket, state, settings, rate))
+        .on_upgrade(move |socket| session(socket, state, caller, settings, rate))
         .into_response())
 }
 
@@ -75,6 +77,7 @@ type TurnTask = JoinHandle<()>;
 
 struct Session {
     state: AppState,
+    caller: Principal,
     settings: TurnSettings,
     rate: u32,
     out: mpsc::UnboundedSender<serde_json::Value>,
@@ -94,10 +97,10 @@ impl Session {
                         .send(json!({"event": "speech started", "at": speech_start}));
                 }
                 Event::Segment(segment) => {
-                    let state = self.state.clone();
+                    let (state, caller) = (self.state.clone(), self.caller.clone());
                     let (rate, settings) = (self.rate, self.settings);
                     self.current.push(tokio::spawn(async move {
-                        process_segment(&state, segment, rate, settings).await
+                        process_segment(&state, &caller, segment, rate, settings).await
                     }));
                 }
                 Event::TurnEnded { silence_start, at } => {
@@ -144,7 +147,13 @@ impl Session {
     }
 }
 
-async fn session(socket: WebSocket, state: AppState, settings: TurnSettings, rate: u32) {
+async fn session(
+    socket: WebSocket,
+    state: AppState,
+    caller: Principal,
+    settings: TurnSettings,
+    rate: u32,
+) {
     let (mut sink, mut source) = socket.split();
     let (out, mut rx) = mpsc::unbounded_channel::<serde_json::Value>();
     let writer = tokio::spawn(async move {
@@ -162,6 +171,7 @@ async fn session(socket: WebSocket, state: AppState, settings: TurnSettings, rat
     let mut segmenter = Segmenter::new(settings.segmenter, rate);
     let mut s = Session {
         state,
+        caller,
         settings,
         rate,
         out: out.clone(),

@@ -8,9 +8,10 @@ use std::time::Duration;
 
 use dialogue_state::{GENERIC_SPEAKER, Piece, Turn};
 use serde::{Deserialize, Serialize};
+use service_kit::auth::Principal;
 use speech::audio::{Audio, write_wav_16bit};
 use speech::segmenter::{Segment, SegmenterConfig, Threshold};
-use speech_to_text::Language;
+use speech_to_text::{Language, LanguageChoice};
 
 use crate::{AppState, RecorderError};
 
@@ -34,7 +35,8 @@ pub struct TurnParams {
     /// Silence that ends the turn, in seconds (default 2).
     #[serde(default)]
     pub turn_end_silence: Option<f64>,
-    /// Speech-to-text language (`en-US` default, `it-IT`).
+    /// Speech-to-text language: `it-IT`, `en-US`, or `auto` (whichever of the two is spoken);
+    /// default the service's.
     #[serde(default)]
     pub language: Option<String>,
     /// A speaker is accepted above this confidence (default 0.3).
@@ -51,7 +53,7 @@ pub struct TurnSettings {
     /// The segmenter's rules.
     pub segmenter: SegmenterConfig,
     /// Speech-to-text language.
-    pub language: Language,
+    pub language: LanguageChoice,
     /// Speaker acceptance threshold on the confidence.
     pub min_confidence: f64,
 }
@@ -68,7 +70,10 @@ fn positive(name: &str, v: Option<f64>, default: f64, max: f64) -> Result<f64, R
 
 impl TurnParams {
     /// Validates and resolves the parameters.
-    pub fn settings(&self, default_language: Language) -> Result<TurnSettings, RecorderError> {
+    pub fn settings(
+        &self,
+        default_language: LanguageChoice,
+    ) -> Result<TurnSettings, RecorderError> {
         let mut seg = SegmenterConfig::default();
         if let Some(t) = self.threshold.as_deref() {
             seg.threshold = if t.eq_ignore_ascii_case("adaptive") {
@@ -107,8 +112,7 @@ impl TurnParams {
         )?;
         let language = match self.language.as_deref() {
             None => default_language,
-            Some(code) => code
-                .parse::<Language>()
+            Some(code) => LanguageChoice::parse(code, default_language.fallback())
                 .map_err(|e| RecorderError::SttUnavailable(e.into()))?,
         };
         let min_confidence = match self.min_confidence {
@@ -145,6 +149,9 @@ pub struct PieceOut {
     pub end_s: f64,
     /// Identification confidence (speaking-time weighted mean when merged).
     pub confidence: f64,
+    /// The language it was transcribed in (`"it"`, `"en"`; detected under `language=auto`; the
+    /// first segment's when merged).
+    pub language: Language,
 }
 
 /// The answer for one turn.
@@ -179,6 +186,7 @@ struct IdentifyAnswer {
 /// Transcribes and identifies one segment concurrently.
 pub async fn process_segment(
     state: &AppState,
+    caller: &Principal,
     segment: Segment,
     sample_rate: u32,
     settings: TurnSettings,
@@ -187,8 +195,9 @@ pub async fn process_segment(
     let stt = state.stt.clone();
     let stt_audio = audio.clone();
     let language = settings.language;
-    let transcription = tokio::task::spawn_blocking(move || stt.transcribe(&stt_audio, language));
-    let identification = identify(state, &audio);
+    let transcription =
+        tokio::task::spawn_blocking(move || stt.transcribe_in(&stt_audio, language));
+    let identification = identify(state, caller, &audio);
     let (transcript, identified) = tokio::join!(transcription, identification);
     let transcript = transcript.map_err(|e| RecorderError::Task(e.to_string()))??;
     let (profile_id, confidence, warning) = match identified {
@@ -208,6 +217,7 @@ pub async fn process_segment(
             start_s: round_ms(segment.speech_start),
             end_s: round_ms(segment.speech_end),
             confidence,
+            language: transcript.language,
         },
         warning,
     })
@@ -217,16 +227,23 @@ fn round_ms(s: f64) -> f64 {
     (s * 1000.0).round() / 1000.0
 }
 
-/// `POST {registration}/identify`; an error is a description for the warnings.
-async fn identify(state: &AppState, audio: &Audio) -> Result<IdentifyAnswer, String> {
+/// `POST {registration}/identify` with the caller's token, so the segment is compared only
+/// with the caller's site's profiles; an error is a description for the warnings.
+async fn identify(
+    state: &AppState,
+    caller: &Principal,
+    audio: &Audio,
+) -> Result<IdentifyAnswer, String> {
     let url = format!(
         "{}/identify",
         state.config.registration_url.trim_end_matches('/')
     );
     let wav = write_wav_16bit(audio);
-    let response = state
-        .http
-        .post(&url)
+    let mut request = state.http.post(&url);
+    if let Some(bearer) = caller.bearer() {
+        request = request.header("authorization", bearer);
+    }
+    let response = request
         .header("content-type", "audio/wav")
         .timeout(Duration::from_secs(30))
         .body(wav)
@@ -300,6 +317,7 @@ pub fn assemble(results: Vec<SegmentResult>) -> TurnAnswer {
             } else {
                 group.iter().map(|p| p.confidence).fold(0.0, f64::max)
             },
+            language: group[0].language,
         });
     }
     TurnAnswer {
@@ -328,6 +346,7 @@ mod tests {
                 start_s: start,
                 end_s: end,
                 confidence,
+                language: Language::En,
             },
             warning: None,
         }
@@ -369,7 +388,7 @@ mod tests {
 
     #[test]
     fn parameters_are_validated() {
-        let en: Language = "en-US".parse().unwrap();
+        let en = LanguageChoice::Given(Language::En);
         let ok = TurnParams {
             threshold: Some("40".into()),
             turn_end_silence: Some(1.0),
@@ -379,6 +398,19 @@ mod tests {
         .unwrap();
         assert_eq!(ok.segmenter.threshold, Threshold::Fixed(40.0));
         assert_eq!(ok.segmenter.turn_end_silence, 1.0);
+        assert_eq!(ok.language, en);
+        let auto = TurnParams {
+            language: Some("auto".into()),
+            ..TurnParams::default()
+        }
+        .settings(en)
+        .unwrap();
+        assert_eq!(
+            auto.language,
+            LanguageChoice::Detect {
+                fallback: Language::En
+            }
+        );
         for bad in [
             TurnParams {
                 threshold: Some("loud".into()),

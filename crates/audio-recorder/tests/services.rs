@@ -1,5 +1,5 @@
 //! The Audio Recorder over a real socket with a real Registration service (encoder weights from
-//! `scripts/setup/voice-encoder.sh`, pocketsphinx from `scripts/setup/speech-to-text.sh`) on FSDD
+//! `scripts/setup/voice-encoder.sh`, Whisper from `scripts/setup/whisper.sh`) on FSDD
 //! speech: a three-speaker turn cut into the right pieces, speakers and times by `POST /turn` and by
 //! the `GET /stream` WebSocket; silence; bad audio answered with 4xx JSON while both services stay
 //! up; a restart of the Registration service keeping its profiles. (`tests/voice.rs` at the
@@ -221,6 +221,14 @@ async fn bad_audio_is_a_4xx_json_error_and_both_services_stay_up() {
     let reg = registration(dir.path()).await;
     let rec = recorder(&reg.url).await;
     let http = reqwest::Client::new();
+    // The operator can see which engine transcribes, and at which precision.
+    let (status, health) = get(&http, &format!("{}/health", rec.url)).await;
+    assert_eq!(status, 200);
+    assert_eq!(
+        health["speech_to_text"],
+        json!({"engine": "whisper", "compute_type": "int8"}),
+        "{health}"
+    );
     let good = wav(&fsdd(4, "george", 2));
     let mut zero_channels = good.clone();
     zero_channels[22..24].copy_from_slice(&0u16.to_le_bytes());

@@ -77,8 +77,9 @@ pub struct ExperimentArgs {
     /// fitted parameters (written to OUT/fit.json and OUT/fitted-params.json).
     #[arg(long)]
     pub fit: bool,
-    /// Neutral groups per fit candidate.
-    #[arg(long, default_value_t = 15)]
+    /// Neutral groups per fit candidate (twice the paper's 15, so that the fit follows the
+    /// model rather than its groups' chance).
+    #[arg(long, default_value_t = 30)]
     pub fit_groups: usize,
     /// Latin-hypercube candidates of the fit.
     #[arg(long, default_value_t = 16)]

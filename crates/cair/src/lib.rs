@@ -5,5 +5,6 @@
 
 pub mod client;
 pub mod experiment;
+pub mod profiles;
 pub mod system;
 pub mod variants;

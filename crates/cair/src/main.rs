@@ -23,7 +23,7 @@ struct Cli {
 enum Command {
     /// Starts every service in one process: hub, dialogue manager, plan manager,
     /// registration and audio recorder.
-    Serve(ServeArgs),
+    Serve(Box<ServeArgs>),
     /// Chat with a running server from the terminal, as a Pepper would (typed text stands
     /// in for speech; `NAME: words`, `/register NAME f|m|nb`, `/quit`).
     Client(ClientArgs),
@@ -44,6 +44,66 @@ enum Command {
         #[command(subcommand)]
         command: OntologyCommand,
     },
+    /// Tokens for `--auth FILE`: `cair auth token --site S --name N --scope robot`.
+    Auth {
+        #[command(subcommand)]
+        command: AuthCommand,
+    },
+    /// A data subject's request: export or delete a site's profiles (and their traces in
+    /// the site's session logs) straight from the data directory.
+    Profiles {
+        #[command(subcommand)]
+        command: ProfilesCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum AuthCommand {
+    /// Prints a new random token (give it to the robot or person) and the `[[site.token]]`
+    /// lines for the auth file, which hold only its SHA-256.
+    Token {
+        /// The site the token belongs to.
+        #[arg(long)]
+        site: String,
+        /// The token's name (who, in the audit log).
+        #[arg(long)]
+        name: String,
+        /// Its scopes: robot, enrol, admin (repeat or comma-separate).
+        #[arg(long = "scope", value_delimiter = ',', required = true)]
+        scopes: Vec<String>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum ProfilesCommand {
+    /// Prints as JSON what the site holds about its profiles (or one): metadata, enrolment
+    /// status, audit rows and the session log records that name them.
+    Export {
+        #[command(flatten)]
+        target: ProfileTarget,
+    },
+    /// Erases the site's profile (`--profile ID`) or every profile of the site (`--all`),
+    /// and replaces their ids in the site's session logs by a pseudonym.
+    Delete {
+        #[command(flatten)]
+        target: ProfileTarget,
+        /// Every profile of the site (instead of `--profile`).
+        #[arg(long, conflicts_with = "profile")]
+        all: bool,
+    },
+}
+
+#[derive(Debug, Args)]
+struct ProfileTarget {
+    /// The data directory of `cair serve`.
+    #[arg(long, env = "CAIR_DATA_DIR", default_value = "data")]
+    data_dir: PathBuf,
+    /// The site (`local` when the server runs without --auth).
+    #[arg(long)]
+    site: String,
+    /// One profile's id.
+    #[arg(long)]
+    profile: Option<uuid::Uuid>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -83,6 +143,15 @@ struct ServeArgs {
     /// (voice profiles and conversation logs are then open to the whole network).
     #[arg(long, env = "CAIR_INSECURE")]
     insecure: bool,
+    /// Sites and tokens (`--auth`: the Hub, Registration and the Audio Recorder check them),
+    /// and the session logs' retention and caps.
+    #[command(flatten)]
+    sites: hub::SiteArgs,
+    /// TLS on the Hub's ports (the clients' entry point; the other services are in-process).
+    #[command(flatten)]
+    tls: service_kit::tls::TlsArgs,
+    #[command(flatten)]
+    log: service_kit::LogArgs,
     /// The Hub's port: the one the robot clients call.
     #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
     hub_port: u16,
@@ -117,19 +186,17 @@ struct ServeArgs {
     no_session_logs: bool,
     /// More ports the Hub answers on (comma-separated; empty for none): the 2024 client
     /// calls 5005 when its shipped `openai = True` is on.
-    #[arg(
-        long,
-        env = "CAIR_HUB_EXTRA_PORTS",
-        value_delimiter = ',',
-        default_value = "5005"
-    )]
-    hub_extra_ports: Vec<u16>,
+    #[arg(long, env = "CAIR_HUB_EXTRA_PORTS", default_value = "5005")]
+    hub_extra_ports: String,
     /// The language of sessions whose client names none (it-IT, en-US, or any spelling of
     /// them). Unset: Italian, until a session's first turns' words clearly say English.
     #[arg(long, env = "CAIR_LANGUAGE")]
     language: Option<dialogue_state::Language>,
     #[command(flatten)]
     llm: dialogue_manager::llm::LlmArgs,
+    /// The Audio Recorder's speech-to-text engine and its settings.
+    #[command(flatten)]
+    stt: speech_to_text::SttConfig,
 }
 
 #[derive(Debug, Args)]
@@ -187,7 +254,7 @@ fn analyze(args: &AnalyzeCommand) -> anyhow::Result<ExitCode> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Serve(args) => serve(args),
+        Command::Serve(args) => serve(*args),
         Command::Client(args) => client(args),
         Command::Experiment(args) => {
             cair::experiment::experiment_command(&args).map(|()| ExitCode::SUCCESS)
@@ -197,6 +264,10 @@ fn main() -> ExitCode {
         Command::Ontology {
             command: OntologyCommand::Check { file },
         } => check_ontology(&file),
+        Command::Auth {
+            command: AuthCommand::Token { site, name, scopes },
+        } => auth_token(&site, &name, &scopes),
+        Command::Profiles { command } => profiles(command),
     };
     match result {
         Ok(code) => code,
@@ -207,9 +278,56 @@ fn main() -> ExitCode {
     }
 }
 
+fn auth_token(site: &str, name: &str, scopes: &[String]) -> anyhow::Result<ExitCode> {
+    if !service_kit::auth::valid_site_name(site) {
+        anyhow::bail!("--site {site:?} is not a site name (1-64 of a-z, 0-9, '-', '_')");
+    }
+    for scope in scopes {
+        if !["robot", "enrol", "admin"].contains(&scope.as_str()) {
+            anyhow::bail!("--scope {scope:?} is not robot, enrol or admin");
+        }
+    }
+    let token = service_kit::auth::new_token();
+    let lines = format!(
+        "[[site]]\nname = {site:?}\n\n[[site.token]]\nname = {name:?}\nsha256 = \"{}\"\nscopes = {scopes:?}\n",
+        service_kit::auth::hash_token(&token)
+    );
+    // Checked as the server will read it.
+    service_kit::auth::Auth::parse(&lines, "the printed lines")?;
+    eprintln!("token (shown once; the file keeps only its hash):");
+    println!("{token}");
+    eprintln!("\nfor the auth file (add the [[site.token]] part under an existing [[site]]):\n");
+    eprint!("{lines}");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn profiles(command: ProfilesCommand) -> anyhow::Result<ExitCode> {
+    match command {
+        ProfilesCommand::Export { target } => {
+            let export = cair::profiles::export(&target.data_dir, &target.site, target.profile)?;
+            println!("{}", serde_json::to_string_pretty(&export)?);
+        }
+        ProfilesCommand::Delete { target, all } => {
+            if target.profile.is_none() && !all {
+                anyhow::bail!(
+                    "name the profile (--profile ID) or every profile of the site (--all)"
+                );
+            }
+            let done = cair::profiles::delete(&target.data_dir, &target.site, target.profile)?;
+            println!(
+                "erased {} profile(s) of site {}; {} session log(s) pseudonymised",
+                done.profiles, target.site, done.logs_rewritten
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
-    service_kit::init_tracing();
-    service_kit::protect::check_bind(&args.host, args.insecure).map_err(anyhow::Error::msg)?;
+    service_kit::init_tracing(args.log.log_format);
+    let auth = args.sites.load_auth()?;
+    service_kit::protect::check_bind(&args.host, auth.is_some(), args.insecure)
+        .map_err(anyhow::Error::msg)?;
     let config = cair::system::SystemConfig {
         host: args.host,
         hub_port: args.hub_port,
@@ -222,9 +340,24 @@ fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
         data_dir: args.data_dir,
         ontology: args.ontology,
         session_logs: !args.no_session_logs,
-        hub_extra_ports: args.hub_extra_ports,
+        hub_extra_ports: args
+            .hub_extra_ports
+            .split(',')
+            .map(str::trim)
+            .filter(|p| !p.is_empty())
+            .map(|p| {
+                p.parse::<u16>().map_err(|_| {
+                    anyhow::anyhow!("--hub-extra-ports: {p:?} is not a port (0-65535)")
+                })
+            })
+            .collect::<anyhow::Result<Vec<u16>>>()?,
         language: args.language,
         llm: args.llm.config().map_err(anyhow::Error::msg)?,
+        stt: args.stt,
+        auth,
+        retention: args.sites.retention(),
+        site_limits: args.sites.site_limits(),
+        hub_tls: args.tls,
     };
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(async {

@@ -44,6 +44,18 @@ pub struct SystemConfig {
     pub language: Option<Language>,
     /// The LLM that phrases sentences, when configured.
     pub llm: Option<dialogue_manager::LlmConfig>,
+    /// The Audio Recorder's speech-to-text engine (Whisper by default).
+    pub stt: speech_to_text::SttConfig,
+    /// The sites and their tokens (`--auth FILE`); `None`: every caller is the local site.
+    /// The Hub, the Registration service and the Audio Recorder check them; the Dialogue
+    /// and Plan Managers, which hold no site's data, listen on loopback only.
+    pub auth: Option<Arc<service_kit::auth::Auth>>,
+    /// Session logs and robot client logs older than this are deleted; `None`: kept.
+    pub retention: Option<std::time::Duration>,
+    /// Each site's session-log caps.
+    pub site_limits: hub::session_log::SiteLimits,
+    /// TLS on the Hub's ports (`--tls-cert`, `--tls-key`); none: plain HTTP.
+    pub hub_tls: service_kit::tls::TlsArgs,
 }
 
 impl Default for SystemConfig {
@@ -63,6 +75,11 @@ impl Default for SystemConfig {
             session_logs: true,
             language: None,
             llm: None,
+            stt: speech_to_text::SttConfig::default(),
+            auth: None,
+            retention: None,
+            site_limits: hub::session_log::SiteLimits::default(),
+            hub_tls: service_kit::tls::TlsArgs::default(),
         }
     }
 }
@@ -130,6 +147,7 @@ async fn bind(host: &str, port: u16, what: &str) -> anyhow::Result<TcpListener> 
 
 /// Starts every service; ports may be 0 (any free port, as the tests do).
 pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
+    let hub_tls = config.hub_tls.acceptor()?;
     let ontology = match &config.ontology {
         Some(path) => Ontology::from_path(path)
             .with_context(|| format!("loading the ontology {}", path.display()))?,
@@ -138,13 +156,19 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     let (stop, stop_rx) = watch::channel(false);
     let mut tasks = JoinSet::new();
 
+    // The Dialogue and Plan Managers are the Hub's alone (no token of their own): loopback.
+    let internal_host = if service_kit::protect::check_bind(&config.host, false, false).is_ok() {
+        config.host.as_str()
+    } else {
+        "127.0.0.1"
+    };
     let dm_listener = bind(
-        &config.host,
+        internal_host,
         config.dialogue_manager_port,
         "dialogue manager",
     )
     .await?;
-    let pm_listener = bind(&config.host, config.plan_manager_port, "plan manager").await?;
+    let pm_listener = bind(internal_host, config.plan_manager_port, "plan manager").await?;
     let hub_listener = bind(&config.host, config.hub_port, "hub").await?;
     let dialogue_manager = dm_listener.local_addr()?;
     let plan_manager = pm_listener.local_addr()?;
@@ -193,17 +217,36 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
         session_log_dir: config
             .session_logs
             .then(|| config.data_dir.join("sessions")),
+        auth: config.auth.clone(),
+        retention: config.retention,
+        site_limits: config.site_limits,
         ..hub::HubConfig::default()
     };
     let hub_state = hub::AppState::new(hub_config)?;
+    if let Some(max_age) = config.retention {
+        let (state, stop) = (hub_state.clone(), stop_rx.clone());
+        tasks.spawn(async move {
+            hub::retention(state, stopped(stop)).await;
+            Ok(())
+        });
+        tasks.spawn(sweep_client_logs(
+            config.data_dir.join("client-logs"),
+            max_age,
+            stopped(stop_rx.clone()),
+        ));
+    }
     for listener in hub_extra_listeners {
         tasks.spawn(hub::run(
-            listener,
+            service_kit::Listener::new(listener, hub_tls.clone()),
             hub_state.clone(),
             stopped(stop_rx.clone()),
         ));
     }
-    tasks.spawn(hub::run(hub_listener, hub_state, stopped(stop_rx.clone())));
+    tasks.spawn(hub::run(
+        service_kit::Listener::new(hub_listener, hub_tls),
+        hub_state,
+        stopped(stop_rx.clone()),
+    ));
     tracing::info!(%hub, %dialogue_manager, %plan_manager, policy = %config.policy.code(), "cair is serving");
 
     Ok(System {
@@ -218,6 +261,35 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     })
 }
 
+/// Deletes the robot client logs (`cair mic`'s `client-logs/*.ndjson`) older than `max_age`,
+/// now and hourly. The services keep no audio: the recorder transcribes and forgets it.
+async fn sweep_client_logs(
+    dir: PathBuf,
+    max_age: std::time::Duration,
+    stop: impl std::future::Future<Output = ()>,
+) -> std::io::Result<()> {
+    tokio::pin!(stop);
+    loop {
+        if let Some(cutoff) = std::time::SystemTime::now().checked_sub(max_age) {
+            let dir = dir.clone();
+            let swept = tokio::task::spawn_blocking(move || {
+                hub::session_log::sweep_files(&dir, "ndjson", cutoff)
+            })
+            .await;
+            match swept {
+                Ok(Ok(0)) => {}
+                Ok(Ok(n)) => tracing::info!(deleted = n, "client logs past the retention deleted"),
+                Ok(Err(error)) => tracing::error!(%error, "client log sweep failed"),
+                Err(error) => tracing::error!(%error, "client log sweep task failed"),
+            }
+        }
+        tokio::select! {
+            () = &mut stop => return Ok(()),
+            () = tokio::time::sleep(std::time::Duration::from_secs(3600)) => {}
+        }
+    }
+}
+
 /// Starts the Registration service and the Audio Recorder. Their models (voice encoder weights,
 /// pocketsphinx) are installed by scripts/setup; when one is missing the service is left out with
 /// a warning, since the text conversation does not need it.
@@ -226,9 +298,11 @@ async fn start_voice(
     tasks: &mut JoinSet<std::io::Result<()>>,
     stop_rx: &watch::Receiver<bool>,
 ) -> anyhow::Result<(Option<SocketAddr>, Option<SocketAddr>)> {
-    let state = match registration::AppState::new(registration::RegistrationConfig::new(
-        &config.data_dir,
-    )) {
+    let registration_config = registration::RegistrationConfig {
+        auth: config.auth.clone(),
+        ..registration::RegistrationConfig::new(&config.data_dir)
+    };
+    let state = match registration::AppState::new(registration_config) {
         Ok(state) => state,
         Err(error) => {
             tracing::warn!(%error, "registration and audio recorder not started");
@@ -243,15 +317,25 @@ async fn start_voice(
     .await?;
     let registration = listener.local_addr()?;
     tasks.spawn(registration::run(listener, state, stopped(stop_rx.clone())));
-    let engine = match speech_to_text::build_engine(&speech_to_text::SttConfig::default()) {
+    let engine = match speech_to_text::build_engine(&config.stt) {
         Ok(engine) => engine,
         Err(error) => {
             tracing::warn!(%error, "audio recorder not started");
             return Ok((Some(registration), None));
         }
     };
+    // The sessions' language: pinned, or (unset) Italian until the words say otherwise, so
+    // the recorder transcribes whichever of the two is spoken.
+    let default_language = match config.language {
+        Some(language) => speech_to_text::LanguageChoice::Given(language),
+        None => speech_to_text::LanguageChoice::Detect {
+            fallback: Language::It,
+        },
+    };
     let recorder_config = audio_recorder::RecorderConfig {
         registration_url: format!("http://{registration}"),
+        default_language,
+        auth: config.auth.clone(),
         ..audio_recorder::RecorderConfig::default()
     };
     let state = audio_recorder::AppState::new(recorder_config, Arc::from(engine))?;

@@ -105,14 +105,34 @@ impl DialogueEngine {
         self.default_policy
     }
 
+    /// A session's policy parameters: the named `preset` (else the server's), with the
+    /// fields of `overrides` over it (see [`PolicyConfig::with_overrides`]).
+    pub fn session_config(
+        &self,
+        preset: Option<&str>,
+        overrides: Option<&Value>,
+    ) -> Result<PolicyConfig, EngineError> {
+        let base = match preset {
+            Some(name) => PolicyConfig::preset(name)?,
+            None => self.policy_config.clone(),
+        };
+        Ok(match overrides {
+            Some(fields) => base.with_overrides(fields)?,
+            None => base,
+        })
+    }
+
     /// A new session: the greeting, an opening question, and the initial state carrying
-    /// the language, the policy and the policy's seed.
+    /// the language, the policy, its parameters (`config`, from
+    /// [`DialogueEngine::session_config`]) and the policy's seed.
     pub fn start(
         &self,
         language_code: &str,
         policy_code: Option<&str>,
+        config: &PolicyConfig,
         seed: u64,
     ) -> Result<StartResponse, EngineError> {
+        config.validate()?;
         let language = parse_language(language_code)?;
         let policy = match policy_code {
             Some(code) => code.parse::<PolicyKind>()?,
@@ -148,8 +168,7 @@ impl DialogueEngine {
         state.extra.insert(SAID_FIELD.into(), Value::from(said));
         state.extra.insert(
             POLICY_PARAMS_FIELD.into(),
-            serde_json::to_value(&self.policy_config)
-                .map_err(|e| EngineError::InvalidState(e.to_string()))?,
+            serde_json::to_value(config).map_err(|e| EngineError::InvalidState(e.to_string()))?,
         );
         ModerationState::new(seed).store(&mut state)?;
         Ok(StartResponse {

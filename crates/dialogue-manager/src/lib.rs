@@ -22,7 +22,6 @@ use service_api::dialogue::{
 };
 use service_api::state_keys;
 use service_kit::Json;
-use tokio::net::TcpListener;
 
 pub mod engine;
 pub mod llm;
@@ -95,6 +94,9 @@ impl IntoResponse for EngineError {
             EngineError::Policy(policies::PolicyError::UnknownPolicy(_)) => {
                 (StatusCode::BAD_REQUEST, "unknown_policy")
             }
+            EngineError::Policy(policies::PolicyError::InvalidConfig { .. }) => {
+                (StatusCode::UNPROCESSABLE_ENTITY, "invalid_policy_params")
+            }
             EngineError::Policy(_) => (StatusCode::UNPROCESSABLE_ENTITY, "invalid_policy_input"),
             EngineError::Dialogue(_) => (StatusCode::UNPROCESSABLE_ENTITY, "invalid_dialogue"),
             EngineError::InvalidState(_) => {
@@ -102,7 +104,7 @@ impl IntoResponse for EngineError {
             }
             EngineError::EmptyTurn => (StatusCode::UNPROCESSABLE_ENTITY, "empty_turn"),
         };
-        tracing::info!(error = %self, "request rejected");
+        service_kit::log_rejection(status, name, &self);
         service_kit::error_response(status, name, self.to_string())
     }
 }
@@ -114,9 +116,13 @@ async fn start(
     // A session without a seed gets a random one: its choices are then not reproducible,
     // which is what a live session wants.
     let seed = request.seed.unwrap_or_else(rand::random);
+    let config = state
+        .engine
+        .session_config(request.preset.as_deref(), request.policy_params.as_ref())?;
     Ok(Json(state.engine.start(
         &request.language,
         request.policy.as_deref(),
+        &config,
         seed,
     )?))
 }
@@ -203,16 +209,22 @@ pub fn app(state: AppState) -> Router {
         .route("/turn", post(turn))
         .route("/continue", post(continuation))
         .merge(service_kit::health_router("dialogue-manager"))
+        // Everything it needs is loaded before it serves: ready once it answers.
+        .merge(service_kit::ready::ready_router(
+            "dialogue-manager",
+            Vec::new(),
+        ))
         .layer(DefaultBodyLimit::max(8 << 20))
         .with_state(state)
 }
 
 /// Serves the Dialogue Manager on an already-bound listener until `shutdown` resolves.
 pub async fn run(
-    listener: TcpListener,
+    listener: impl Into<service_kit::Listener>,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    tracing::info!(address = ?listener.local_addr().ok(), "dialogue manager listening");
+    let listener = listener.into();
+    tracing::info!(address = ?listener.local_addr().ok(), tls = listener.is_tls(), "dialogue manager listening");
     service_kit::serve(listener, app(state), shutdown).await
 }

@@ -31,12 +31,17 @@ struct Args {
     ontology: Option<PathBuf>,
     #[command(flatten)]
     llm: dialogue_manager::llm::LlmArgs,
+    /// Optional TLS on this service's port.
+    #[command(flatten)]
+    tls: service_kit::tls::TlsArgs,
+    #[command(flatten)]
+    log: service_kit::LogArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
-    service_kit::init_tracing();
     let args = Args::parse();
+    service_kit::init_tracing(args.log.log_format);
     let result = async {
         let ontology = match &args.ontology {
             Some(path) => Ontology::from_path(path)
@@ -57,6 +62,7 @@ async fn main() -> ExitCode {
             llm,
         };
         let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
+        let listener = service_kit::Listener::new(listener, args.tls.acceptor()?);
         dialogue_manager::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }

@@ -188,6 +188,56 @@ pub fn push_folded(out: &mut String, c: char) {
     out.push(folded);
 }
 
+/// The language a segment is transcribed in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LanguageChoice {
+    /// The session's (or the request's) language.
+    Given(Language),
+    /// Whichever of Italian and English is spoken, where the engine can tell (Whisper); an
+    /// engine that cannot transcribes in `fallback`.
+    Detect {
+        /// The language of an engine that cannot detect.
+        fallback: Language,
+    },
+}
+
+impl LanguageChoice {
+    /// The spelling that asks for detection (`language=auto`).
+    pub const AUTO: &'static str = "auto";
+
+    /// `auto` detects (falling back to `fallback`); anything else is a language.
+    pub fn parse(text: &str, fallback: Language) -> Result<Self, UnknownLanguage> {
+        if text.trim().eq_ignore_ascii_case(Self::AUTO) {
+            Ok(Self::Detect { fallback })
+        } else {
+            text.parse::<Language>().map(Self::Given)
+        }
+    }
+
+    /// A command-line value parser (clap's `value_parser = LanguageChoice::cli_parser(...)`):
+    /// [`LanguageChoice::parse`] with `fallback`, its error naming `auto` too.
+    pub fn cli_parser(
+        fallback: Language,
+    ) -> impl Fn(&str) -> Result<Self, String> + Clone + Send + Sync + 'static {
+        move |text| Self::parse(text, fallback).map_err(|e| format!("{e}, or auto to detect"))
+    }
+
+    /// `auto`, or the language's BCP 47 tag.
+    pub fn tag(self) -> &'static str {
+        match self {
+            Self::Given(language) => language.bcp47(),
+            Self::Detect { .. } => Self::AUTO,
+        }
+    }
+
+    /// The language an engine that cannot detect transcribes in.
+    pub fn fallback(self) -> Language {
+        match self {
+            Self::Given(language) | Self::Detect { fallback: language } => language,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,5 +304,28 @@ mod tests {
         assert_eq!(fold_text("  PERCHE\u{301}  "), "perche");
         assert_eq!(fold_text("Œuvre--straße"), "oeuvre strasse");
         assert_eq!(fold_text("?!"), "");
+    }
+
+    #[test]
+    fn auto_asks_for_detection_and_anything_else_is_a_language() {
+        let it = Language::It;
+        assert_eq!(
+            LanguageChoice::parse(" Auto ", it).unwrap(),
+            LanguageChoice::Detect { fallback: it }
+        );
+        assert_eq!(
+            LanguageChoice::parse("en_US.UTF-8", it).unwrap(),
+            LanguageChoice::Given(Language::En)
+        );
+        assert!(LanguageChoice::parse("automatic", it).is_err());
+        assert_eq!(LanguageChoice::Detect { fallback: it }.tag(), "auto");
+        assert_eq!(LanguageChoice::Detect { fallback: it }.fallback(), it);
+        let parse = LanguageChoice::cli_parser(it);
+        assert_eq!(parse("auto"), Ok(LanguageChoice::Detect { fallback: it }));
+        let error = parse("klingon").unwrap_err();
+        assert!(
+            error.contains("klingon") && error.contains("auto"),
+            "{error}"
+        );
     }
 }

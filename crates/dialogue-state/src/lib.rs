@@ -37,8 +37,8 @@ mod turn;
 
 pub use error::DialogueError;
 pub use language::{
-    Language, MIN_DETECTION_CONFIDENCE, MIN_DETECTION_WORDS, UnknownLanguage, detect_language,
-    fold_text, is_combining_mark, push_folded,
+    Language, LanguageChoice, MIN_DETECTION_CONFIDENCE, MIN_DETECTION_WORDS, UnknownLanguage,
+    detect_language, fold_text, is_combining_mark, push_folded,
 };
 pub use state::DialogueState;
 pub use statistics::{

@@ -17,6 +17,8 @@ use service_api::SpeakerTraits;
 use service_api::dialogue::StartRequest;
 use service_api::state_keys;
 
+use service_kit::auth::{Caller, Principal};
+
 use crate::session_log::SessionInfo;
 use crate::turn::{Counting, TurnInput, hub_counts};
 use crate::{AppState, HubError, codec, turn, upstream};
@@ -39,6 +41,12 @@ pub struct StartOptions {
     /// Marks the session's log as simulated (the group-conversation simulator sets it).
     #[serde(default)]
     pub simulated: Option<bool>,
+    /// The session's policy parameters: a preset (`paper`, `deployment`)...
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// ...and fields over it (a JSON object, body only); the Dialogue Manager checks them.
+    #[serde(default)]
+    pub policy_params: Option<Value>,
 }
 
 /// The 2023 client's `prev_speaker_info`.
@@ -111,8 +119,20 @@ struct MultiPartyAnswer {
 
 pub(crate) async fn start_session(
     state: &AppState,
+    caller: &Principal,
     options: StartOptions,
 ) -> Result<service_api::dialogue::StartResponse, HubError> {
+    // A site at its cap of session logs gets no new session (it would have no log).
+    if let Some(dir) = state.log_dir(&caller.site) {
+        let site = caller.site.to_string();
+        let usage = {
+            let (usage, dir, s) = (state.usage.clone(), dir.clone(), site.clone());
+            tokio::task::spawn_blocking(move || usage.get(&dir, &s))
+                .await
+                .map_err(|e| HubError::Internal(e.to_string()))?
+        };
+        crate::session_log::check_quota(usage, state.config.limits_of(&site), &site, true)?;
+    }
     // A client that names no language gets the server's: the operator's `--language` as set,
     // or the default until the first turns' words say otherwise.
     let source = if options.language.is_some() {
@@ -130,28 +150,38 @@ pub(crate) async fn start_session(
             .policy
             .or_else(|| state.config.default_policy.clone()),
         seed: options.seed,
+        preset: options.preset,
+        policy_params: options.policy_params,
     };
     let mut start = upstream::start_session(state, &request).await?;
     start
         .dialogue_state
         .extra
         .insert(state_keys::LANGUAGE_SOURCE.into(), Value::from(source));
-    SessionInfo::new(options.simulated.unwrap_or(false), options.seed)
-        .store(&mut start.dialogue_state);
+    SessionInfo::sealed(
+        options.simulated.unwrap_or(false),
+        options.seed,
+        &state.session_key,
+        &caller.site,
+    )
+    .store(&mut start.dialogue_state);
     Ok(start)
 }
 
 async fn start_default(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Query(query): Query<StartOptions>,
 ) -> Result<Response, HubError> {
-    Ok(axum::Json(start_session(&state, query).await?).into_response())
+    Ok(axum::Json(start_session(&state, &caller, query).await?).into_response())
 }
 
-/// `GET /CAIR_hub/start`: the language (and our optional `policy`, `seed`) in a JSON body
+/// `GET /CAIR_hub/start`: the language (and our optional `policy`, `seed`, `preset`,
+/// `policy_params`) in a JSON body
 /// (plain or zlib-compressed) or in the query string.
 async fn start_with_language(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Query(query): Query<StartOptions>,
     headers: HeaderMap,
     body: Bytes,
@@ -167,12 +197,15 @@ async fn start_with_language(
         options.policy = from_body.policy.or(options.policy);
         options.seed = from_body.seed.or(options.seed);
         options.simulated = from_body.simulated.or(options.simulated);
+        options.preset = from_body.preset.or(options.preset);
+        options.policy_params = from_body.policy_params.or(options.policy_params);
     }
-    Ok(axum::Json(start_session(&state, options).await?).into_response())
+    Ok(axum::Json(start_session(&state, &caller, options).await?).into_response())
 }
 
 async fn put_turn(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     headers: HeaderMap,
     body: Bytes,
 ) -> Result<Response, HubError> {
@@ -208,7 +241,7 @@ async fn put_turn(
                 two_part: false,
                 speakers: BTreeMap::new(),
             };
-            let output = turn::process(&state, input).await?;
+            let output = turn::process(&state, &caller, input).await?;
             let mut answer = json!({
                 "dialogue_state": output.dialogue_state,
                 "plan_sentence": output.plan_sentence,
@@ -237,7 +270,7 @@ async fn put_turn(
                 two_part,
                 speakers,
             };
-            let output = turn::process(&state, input).await?;
+            let output = turn::process(&state, &caller, input).await?;
             Ok(axum::Json(MultiPartyAnswer {
                 dialogue_state: output.dialogue_state,
                 dialogue_statistics: output.statistics,

@@ -8,6 +8,10 @@
 //! broadcast channel the turn path publishes to ([`LiveFeed`]), sent to the page as
 //! Server-Sent Events. The page computes everything else from those records, so a replay
 //! and a live view show the same numbers.
+//!
+//! Sites: the data routes need an `admin` token (the page is opened as
+//! `/site/TOKEN/dashboard`, and its relative URLs carry the prefix); each shows only the
+//! caller's site's sessions, live turns and profile names.
 
 use std::convert::Infallible;
 use std::io::{BufRead, BufReader};
@@ -25,6 +29,8 @@ use serde::Serialize;
 use serde_json::Value;
 use tokio::sync::broadcast;
 
+use service_kit::auth::{Caller, Principal};
+
 use crate::{AppState, HubError};
 
 /// Sessions listed at most (the newest first).
@@ -41,6 +47,9 @@ const STYLE: &str = include_str!("dashboard/style.css");
 /// One turn as it happens, for the pages watching its session.
 #[derive(Debug, Clone, Serialize)]
 pub struct LiveTurn {
+    /// The site of the session (pages of other sites never see it).
+    #[serde(skip)]
+    pub site: Arc<str>,
     pub session_id: String,
     /// The log records of the turn (`session_start` first on the session's first turn),
     /// exactly as written to the log.
@@ -172,8 +181,11 @@ fn summarise(path: &Path) -> Option<SessionSummary> {
     Some(summary)
 }
 
-async fn list_sessions(State(state): State<AppState>) -> Result<Response, HubError> {
-    let Some(dir) = state.config.session_log_dir.clone() else {
+async fn list_sessions(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+) -> Result<Response, HubError> {
+    let Some(dir) = state.log_dir(&caller.site) else {
         return Ok(axum::Json(Vec::<SessionSummary>::new()).into_response());
     };
     let sessions = tokio::task::spawn_blocking(move || {
@@ -196,12 +208,10 @@ async fn list_sessions(State(state): State<AppState>) -> Result<Response, HubErr
     Ok(axum::Json(sessions).into_response())
 }
 
-/// Where the session logs are; a 404 when this server writes none.
-fn log_dir(state: &AppState) -> Result<std::path::PathBuf, HubError> {
+/// Where the caller's site's session logs are; a 404 when this server writes none.
+fn log_dir(state: &AppState, caller: &Principal) -> Result<std::path::PathBuf, HubError> {
     state
-        .config
-        .session_log_dir
-        .clone()
+        .log_dir(&caller.site)
         .ok_or_else(|| HubError::NotFound("session logs are off on this server".into()))
 }
 
@@ -225,28 +235,32 @@ fn read_records(dir: &Path, id: &str) -> Result<Vec<Value>, HubError> {
 
 async fn session(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     UrlPath(id): UrlPath<String>,
 ) -> Result<Response, HubError> {
     let id = checked_id(&id)?.to_owned();
-    let dir = log_dir(&state)?;
+    let dir = log_dir(&state, &caller)?;
     let records = tokio::task::spawn_blocking(move || read_records(&dir, &id))
         .await
         .map_err(|e| HubError::Internal(e.to_string()))??;
-    let profiles = profiles(&state).await;
+    let profiles = profiles(&state, &caller).await;
     Ok(axum::Json(serde_json::json!({ "records": records, "profiles": profiles })).into_response())
 }
 
 /// Name and enrolment of each profile, from the Registration service when there is one:
 /// `{profile_id: {"name", "enrolled"}}`; empty when it is not configured or not answering
 /// (the page then shows short ids).
-async fn profiles(state: &AppState) -> serde_json::Map<String, Value> {
+async fn profiles(state: &AppState, caller: &Principal) -> serde_json::Map<String, Value> {
     let mut out = serde_json::Map::new();
     let Some(url) = &state.config.registration_url else {
         return out;
     };
-    let answer = state
-        .http
-        .get(format!("{url}/profiles"))
+    // On the caller's behalf: the Registration service answers its site's profiles only.
+    let mut request = state.http.get(format!("{url}/profiles"));
+    if let Some(bearer) = caller.bearer() {
+        request = request.header(header::AUTHORIZATION, bearer);
+    }
+    let answer = request
         .timeout(std::time::Duration::from_secs(2))
         .send()
         .await;
@@ -275,10 +289,11 @@ async fn profiles(state: &AppState) -> serde_json::Map<String, Value> {
 
 async fn session_log_file(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     UrlPath(id): UrlPath<String>,
 ) -> Result<Response, HubError> {
     let id = checked_id(&id)?.to_owned();
-    let dir = log_dir(&state)?;
+    let dir = log_dir(&state, &caller)?;
     let path = dir.join(format!("{id}.jsonl"));
     let bytes = tokio::fs::read(&path)
         .await
@@ -301,28 +316,33 @@ async fn session_log_file(
 /// [`LiveTurn`]); `event: lagged` when the page fell behind and should reload the log.
 async fn live(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     UrlPath(id): UrlPath<String>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, HubError> {
     let id = checked_id(&id)?.to_owned();
     let receiver = state.live.subscribe();
-    let events = stream::unfold((receiver, id), |(mut receiver, id)| async move {
-        loop {
-            match receiver.recv().await {
-                Ok(turn) if turn.session_id == id => {
-                    let event = Event::default()
-                        .event("turn")
-                        .json_data(&*turn)
-                        .unwrap_or_else(|_| Event::default().event("lagged"));
-                    return Some((Ok(event), (receiver, id)));
+    let site = caller.site.clone();
+    let events = stream::unfold((receiver, id), move |(mut receiver, id)| {
+        let site = site.clone();
+        async move {
+            loop {
+                match receiver.recv().await {
+                    Ok(turn) if turn.session_id == id && turn.site == site => {
+                        let event = Event::default()
+                            .event("turn")
+                            .json_data(&*turn)
+                            .unwrap_or_else(|_| Event::default().event("lagged"));
+                        return Some((Ok(event), (receiver, id)));
+                    }
+                    Ok(_) => continue,
+                    Err(broadcast::error::RecvError::Lagged(_)) => {
+                        return Some((
+                            Ok(Event::default().event("lagged").data("")),
+                            (receiver, id),
+                        ));
+                    }
+                    Err(broadcast::error::RecvError::Closed) => return None,
                 }
-                Ok(_) => continue,
-                Err(broadcast::error::RecvError::Lagged(_)) => {
-                    return Some((
-                        Ok(Event::default().event("lagged").data("")),
-                        (receiver, id),
-                    ));
-                }
-                Err(broadcast::error::RecvError::Closed) => return None,
             }
         }
     });

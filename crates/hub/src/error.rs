@@ -31,6 +31,21 @@ pub enum HubError {
         "the conversation's state has grown to {bytes} bytes, over the {limit} the Hub accepts back; start a new session"
     )]
     StateTooLarge { bytes: usize, limit: usize },
+    /// A session whose seal does not match: not opened by this client (or for another site).
+    #[error(
+        "session {0} was not opened by this client for this site (its seal does not match); start a new session with GET /CAIR_hub"
+    )]
+    SessionNotYours(String),
+    /// A site over one of its session-log caps.
+    #[error(
+        "the site {site} already keeps {have} {what}, its limit ({limit}); old logs expire with --retention-days"
+    )]
+    SiteQuota {
+        site: String,
+        what: &'static str,
+        have: u64,
+        limit: u64,
+    },
     #[error("the Dialogue Manager is unavailable: {0}")]
     DialogueManagerUnavailable(String),
     #[error("{0}")]
@@ -49,6 +64,8 @@ impl HubError {
             Self::Rejected { status, .. } => *status,
             Self::LimitExceeded { .. } => StatusCode::PAYLOAD_TOO_LARGE,
             Self::StateTooLarge { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            Self::SessionNotYours(_) => StatusCode::FORBIDDEN,
+            Self::SiteQuota { .. } => StatusCode::TOO_MANY_REQUESTS,
             Self::DialogueManagerUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             Self::NotFound(_) => StatusCode::NOT_FOUND,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -74,6 +91,8 @@ impl HubError {
             Self::Rejected { error, .. } => error,
             Self::LimitExceeded { .. } => "turn_too_large",
             Self::StateTooLarge { .. } => "state_too_large",
+            Self::SessionNotYours(_) => "session_not_yours",
+            Self::SiteQuota { .. } => "site_quota_exceeded",
             Self::DialogueManagerUnavailable(_) => "dialogue_manager_unavailable",
             Self::NotFound(_) => "not_found",
             Self::Internal(_) => "internal_error",
@@ -87,7 +106,7 @@ impl IntoResponse for HubError {
         if status.is_server_error() {
             tracing::error!(error = %self, "request failed");
         } else {
-            tracing::info!(error = %self, "request rejected");
+            service_kit::log_rejection(status, self.name(), &self);
         }
         let detail = match &self {
             Self::Internal(_) => "the server failed; the error is in its log".to_owned(),

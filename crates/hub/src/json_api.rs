@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use service_api::SentencePiece;
 use service_api::dialogue::StartResponse;
 use service_kit::Json;
+use service_kit::auth::Caller;
 
 use crate::compat::{StartOptions, start_session};
 use crate::turn::{Counting, TurnInput};
@@ -65,13 +66,15 @@ pub struct ApiTurnResponse {
 
 async fn create_session(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Json(options): Json<StartOptions>,
 ) -> Result<Json<StartResponse>, HubError> {
-    Ok(Json(start_session(&state, options).await?))
+    Ok(Json(start_session(&state, &caller, options).await?))
 }
 
 async fn take_turn(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Json(request): Json<ApiTurnRequest>,
 ) -> Result<Json<ApiTurnResponse>, HubError> {
     let pieces = request
@@ -93,7 +96,7 @@ async fn take_turn(
         two_part: false,
         speakers: Default::default(),
     };
-    let output = turn::process(&state, input).await?;
+    let output = turn::process(&state, &caller, input).await?;
     Ok(Json(ApiTurnResponse {
         robot_sentence: service_api::join_texts(&output.dialogue_sentence),
         addressed_speaker: output.dialogue_state.addressed_speaker.clone(),

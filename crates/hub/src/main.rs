@@ -15,6 +15,8 @@ struct Args {
     /// Listen on a non-loopback address although no authentication protects the service.
     #[arg(long, env = "CAIR_INSECURE")]
     insecure: bool,
+    #[command(flatten)]
+    sites: hub::SiteArgs,
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
     port: u16,
@@ -41,24 +43,36 @@ struct Args {
     /// Timeout of one call to a service behind the Hub, in milliseconds.
     #[arg(long, env = "CAIR_UPSTREAM_TIMEOUT_MS", default_value_t = 10_000)]
     upstream_timeout_ms: u64,
+    /// Optional TLS on this service's port.
+    #[command(flatten)]
+    tls: service_kit::tls::TlsArgs,
+    #[command(flatten)]
+    log: service_kit::LogArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
-    service_kit::init_tracing();
     let args = Args::parse();
-    let config = hub::HubConfig {
-        dialogue_manager_url: args.dialogue_manager_url,
-        plan_manager_url: args.plan_manager_url,
-        default_policy: args.policy,
-        session_log_dir: args.session_log_dir,
-        upstream_timeout: Duration::from_millis(args.upstream_timeout_ms),
-        ..hub::HubConfig::default()
-    };
+    service_kit::init_tracing(args.log.log_format);
     let result = async {
+        let auth = args.sites.load_auth()?;
+        service_kit::protect::check_bind(&args.host, auth.is_some(), args.insecure)
+            .map_err(anyhow::Error::msg)?;
+        let config = hub::HubConfig {
+            dialogue_manager_url: args.dialogue_manager_url,
+            plan_manager_url: args.plan_manager_url,
+            default_policy: args.policy,
+            session_log_dir: args.session_log_dir,
+            upstream_timeout: Duration::from_millis(args.upstream_timeout_ms),
+            auth,
+            retention: args.sites.retention(),
+            site_limits: args.sites.site_limits(),
+            ..hub::HubConfig::default()
+        };
         let state = hub::AppState::new(config)?;
-        service_kit::protect::check_bind(&args.host, args.insecure).map_err(anyhow::Error::msg)?;
+        tokio::spawn(hub::retention(state.clone(), std::future::pending()));
         let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
+        let listener = service_kit::Listener::new(listener, args.tls.acceptor()?);
         hub::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }

@@ -62,12 +62,14 @@ pub(crate) fn document() -> Value {
                         "503": error_response("The Dialogue Manager is unavailable")}}
             },
             "/health": {"get": {"summary": "Liveness", "responses": {"200": {"description": "ok"}}}},
+            "/ready": {"get": {"summary": "Readiness: the Dialogue Manager, the Plan Manager and the Registration service answer",
+                "responses": {"200": {"description": "ready; each check named"}, "503": error_response("A check fails (named in checks)")}}},
             "/openapi.json": {"get": {"summary": "This document", "responses": {"200": {"description": "OpenAPI 3.1"}}}}
         },
         "components": {"schemas": {
             "Policy": {"type": "string", "enum": ["N", "BH", "BS", "CH", "CS"], "description": "Neutral, Balancing hard/soft, Community hard/soft"},
             "Error": {"type": "object", "required": ["error", "detail"], "properties": {"error": {"type": "string"}, "detail": {"type": "string"}}},
-            "StartOptions": {"type": "object", "properties": {"language": {"type": "string", "example": "it-IT"}, "policy": {"$ref": "#/components/schemas/Policy"}, "seed": {"type": "integer", "minimum": 0}}},
+            "StartOptions": {"type": "object", "properties": {"language": {"type": "string", "example": "it-IT"}, "policy": {"$ref": "#/components/schemas/Policy"}, "seed": {"type": "integer", "minimum": 0}, "preset": {"type": "string", "enum": ["paper", "deployment"], "description": "the session's policy parameters (default: the server's)"}, "policy_params": {"type": "object", "description": "policy parameters over the preset's: gamma_time, gamma_words, window_s, community_graph, resolution, max_asks, silence_repeats"}}},
             "Start": {"type": "object", "required": ["first_sentence", "dialogue_state"], "properties": {"first_sentence": {"type": "string"}, "dialogue_state": {"$ref": "#/components/schemas/DialogueState"}}},
             "DialogueState": {"type": "object", "description": "Opaque to the client: send back what the last answer returned", "additionalProperties": true},
             "DialogueStatistics": {"type": "object", "description": "See shared/protocol.md; index 0 is the generic speaker", "additionalProperties": true,

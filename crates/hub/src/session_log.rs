@@ -6,10 +6,26 @@
 //! session id, the turn count, the start time) travels in the dialogue state under
 //! [`SESSION_FIELD`]. A log that cannot be written never fails the robot's turn: the
 //! error is logged and the conversation goes on.
+//!
+//! Ownership: a session's id is sealed at its start with the Hub's key (HMAC-SHA-256 of
+//! the site and the id, [`SessionKey`]); a turn whose session seal does not match (a state
+//! made up or copied into another site) is refused before anything is written, so only
+//! the client that opened a session writes its log. The key lives beside the logs
+//! (`<dir>/.session-key`, mode 0600), so sessions survive a restart.
+//!
+//! Sites: each site's logs are in their own folder (`<dir>/<site>/`; the local site's, when
+//! there is no auth file, directly in `<dir>`), capped in number of sessions and bytes
+//! ([`SiteLimits`], [`Usage`]); [`sweep`] deletes logs older than the retention.
 
+use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::sync::Mutex;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use hmac::{Hmac, Mac};
+use service_kit::auth::LOCAL_SITE;
+use sha2::Sha256;
 
 use dialogue_state::{DialogueState, DialogueStatistics, Turn};
 use policies::PolicyConfig;
@@ -35,6 +51,9 @@ pub struct SessionInfo {
     /// Turns logged so far.
     #[serde(default)]
     pub turns: u64,
+    /// HMAC of the site and the id under the Hub's key ([`SessionKey::seal`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seal: Option<String>,
 }
 
 impl SessionInfo {
@@ -45,7 +64,15 @@ impl SessionInfo {
             simulated,
             seed,
             turns: 0,
+            seal: None,
         }
+    }
+
+    /// A new session of `site`, sealed with `key`.
+    pub fn sealed(simulated: bool, seed: Option<u64>, key: &SessionKey, site: &str) -> Self {
+        let mut info = Self::new(simulated, seed);
+        info.seal = Some(key.seal(site, &info.id));
+        info
     }
 
     pub fn load(state: &DialogueState) -> Option<Self> {
@@ -58,6 +85,256 @@ impl SessionInfo {
             state.extra.insert(SESSION_FIELD.into(), value);
         }
     }
+}
+
+/// The Hub's secret for sealing session ids.
+pub struct SessionKey([u8; 32]);
+
+impl std::fmt::Debug for SessionKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SessionKey(..)")
+    }
+}
+
+/// The key file's name inside the session log folder.
+pub const KEY_FILE: &str = ".session-key";
+
+impl SessionKey {
+    /// A new random key (kept in memory only).
+    pub fn random() -> Self {
+        use rand::RngCore;
+        let mut key = [0u8; 32];
+        rand::rng().fill_bytes(&mut key);
+        Self(key)
+    }
+
+    /// The key stored in `dir/.session-key`, created (mode 0600) when absent.
+    pub fn load_or_create(dir: &Path) -> std::io::Result<Self> {
+        std::fs::create_dir_all(dir)?;
+        let path = dir.join(KEY_FILE);
+        match std::fs::read(&path) {
+            Ok(bytes) if bytes.len() == 32 => {
+                let mut key = [0u8; 32];
+                key.copy_from_slice(&bytes);
+                return Ok(Self(key));
+            }
+            Ok(bytes) => {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("{} holds {} bytes, not 32", path.display(), bytes.len()),
+                ));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e),
+        }
+        let key = Self::random();
+        let mut options = std::fs::OpenOptions::new();
+        options.write(true).create_new(true);
+        #[cfg(unix)]
+        std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
+        match options.open(&path) {
+            Ok(mut file) => {
+                file.write_all(&key.0)?;
+                file.sync_all()?;
+                Ok(key)
+            }
+            // Another process created it first: use theirs.
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Self::load_or_create(dir),
+            Err(e) => Err(e),
+        }
+    }
+
+    fn mac(&self, site: &str, id: &str) -> Hmac<Sha256> {
+        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(&self.0).expect("any key length");
+        mac.update(site.as_bytes());
+        mac.update(b"\n");
+        mac.update(id.as_bytes());
+        mac
+    }
+
+    /// The seal of session `id` of `site`, in hex.
+    pub fn seal(&self, site: &str, id: &str) -> String {
+        self.mac(site, id)
+            .finalize()
+            .into_bytes()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+
+    /// Whether `info` carries the seal of its id for `site` (compared in constant time).
+    pub fn verify(&self, site: &str, info: &SessionInfo) -> bool {
+        let Some(seal) = info.seal.as_deref() else {
+            return false;
+        };
+        let Some(bytes) = from_hex(seal) else {
+            return false;
+        };
+        self.mac(site, &info.id).verify_slice(&bytes).is_ok()
+    }
+}
+
+fn from_hex(hex: &str) -> Option<Vec<u8>> {
+    if !hex.len().is_multiple_of(2) || hex.len() > 128 {
+        return None;
+    }
+    (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(hex.get(i..i + 2)?, 16).ok())
+        .collect()
+}
+
+/// The folder of a site's session logs.
+pub fn site_dir(base: &Path, site: &str) -> PathBuf {
+    if site == LOCAL_SITE {
+        base.to_path_buf()
+    } else {
+        base.join(site)
+    }
+}
+
+/// How much session log a site may keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SiteLimits {
+    /// Session log files at most.
+    pub max_sessions: u64,
+    /// Bytes of session logs at most.
+    pub max_log_bytes: u64,
+}
+
+impl Default for SiteLimits {
+    fn default() -> Self {
+        Self {
+            max_sessions: 10_000,
+            max_log_bytes: 1 << 30,
+        }
+    }
+}
+
+/// Each site's session count and log bytes, scanned once per site then kept up to date,
+/// so checking the caps costs no directory walk per turn.
+#[derive(Debug, Default)]
+pub struct Usage {
+    sites: Mutex<HashMap<String, SiteUsage>>,
+}
+
+/// One site's session logs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SiteUsage {
+    pub sessions: u64,
+    pub bytes: u64,
+}
+
+fn scan(dir: &Path) -> SiteUsage {
+    let mut usage = SiteUsage::default();
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.extension().is_some_and(|e| e == "jsonl")
+            && let Ok(metadata) = entry.metadata()
+            && metadata.is_file()
+        {
+            usage.sessions += 1;
+            usage.bytes += metadata.len();
+        }
+    }
+    usage
+}
+
+impl Usage {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<String, SiteUsage>> {
+        self.sites.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The site's usage (scanning its folder the first time).
+    pub fn get(&self, dir: &Path, site: &str) -> SiteUsage {
+        if let Some(usage) = self.lock().get(site) {
+            return *usage;
+        }
+        let usage = scan(dir);
+        *self.lock().entry(site.to_owned()).or_insert(usage)
+    }
+
+    /// Counts a write.
+    pub fn add(&self, site: &str, new_session: bool, bytes: u64) {
+        if let Some(usage) = self.lock().get_mut(site) {
+            usage.sessions += u64::from(new_session);
+            usage.bytes += bytes;
+        }
+    }
+
+    /// Forgets every count (after a sweep), so the next check scans again.
+    pub fn forget(&self) {
+        self.lock().clear();
+    }
+}
+
+/// Whether a site may write one more turn: `new_session` when it starts a log file.
+pub fn check_quota(
+    usage: SiteUsage,
+    limits: SiteLimits,
+    site: &str,
+    new_session: bool,
+) -> Result<(), crate::HubError> {
+    if new_session && usage.sessions >= limits.max_sessions {
+        return Err(crate::HubError::SiteQuota {
+            site: site.to_owned(),
+            what: "session logs",
+            have: usage.sessions,
+            limit: limits.max_sessions,
+        });
+    }
+    if usage.bytes >= limits.max_log_bytes {
+        return Err(crate::HubError::SiteQuota {
+            site: site.to_owned(),
+            what: "bytes of session logs",
+            have: usage.bytes,
+            limit: limits.max_log_bytes,
+        });
+    }
+    Ok(())
+}
+
+/// Deletes session logs (`*.jsonl`, in `base` and each site's folder) last written more
+/// than `max_age` ago; returns how many were deleted.
+pub fn sweep(base: &Path, max_age: Duration) -> std::io::Result<usize> {
+    let Some(cutoff) = SystemTime::now().checked_sub(max_age) else {
+        return Ok(0);
+    };
+    let mut deleted = 0;
+    let mut dirs = vec![base.to_path_buf()];
+    for entry in std::fs::read_dir(base).into_iter().flatten().flatten() {
+        if entry.file_type().is_ok_and(|t| t.is_dir()) {
+            dirs.push(entry.path());
+        }
+    }
+    for dir in dirs {
+        deleted += sweep_files(&dir, "jsonl", cutoff)?;
+    }
+    Ok(deleted)
+}
+
+/// Deletes the files of `dir` with extension `ext` modified before `cutoff`.
+pub fn sweep_files(dir: &Path, ext: &str, cutoff: SystemTime) -> std::io::Result<usize> {
+    let mut deleted = 0;
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(e),
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.extension().is_none_or(|e| e != ext) {
+            continue;
+        }
+        let Ok(metadata) = entry.metadata() else {
+            continue;
+        };
+        if metadata.is_file() && metadata.modified().is_ok_and(|m| m < cutoff) {
+            std::fs::remove_file(&path)?;
+            deleted += 1;
+        }
+    }
+    Ok(deleted)
 }
 
 fn valid_id(id: &str) -> bool {
@@ -208,11 +485,22 @@ pub fn records(info: &SessionInfo, logged: &LoggedTurn<'_>) -> Vec<LogRecord> {
     out
 }
 
+/// What [`append`] wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Appended {
+    pub path: PathBuf,
+    /// Bytes added (0 for a retried turn).
+    pub bytes: u64,
+    /// Whether the file was created.
+    pub new_file: bool,
+}
+
 /// Appends records to `dir/<session id>.jsonl`, creating the directory; one write per
 /// call so a crash leaves whole lines.
-pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::Result<PathBuf> {
+pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::Result<Appended> {
     std::fs::create_dir_all(dir)?;
     let path = dir.join(format!("{session_id}.jsonl"));
+    let new_file = !path.exists();
     // A retried request carries the same state, so the same turn number: it is written once.
     let turn = records.iter().find_map(|r| match r {
         LogRecord::Turn(t) => Some(t.turn),
@@ -222,7 +510,11 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
         && logged >= turn
     {
         tracing::debug!(turn, logged, "turn already logged (a retried request)");
-        return Ok(path);
+        return Ok(Appended {
+            path,
+            bytes: 0,
+            new_file: false,
+        });
     }
     let mut buffer = Vec::new();
     for record in records {
@@ -234,7 +526,11 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
         .append(true)
         .open(&path)?;
     file.write_all(&buffer)?;
-    Ok(path)
+    Ok(Appended {
+        path,
+        bytes: buffer.len() as u64,
+        new_file,
+    })
 }
 
 /// The number of the last turn in a session's log, if it has one.
@@ -257,6 +553,61 @@ mod tests {
         assert_eq!(rfc3339(0.0), "1970-01-01T00:00:00Z");
         assert_eq!(rfc3339(951_782_400.0), "2000-02-29T00:00:00Z");
         assert_eq!(rfc3339(1_797_120_000.5), "2026-12-13T00:00:00Z");
+    }
+
+    #[test]
+    fn seals_bind_the_id_to_the_site_and_the_key() {
+        let key = SessionKey::random();
+        let info = SessionInfo::sealed(false, None, &key, "school-a");
+        assert!(key.verify("school-a", &info));
+        assert!(!key.verify("school-b", &info));
+        assert!(!SessionKey::random().verify("school-a", &info));
+        let mut forged = info.clone();
+        forged.id = uuid::Uuid::new_v4().to_string();
+        assert!(!key.verify("school-a", &forged));
+        forged.seal = None;
+        assert!(!key.verify("school-a", &forged));
+        forged.seal = Some("zz".into());
+        assert!(!key.verify("school-a", &forged));
+    }
+
+    #[test]
+    fn the_key_file_is_created_once_and_reused() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = SessionKey::load_or_create(dir.path()).unwrap();
+        let b = SessionKey::load_or_create(dir.path()).unwrap();
+        assert_eq!(a.seal("s", "x"), b.seal("s", "x"));
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(dir.path().join(KEY_FILE))
+                .unwrap()
+                .permissions()
+                .mode();
+            assert_eq!(mode & 0o777, 0o600);
+        }
+    }
+
+    #[test]
+    fn quotas_name_the_cap() {
+        let limits = SiteLimits {
+            max_sessions: 2,
+            max_log_bytes: 100,
+        };
+        let used = SiteUsage {
+            sessions: 2,
+            bytes: 10,
+        };
+        assert!(check_quota(used, limits, "a", false).is_ok());
+        let err = check_quota(used, limits, "a", true)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("session logs") && err.contains('2'), "{err}");
+        let full = SiteUsage {
+            sessions: 1,
+            bytes: 100,
+        };
+        assert!(check_quota(full, limits, "a", false).is_err());
     }
 
     #[test]

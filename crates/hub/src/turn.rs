@@ -13,6 +13,8 @@ use service_api::plan::{PlanRequest, Utterance};
 use service_api::{SentencePiece, SpeakerTraits, state_keys};
 
 use crate::dashboard::LiveTurn;
+use service_kit::auth::Principal;
+
 use crate::session_log::{self, LoggedTurn, SessionInfo};
 use crate::{AppState, HubError, upstream};
 
@@ -275,12 +277,50 @@ fn prepare_statistics(
     }
 }
 
+/// The session a turn belongs to, checked before any work: its seal must be this site's
+/// (else 403, nothing written), and the site must be under its caps. A state without a
+/// session (a client that never called `GET /CAIR_hub`) starts a new sealed one.
+async fn own_session(
+    state: &AppState,
+    caller: &Principal,
+    dialogue_state: &DialogueState,
+    log_dir: Option<&std::path::Path>,
+) -> Result<SessionInfo, HubError> {
+    let site = &*caller.site;
+    let info = match SessionInfo::load(dialogue_state) {
+        Some(info) if state.session_key.verify(site, &info) => info,
+        Some(info) if log_dir.is_some() => return Err(HubError::SessionNotYours(info.id)),
+        // Logs off: nothing is written, so an unsealed session simply gets a fresh id.
+        _ => SessionInfo::sealed(false, None, &state.session_key, site),
+    };
+    if let Some(dir) = log_dir {
+        let usage = {
+            let (usage, dir, s) = (state.usage.clone(), dir.to_owned(), site.to_owned());
+            tokio::task::spawn_blocking(move || usage.get(&dir, &s))
+                .await
+                .map_err(|e| HubError::Internal(e.to_string()))?
+        };
+        let new_session = info.turns == 0;
+        session_log::check_quota(usage, state.config.limits_of(site), site, new_session)?;
+    }
+    Ok(info)
+}
+
 /// Runs one turn end to end.
-pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutput, HubError> {
+pub async fn process(
+    state: &AppState,
+    caller: &Principal,
+    mut input: TurnInput,
+) -> Result<TurnOutput, HubError> {
     if input.turn.pieces.is_empty() {
         return Err(dialogue_state::DialogueError::EmptyTurn.into());
     }
     crate::limits::check_turn(&state.config.limits, &input)?;
+    // Single-user clients (no statistics) are never logged, so never checked.
+    let log_dir = state
+        .log_dir(&caller.site)
+        .filter(|_| input.counting != Counting::NoStatistics);
+    let session = own_session(state, caller, &input.dialogue_state, log_dir.as_deref()).await?;
     let mut statistics = prepare_statistics(state, &mut input)?;
     settle_language(state, &mut input.dialogue_state, &input.turn);
     let language = language_of(state, &input.dialogue_state);
@@ -336,10 +376,9 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
 
     let mut dialogue_state = dialogue.dialogue_state;
     crate::limits::check_answer(&state.config.limits, &dialogue_state, statistics.as_ref())?;
-    let logging = state.config.session_log_dir.is_some();
+    let logging = log_dir.is_some();
     if let (true, Some(stats)) = (logging || state.live.watched(), &statistics) {
-        let mut info =
-            SessionInfo::load(&dialogue_state).unwrap_or_else(|| SessionInfo::new(false, None));
+        let mut info = session;
         info.turns += 1;
         let logged = LoggedTurn {
             turn: &input.turn,
@@ -353,18 +392,23 @@ pub async fn process(state: &AppState, mut input: TurnInput) -> Result<TurnOutpu
         // Published after the log is written: a page that subscribes and then reads the log
         // misses no turn.
         let live = LiveTurn {
+            site: caller.site.clone(),
             session_id: info.id.clone(),
             records: records
                 .iter()
                 .filter_map(|r| serde_json::to_value(r).ok())
                 .collect(),
         };
-        if let Some(dir) = state.config.session_log_dir.clone() {
+        if let Some(dir) = log_dir {
             let id = info.id.clone();
             let written =
                 tokio::task::spawn_blocking(move || session_log::append(&dir, &id, &records)).await;
             match written {
-                Ok(Ok(_)) => {}
+                Ok(Ok(appended)) => {
+                    state
+                        .usage
+                        .add(&caller.site, appended.new_file, appended.bytes);
+                }
                 Ok(Err(error)) => {
                     tracing::error!(%error, session = %info.id, "cannot write the session log")
                 }

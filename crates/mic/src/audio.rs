@@ -12,7 +12,7 @@ use speech::audio::{Audio, load_wav, write_wav_16bit};
 use tokio::sync::{Mutex, mpsc};
 use tokio_tungstenite::tungstenite::Message;
 
-use crate::{MicConfig, MicError, service};
+use crate::{Language, LanguageChoice, MicConfig, MicError, service};
 
 /// Where the audio comes from.
 pub enum AudioSource {
@@ -79,7 +79,14 @@ pub struct Bridge {
     pub(crate) config: MicConfig,
     http: reqwest::Client,
     source: Mutex<AudioSource>,
+    /// Under `--language auto`, the language of the first turn long enough to tell it: one
+    /// group, one robot, so later turns (a one-word answer among them, whose detection is a
+    /// guess) are transcribed in it.
+    heard_language: std::sync::Mutex<Option<Language>>,
 }
+
+/// Words a turn needs before its detected language is kept for the turns after it.
+const WORDS_TO_KEEP_A_LANGUAGE: usize = 3;
 
 /// What one recorded turn gave.
 #[derive(Debug, Clone)]
@@ -92,6 +99,11 @@ impl RecordedTurn {
     /// The turn XML (`""` when nothing was recognised).
     pub fn xml(&self) -> &str {
         self.answer["client_sentence"].as_str().unwrap_or("")
+    }
+
+    /// The language the first piece was transcribed in; `None` when nothing was heard.
+    pub fn language(&self) -> Option<Language> {
+        serde_json::from_value(self.answer["pieces"][0]["language"].clone()).ok()
     }
 
     /// Every piece's sentence, joined with spaces.
@@ -129,10 +141,44 @@ impl Bridge {
             config,
             http,
             source: Mutex::new(source),
+            heard_language: std::sync::Mutex::new(None),
         })
     }
 
+    /// The language the next turn is transcribed in: the configured one, or under detection
+    /// the one kept from an earlier turn (else still detected).
+    pub fn turn_language(&self) -> LanguageChoice {
+        match self.config.language {
+            LanguageChoice::Detect { .. } => self
+                .heard_language
+                .lock()
+                .ok()
+                .and_then(|heard| *heard)
+                .map_or(self.config.language, LanguageChoice::Given),
+            given => given,
+        }
+    }
+
+    /// Keeps the language of a turn that says enough, under detection, once.
+    fn learn_language(&self, turn: &RecordedTurn) {
+        if !matches!(self.config.language, LanguageChoice::Detect { .. })
+            || turn.text().split_whitespace().count() < WORDS_TO_KEEP_A_LANGUAGE
+        {
+            return;
+        }
+        if let (Some(language), Ok(mut heard)) = (turn.language(), self.heard_language.lock())
+            && heard.is_none()
+        {
+            tracing::info!(
+                language = language.bcp47(),
+                "language detected; kept for the next turns"
+            );
+            *heard = Some(language);
+        }
+    }
+
     fn stream_url(&self, rate: u32) -> String {
+        let language = self.turn_language().tag();
         let base = self.config.audio_recorder_url.trim_end_matches('/');
         let ws = if let Some(rest) = base.strip_prefix("https://") {
             format!("wss://{rest}")
@@ -146,13 +192,23 @@ impl Bridge {
         } else {
             format!("&{}", self.config.recorder_query)
         };
-        let language = self.config.language.bcp47();
         format!("{ws}/stream?rate={rate}&language={language}{extra}")
     }
 
     /// Records the next turn; `None` when the audio is used up. `finished` is told when the
     /// turn's final silence is seen.
     pub async fn record_turn(
+        &self,
+        finished: Option<mpsc::UnboundedSender<()>>,
+    ) -> Result<Option<RecordedTurn>, MicError> {
+        let turn = self.record_next_turn(finished).await?;
+        if let Some(turn) = &turn {
+            self.learn_language(turn);
+        }
+        Ok(turn)
+    }
+
+    async fn record_next_turn(
         &self,
         finished: Option<mpsc::UnboundedSender<()>>,
     ) -> Result<Option<RecordedTurn>, MicError> {
@@ -390,7 +446,7 @@ impl Bridge {
         let mut outcome = Enrollment::default();
         for _ in 0..self.config.enrollment_rounds.max(1) {
             let Some(audio) = self.take_audio(self.config.enrollment_seconds).await? else {
-                tracing::warn!(profile_id = id, "enrollment: the audio is used up");
+                tracing::warn!("enrollment: the audio is used up");
                 break;
             };
             outcome.rounds += 1;
@@ -405,7 +461,7 @@ impl Bridge {
             if status.is_success() {
                 outcome.speech_seconds = v["speech_seconds"].as_f64().unwrap_or(0.0);
                 outcome.enough = v["enough"].as_bool() == Some(true);
-                tracing::info!(
+                tracing::debug!(
                     profile_id = id,
                     round = outcome.rounds,
                     speech_seconds = outcome.speech_seconds,
@@ -422,8 +478,7 @@ impl Bridge {
             ) {
                 // Registration refused the recording (nothing stored): record another.
                 tracing::info!(
-                    profile_id = id,
-                    detail = ?v["detail"].as_str(),
+                    error = ?v["error"].as_str(),
                     "enrollment recording refused; recording again"
                 );
             } else {

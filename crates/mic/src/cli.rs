@@ -5,11 +5,15 @@ use std::sync::Arc;
 
 use tokio::net::TcpListener;
 
-use crate::{AudioSource, Bridge, ClientProtocol, Language, Listeners, MicConfig, run};
+use crate::{
+    AudioSource, Bridge, ClientProtocol, Language, LanguageChoice, Listeners, MicConfig, run,
+};
 
 /// `cair mic` arguments.
 #[derive(Debug, clap::Args)]
 pub struct MicArgs {
+    #[command(flatten)]
+    pub log: service_kit::LogArgs,
     /// Address the three TCP ports listen on (the robot connects to it).
     #[arg(long, env = "CAIR_MIC_HOST", default_value = "0.0.0.0")]
     pub host: String,
@@ -26,9 +30,10 @@ pub struct MicArgs {
     /// then the XML) or 2023 (the XML directly).
     #[arg(long, env = "CAIR_MIC_CLIENT_PROTOCOL", value_enum, default_value_t = ClientProtocol::Y2024)]
     pub client_protocol: ClientProtocol,
-    /// Speech-to-text language of the turns and of the registration answers (it-IT, en-US).
-    #[arg(long, env = "CAIR_MIC_LANGUAGE", default_value = "en-US", value_parser = parse_language)]
-    pub language: Language,
+    /// Speech-to-text language of the turns and of the registration answers: it-IT, en-US, or
+    /// auto (whichever of the two is spoken; Italian where it cannot be told).
+    #[arg(long, env = "CAIR_MIC_LANGUAGE", default_value = "auto", value_parser = LanguageChoice::cli_parser(Language::It))]
+    pub language: LanguageChoice,
     /// Base URL of the Audio Recorder.
     #[arg(
         long,
@@ -75,10 +80,6 @@ pub struct MicArgs {
     pub wav_speed: f64,
 }
 
-fn parse_language(text: &str) -> Result<Language, String> {
-    Language::from_tag(text).ok_or_else(|| format!("unknown language {text:?}: it-IT or en-US"))
-}
-
 #[cfg(feature = "microphone")]
 fn device_source(args: &MicArgs) -> anyhow::Result<Option<AudioSource>> {
     if args.list_devices {
@@ -106,7 +107,7 @@ fn device_source(args: &MicArgs) -> anyhow::Result<Option<AudioSource>> {
 
 /// Runs `cair mic` until Ctrl-C or SIGTERM.
 pub fn mic_command(args: MicArgs) -> anyhow::Result<()> {
-    service_kit::init_tracing();
+    service_kit::init_tracing(args.log.log_format);
     let source = match &args.wav {
         Some(path) => AudioSource::from_path(path)?,
         None => match device_source(&args)? {

@@ -58,6 +58,7 @@ use tokio::net::{TcpListener, TcpStream};
 
 pub use audio::{AudioSource, Bridge, Enrollment, RecordedTurn};
 pub use cli::{MicArgs, mic_command};
+pub use dialogue_state::LanguageChoice;
 pub use words::{Gender, Language, age_from_words, gender_from_words};
 
 /// The most bytes one command read takes (the original clients' `recv(1024)`).
@@ -125,8 +126,9 @@ pub struct MicConfig {
     pub registration_url: String,
     /// The recorder exchange on port 9090.
     pub client_protocol: ClientProtocol,
-    /// The speech-to-text language (and the language of the registration answers).
-    pub language: Language,
+    /// The speech-to-text language; under detection, the registration answers are in the
+    /// language each answer was heard in.
+    pub language: LanguageChoice,
     /// Seconds recorded per enrollment round.
     pub enrollment_seconds: f64,
     /// Enrollment rounds before answering `enrollment_incomplete`.
@@ -151,7 +153,9 @@ impl Default for MicConfig {
             audio_recorder_url: "http://127.0.0.1:5004".into(),
             registration_url: "http://127.0.0.1:5003".into(),
             client_protocol: ClientProtocol::Y2024,
-            language: Language::En,
+            language: LanguageChoice::Detect {
+                fallback: Language::It,
+            },
             enrollment_seconds: 25.0,
             enrollment_rounds: 4,
             recorder_query: String::new(),
@@ -213,7 +217,7 @@ pub async fn run(
         registration = ?listeners.registration.local_addr().ok(),
         client_log = ?listeners.client_log.local_addr().ok(),
         protocol = ?bridge.config.client_protocol,
-        language = bridge.config.language.bcp47(),
+        language = bridge.config.language.tag(),
         "cair mic listening"
     );
     tokio::pin!(shutdown);

@@ -36,7 +36,6 @@ const HEARING_ATTEMPTS: usize = 3;
 pub async fn serve(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), MicError> {
     stream.set_nodelay(true)?;
     let idle = bridge.config.registration_idle_timeout;
-    let language = bridge.config.language;
     let mut profile: Option<String> = None;
     loop {
         let Some(command) = read_command(&mut stream, idle).await? else {
@@ -51,10 +50,12 @@ pub async fn serve(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), Mic
             }
             "new_profile_name" | "new_profile_gender" | "new_profile_age" => {
                 let id = current_profile(&bridge, &mut profile).await?;
-                let Some(text) = hear(&bridge, &command).await? else {
+                let Some((text, heard_in)) = hear(&bridge, &command).await? else {
                     tracing::info!("registration: the audio is used up; closing the connection");
                     return Ok(());
                 };
+                // The answer is in the language the person spoke.
+                let language = heard_in.unwrap_or(bridge.config.language.fallback());
                 match command.as_str() {
                     "new_profile_name" => {
                         let fallback = match language {
@@ -79,7 +80,8 @@ pub async fn serve(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), Mic
                             age.to_string()
                         }
                         None => {
-                            tracing::warn!(heard = %text, "registration: no age heard");
+                            tracing::warn!("registration: no age heard");
+                            tracing::debug!(heard = %text, "registration: heard instead of an age");
                             // The client's own "not defined".
                             "nd".to_owned()
                         }
@@ -90,7 +92,7 @@ pub async fn serve(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), Mic
                 let id = current_profile(&bridge, &mut profile).await?;
                 let e = bridge.enroll(&id).await?;
                 if e.enough {
-                    tracing::info!(
+                    tracing::debug!(
                         profile_id = id,
                         speech_seconds = e.speech_seconds,
                         rounds = e.rounds,
@@ -99,7 +101,6 @@ pub async fn serve(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), Mic
                     ENROLLMENT_COMPLETED.to_owned()
                 } else {
                     tracing::warn!(
-                        profile_id = id,
                         speech_seconds = e.speech_seconds,
                         rounds = e.rounds,
                         "enrollment incomplete: not enough speech for this profile"
@@ -130,9 +131,9 @@ async fn current_profile(
     }
 }
 
-/// Listens until something is said (at most [`HEARING_ATTEMPTS`] utterances); the words heard,
-/// `""` if none, `None` when the audio is used up.
-async fn hear(bridge: &Bridge, what: &str) -> Result<Option<String>, MicError> {
+/// Listens until something is said (at most [`HEARING_ATTEMPTS`] utterances): the words heard
+/// (`""` if none) and their language, `None` when the audio is used up.
+async fn hear(bridge: &Bridge, what: &str) -> Result<Option<(String, Option<Language>)>, MicError> {
     for attempt in 1..=HEARING_ATTEMPTS {
         let Some(turn) = bridge.record_turn(None).await? else {
             return Ok(None);
@@ -140,10 +141,10 @@ async fn hear(bridge: &Bridge, what: &str) -> Result<Option<String>, MicError> {
         let text = turn.text().trim().to_owned();
         tracing::debug!(what, attempt, heard = %text, "registration: heard");
         if !text.is_empty() {
-            return Ok(Some(text));
+            return Ok(Some((text, turn.language())));
         }
     }
-    Ok(Some(String::new()))
+    Ok(Some((String::new(), None)))
 }
 
 /// The next command; `None` when the client closed. A read that is the start of a command

@@ -4,8 +4,8 @@
 //! without enough speech, and broken clients followed by a good session.
 //!
 //! The real Registration service (voice encoder weights `models/voice-encoder/pretrained.pt`,
-//! `scripts/setup/voice-encoder.sh`) and Audio Recorder (offline pocketsphinx,
-//! `scripts/setup/speech-to-text.sh`) run on loopback ports. Audio: FSDD recordings in
+//! `scripts/setup/voice-encoder.sh`) and Audio Recorder (offline Whisper,
+//! `scripts/setup/whisper.sh`) run on loopback ports. Audio: FSDD recordings in
 //! `tests/fixtures` (CC BY-SA 4.0, see its README) and espeak-ng speech
 //! (`scripts/setup/voice-services.sh`).
 
@@ -113,9 +113,7 @@ async fn registration(dir: &Path) -> Service {
 
 async fn recorder(registration_url: &str) -> Service {
     let engine = speech_to_text::build_engine(&speech_to_text::SttConfig::default())
-        .unwrap_or_else(|e| {
-            panic!("{e} (install pocketsphinx with scripts/setup/speech-to-text.sh)")
-        });
+        .unwrap_or_else(|e| panic!("{e} (install Whisper with scripts/setup/whisper.sh)"));
     let config = audio_recorder::RecorderConfig {
         registration_url: registration_url.to_owned(),
         ..audio_recorder::RecorderConfig::default()
@@ -721,10 +719,13 @@ async fn a_turn_longer_than_1024_bytes_reaches_the_robot_whole() {
     let nicolas = voice.enroll("nicolas", &nicolas_all[..enrolled]).await;
     let mut audio = noise(0.5, 31);
     let piece = (2.5 * f64::from(RATE)) as usize;
-    for k in 0..4 {
-        let at = enrolled + k * piece;
+    // Six rounds of both speakers: twelve pieces, however short the engine writes the words
+    // (Whisper writes digits as numerals). nicolas's 8.6 s after his enrolment are used twice.
+    for k in 0..6 {
+        let at = enrolled + (k % 4) * piece;
         audio.extend(&george_all[at..at + piece]);
         audio.extend(noise(0.9, 32 + k as u64));
+        let at = enrolled + (k % 3) * piece;
         audio.extend(&nicolas_all[at..(at + piece).min(nicolas_all.len())]);
         audio.extend(noise(0.9, 40 + k as u64));
     }
@@ -763,6 +764,59 @@ async fn a_turn_longer_than_1024_bytes_reaches_the_robot_whole() {
         speakers.contains(george.as_str()) && speakers.contains(nicolas.as_str()),
         "{}",
         t.xml
+    );
+    bridge.stop().await;
+    voice.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_italian_speaker_registers_in_italian() {
+    // The robot's registration flow in Italian, the language unset (English where it cannot be
+    // told): Whisper hears Italian, and the Italian words say name, gender and age.
+    let voice = voice_services().await;
+    let mut audio = noise(0.5, 31);
+    for (k, answer) in ["mi chiamo Marco", "maschio", "ho dodici anni"]
+        .iter()
+        .enumerate()
+    {
+        audio.extend(espeak("it", answer));
+        audio.extend(noise(2.5, 32 + k as u64));
+    }
+    let enrollment = fixture("george-enrollment.wav");
+    let enrollment_seconds = enrollment.len() as f64 / f64::from(RATE) + 1.5;
+    audio.extend(enrollment);
+    audio.extend(noise(4.0, 38));
+    let dir = tempfile::tempdir().unwrap();
+    let config = MicConfig {
+        audio_recorder_url: voice.recorder.url.clone(),
+        registration_url: voice.registration.url.clone(),
+        client_protocol: ClientProtocol::Y2024,
+        enrollment_seconds,
+        language: mic::LanguageChoice::Detect {
+            fallback: dialogue_state::Language::En,
+        },
+        ..MicConfig::default()
+    };
+    let bridge = start_bridge(config, &audio, dir.path()).await;
+    let addr = bridge.registration;
+    let answers = robot(move || sockets::register(addr, READ_TIMEOUT))
+        .await
+        .unwrap();
+    eprintln!("registration answers: {answers:?}");
+    assert_eq!(answers.name, "Marco", "{answers:?}");
+    assert_eq!(answers.gender, "maschile", "{answers:?}");
+    // espeak-ng's Italian numbers are beyond Whisper base (faster-whisper hears "Vodoro di
+    // tini" for "ho dodici anni"); the age parser's Italian is tested in `words.rs`.
+    assert!(
+        answers.age == "nd" || answers.age.parse::<u32>().is_ok(),
+        "{answers:?}"
+    );
+    assert_eq!(answers.enrollment, "enrollment_completed");
+    let profile = voice.profile(&answers.profile_id).await;
+    assert_eq!(
+        (profile["name"].as_str(), profile["gender"].as_str()),
+        (Some("Marco"), Some("m")),
+        "{profile}"
     );
     bridge.stop().await;
     voice.stop().await;

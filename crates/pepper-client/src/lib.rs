@@ -116,6 +116,10 @@ pub struct ClientConfig {
     pub policy: Option<String>,
     /// Seeds the session's random choices (`None`: the server picks).
     pub seed: Option<u64>,
+    /// The session's policy parameters, sent to `/CAIR_hub/start`: a preset (`paper`,
+    /// `deployment`; `None`: the server's) and fields over it (`{"max_asks": 5}`).
+    pub preset: Option<String>,
+    pub policy_params: Option<Value>,
     /// Marks the session as simulated (its log says so); the group-conversation simulator
     /// sets it, a real robot never does.
     pub simulated: bool,
@@ -135,6 +139,8 @@ impl ClientConfig {
             language: "en-US".into(),
             policy: None,
             seed: None,
+            preset: None,
+            policy_params: None,
             simulated: false,
             min_speakers: 4,
             statistics: StatisticsConfig::default(),
@@ -254,8 +260,8 @@ pub struct PepperClient {
 }
 
 impl PepperClient {
-    /// Starts a session (`GET /CAIR_hub/start` with the language, and our optional policy
-    /// and seed) and returns the client with the robot's first sentence.
+    /// Starts a session (`GET /CAIR_hub/start` with the language, and our optional policy,
+    /// seed and policy parameters) and returns the client with the robot's first sentence.
     pub async fn connect(config: ClientConfig) -> Result<(Self, String), ClientError> {
         let http = reqwest::Client::builder().timeout(config.timeout).build()?;
         if let Protocol::Client2024 { .. } = config.protocol {
@@ -270,6 +276,12 @@ impl PepperClient {
         }
         if config.simulated {
             body["simulated"] = Value::from(true);
+        }
+        if let Some(preset) = &config.preset {
+            body["preset"] = Value::from(preset.as_str());
+        }
+        if let Some(params) = &config.policy_params {
+            body["policy_params"] = params.clone();
         }
         let response = http
             .get(format!("{}/CAIR_hub/start", config.hub_url))

@@ -78,7 +78,6 @@ use std::sync::Arc;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
-use tokio::net::TcpListener;
 
 pub use error::PlanError;
 pub use intent::{Action, Language, PlanRequest, Recognizer, RulesError, recognize};
@@ -113,13 +112,15 @@ pub fn app(state: AppState) -> Router {
     Router::new()
         .merge(plan::router())
         .merge(service_kit::health_router("plan-manager"))
+        // Everything it needs is loaded before it serves: ready once it answers.
+        .merge(service_kit::ready::ready_router("plan-manager", Vec::new()))
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
         .with_state(state)
 }
 
 /// Serves the Plan Manager on an already-bound listener until `shutdown` resolves.
 pub async fn run(
-    listener: TcpListener,
+    listener: impl Into<service_kit::Listener>,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {

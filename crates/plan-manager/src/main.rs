@@ -19,12 +19,17 @@ struct Config {
     /// Address to listen on; loopback by default, because only the Hub calls this service.
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
     host: String,
+    /// Optional TLS on this service's port.
+    #[command(flatten)]
+    tls: service_kit::tls::TlsArgs,
+    #[command(flatten)]
+    log: service_kit::LogArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
     let config = Config::parse();
-    service_kit::init_tracing();
+    service_kit::init_tracing(config.log.log_format);
     // The request files are checked before serving: a broken one names its file and line.
     if let Err(e) = plan_manager::Recognizer::shipped() {
         tracing::error!(error = %e, "cannot load the request rules");
@@ -42,6 +47,13 @@ async fn main() -> ExitCode {
         Ok(addr) => tracing::info!(%addr, "plan-manager listening"),
         Err(e) => tracing::warn!(error = %e, "listening, address unknown"),
     }
+    let listener = match config.tls.acceptor() {
+        Ok(tls) => service_kit::Listener::new(listener, tls),
+        Err(e) => {
+            tracing::error!(error = %e, "cannot set up TLS");
+            return ExitCode::FAILURE;
+        }
+    };
     match plan_manager::run(listener, state, service_kit::shutdown_signal()).await {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -71,7 +71,8 @@ async fn plan(
         return Ok(Json(PlanAnswer::default()));
     };
     // Speaker ids (and words) only at DEBUG: INFO logs hold no personal data.
-    tracing::info!(action = %request.action, plan = %request.plan, "request recognised");
+    tracing::info!(action = %request.action, "request recognised");
+    tracing::debug!(plan = %request.plan, "request recognised: plan");
     tracing::debug!(speaker = %utterance.profile_id, "request recognised from");
     let parameters = request
         .parameters

@@ -37,12 +37,13 @@
 //!
 //! The default, [`CommunityGraph::PAPER`], is the public client's construction: the latest
 //! 20 transitions of `latest_turns`, diagonal kept, probabilities. It was chosen by
-//! evidence (the research notes and `cair experiment`'s report compare the variants on
-//! the same sessions): with it, on the same Neutral sessions of the fitted simulator, the
-//! number of communities starts at the number of speakers and averages 2.6-2.7 (paper:
-//! 3.0 ± 0.5, "never below three"), while the former variant
+//! evidence (`docs/research-fidelity.md`; `cair experiment`'s report compares the
+//! variants on the same sessions): with it, on the Neutral sessions of the fitted
+//! simulator (unseen seeds 21-25), the number of communities starts at the number of
+//! speakers (93-100 % of the sessions) and averages 2.72-2.91 (paper: 3.0 ± 0.5, "never
+//! below three"), while the former variant
 //! ([`CommunityGraph::LATEST_TURNS_WITHOUT_SELF_TRANSITIONS`]) merges a speaker who
-//! mostly follows themselves into others and gives ~1.9.
+//! mostly follows themselves into others and gives 1.93-2.13 on the same sessions.
 
 use dialogue_state::DialogueStatistics;
 use rand::SeedableRng;

@@ -200,6 +200,26 @@ impl PolicyConfig {
         Ok(config)
     }
 
+    /// `self` with the fields of `overrides` (a JSON object of this struct's fields, e.g.
+    /// `{"max_asks": 5}`) in place of its own, validated: a session's parameters over a
+    /// preset. A field replaces the preset's whole value (`community_graph` included).
+    pub fn with_overrides(&self, overrides: &serde_json::Value) -> Result<Self, PolicyError> {
+        let serde_json::Value::Object(fields) = overrides else {
+            return Err(PolicyError::InvalidConfig {
+                field: "policy_params",
+                reason: "expected a JSON object of policy parameters".to_owned(),
+            });
+        };
+        let mut merged = serde_json::to_value(self).map_err(|e| PolicyError::InvalidConfig {
+            field: "policy_params",
+            reason: e.to_string(),
+        })?;
+        if let serde_json::Value::Object(base) = &mut merged {
+            base.extend(fields.iter().map(|(k, v)| (k.clone(), v.clone())));
+        }
+        Self::from_value(merged)
+    }
+
     /// Checks every value is in range.
     pub fn validate(&self) -> Result<(), PolicyError> {
         for (field, value) in [

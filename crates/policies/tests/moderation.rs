@@ -635,6 +635,34 @@ fn presets_and_parameters_round_trip_through_json() {
 }
 
 #[test]
+fn a_session_sets_fields_over_a_preset() {
+    let paper = PolicyConfig::paper();
+    let mine = paper
+        .with_overrides(&serde_json::json!({"max_asks": 5, "window_s": 120.0}))
+        .unwrap();
+    assert_eq!(mine.max_asks, Some(5));
+    assert_eq!(mine.window_s, Some(120.0));
+    assert_eq!(mine.silence_repeats, None, "the preset's value stays");
+    assert_eq!(mine.community_graph, paper.community_graph);
+    assert_eq!(paper.with_overrides(&serde_json::json!({})).unwrap(), paper);
+    // Checked like any configuration: ranges, unknown fields, not an object.
+    for bad in [
+        serde_json::json!({"max_asks": 0}),
+        serde_json::json!({"gamma_time": -1.0}),
+        serde_json::json!({"gama_time": 1.0}),
+        serde_json::json!("paper"),
+    ] {
+        assert!(
+            matches!(
+                paper.with_overrides(&bad),
+                Err(policies::PolicyError::InvalidConfig { .. })
+            ),
+            "{bad}"
+        );
+    }
+}
+
+#[test]
 fn the_window_m_keeps_the_newest_entries() {
     // Oldest first: 0 spoke 100 s, then 1 spoke 20 s, then 2 spoke 10 s.
     let s = stats(3, &[(0, 100.0, 100), (1, 20.0, 20), (2, 10.0, 10)], &[]);

@@ -4,16 +4,18 @@ use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
+use axum::http::Method;
 use axum::http::StatusCode;
 use axum::response::IntoResponse;
 use axum::routing::{get, post};
 use serde::{Deserialize, Serialize};
 use service_kit::Json;
+use service_kit::auth::{Access, Caller, Principal, Scope};
 use speech::audio::{Audio, AudioError, load_wav};
 use speech::identify::{EnrollmentRefused, SpeakerProfile};
 use uuid::Uuid;
 
-use crate::store::{Gender, MetadataPatch, ProfileRecord, StoreOutcome};
+use crate::store::{Gender, MetadataPatch, ProfileRecord, StoreOutcome, Who};
 use crate::{AppState, GENERIC_SPEAKER, RegistrationError};
 
 /// Longest accepted name, in characters.
@@ -142,6 +144,29 @@ pub fn router() -> Router<AppState> {
         )
         .route("/profiles/{id}/enrollment", post(enroll))
         .route("/identify", post(identify))
+        .route("/audit", get(audit_log))
+}
+
+/// Which scope each route needs (`service_kit::auth`): identification is the robot's;
+/// creating, reading one, changing and enrolling a profile need `enrol`; listing,
+/// deleting and the audit log need `admin`. Anything not named needs `admin`.
+pub fn access(method: &Method, path: &str) -> Access {
+    let segments: Vec<&str> = path.trim_matches('/').split('/').collect();
+    match (method, segments.as_slice()) {
+        (_, ["health" | "ready"]) => Access::Public,
+        (&Method::POST, ["identify"]) => Access::Needs(Scope::Robot),
+        (&Method::POST, ["profiles"]) => Access::Needs(Scope::Enrol),
+        (&Method::GET | &Method::PATCH, ["profiles", _]) => Access::Needs(Scope::Enrol),
+        (&Method::POST, ["profiles", _, "enrollment"]) => Access::Needs(Scope::Enrol),
+        _ => Access::Needs(Scope::Admin),
+    }
+}
+
+fn who(caller: &Principal) -> Who<'_> {
+    Who {
+        site: &caller.site,
+        actor: &caller.actor,
+    }
 }
 
 /// Maps the best score to the confidence scale on which the threshold is 0.3.
@@ -234,30 +259,35 @@ fn view(state: &AppState, r: ProfileRecord) -> ProfileView {
 
 async fn create(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Json(body): Json<NewProfile>,
 ) -> Result<impl IntoResponse, RegistrationError> {
     let name = valid_name(&body.name)?;
     let age = valid_age(body.age)?;
     let store = state.store.clone();
-    let record = blocking(move || Ok(store.create(&name, body.gender, age)?)).await?;
-    tracing::info!(profile_id = %record.profile_id, "profile created");
+    let record = blocking(move || Ok(store.create(who(&caller), &name, body.gender, age)?)).await?;
+    tracing::debug!(profile_id = %record.profile_id, "profile created");
     Ok((StatusCode::CREATED, Json(view(&state, record))))
 }
 
-async fn list(State(state): State<AppState>) -> Result<impl IntoResponse, RegistrationError> {
+async fn list(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+) -> Result<impl IntoResponse, RegistrationError> {
     let store = state.store.clone();
-    let records = blocking(move || Ok(store.list()?)).await?;
+    let records = blocking(move || Ok(store.list(&caller.site)?)).await?;
     let profiles: Vec<ProfileView> = records.into_iter().map(|r| view(&state, r)).collect();
     Ok(Json(serde_json::json!({ "profiles": profiles })))
 }
 
 async fn get_one(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Path(id): Path<String>,
 ) -> Result<Json<ProfileView>, RegistrationError> {
     let uuid = parse_id(&id)?;
     let store = state.store.clone();
-    let record = blocking(move || Ok(store.get(uuid)?))
+    let record = blocking(move || Ok(store.get(&caller.site, uuid)?))
         .await?
         .ok_or(RegistrationError::UnknownProfile(id))?;
     Ok(Json(view(&state, record)))
@@ -265,6 +295,7 @@ async fn get_one(
 
 async fn patch(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Path(id): Path<String>,
     Json(body): Json<ProfilePatch>,
 ) -> Result<Json<ProfileView>, RegistrationError> {
@@ -275,7 +306,7 @@ async fn patch(
         age: body.age.map(|a| valid_age(Some(a))).transpose()?,
     };
     let store = state.store.clone();
-    let record = blocking(move || Ok(store.update_metadata(uuid, &patch)?))
+    let record = blocking(move || Ok(store.update_metadata(who(&caller), uuid, &patch)?))
         .await?
         .ok_or(RegistrationError::UnknownProfile(id))?;
     Ok(Json(view(&state, record)))
@@ -283,26 +314,31 @@ async fn patch(
 
 async fn delete_one(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Path(id): Path<String>,
 ) -> Result<impl IntoResponse, RegistrationError> {
     let uuid = parse_id(&id)?;
     let store = state.store.clone();
-    if !blocking(move || Ok(store.delete(uuid)?)).await? {
+    if !blocking(move || Ok(store.delete(who(&caller), uuid)?)).await? {
         return Err(RegistrationError::UnknownProfile(id));
     }
-    tracing::info!(profile_id = %uuid, "profile deleted");
+    tracing::debug!(profile_id = %uuid, "profile deleted");
     Ok(Json(serde_json::json!({ "deleted": 1 })))
 }
 
-async fn delete_all(State(state): State<AppState>) -> Result<impl IntoResponse, RegistrationError> {
+async fn delete_all(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+) -> Result<impl IntoResponse, RegistrationError> {
     let store = state.store.clone();
-    let n = blocking(move || Ok(store.delete_all()?)).await?;
+    let n = blocking(move || Ok(store.delete_all(who(&caller))?)).await?;
     tracing::info!(deleted = n, "all profiles deleted");
     Ok(Json(serde_json::json!({ "deleted": n })))
 }
 
 async fn enroll(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     Path(id): Path<String>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<EnrollmentAnswer>, RegistrationError> {
@@ -312,7 +348,7 @@ async fn enroll(
     let identifier = state.identifier.clone();
     blocking(move || {
         // Check the profile before the (slow) embedding, so an unknown id answers 404 at once.
-        if store.get(uuid)?.is_none() {
+        if store.get(&caller.site, uuid)?.is_none() {
             return Err(RegistrationError::UnknownProfile(id));
         }
         let audio = decode_audio(&bytes)?;
@@ -333,14 +369,14 @@ async fn enroll(
             Err(refused) => return Err(RegistrationError::Refused(refused)),
         };
         for _ in 0..ENROLL_ATTEMPTS {
-            let Some((mut profile, version)) = store.voice(uuid)? else {
+            let Some((mut profile, version)) = store.voice(&caller.site, uuid)? else {
                 return Err(RegistrationError::UnknownProfile(id));
             };
             add_profile(&mut profile, &added);
-            match store.store_voice(uuid, version, &profile)? {
+            match store.store_voice(who(&caller), uuid, version, &profile)? {
                 StoreOutcome::Stored => {
                     let status = identifier.status(&profile);
-                    tracing::info!(profile_id = %uuid, seconds = status.speech_seconds, "enrolled");
+                    tracing::debug!(profile_id = %uuid, seconds = status.speech_seconds, "enrolled");
                     let message = if status.enough {
                         "enrollment complete".to_owned()
                     } else {
@@ -369,6 +405,33 @@ async fn enroll(
     .await
 }
 
+/// `GET /audit?profile_id=&limit=` query.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuditQuery {
+    /// Only this profile's rows.
+    #[serde(default)]
+    pub profile_id: Option<String>,
+    /// The latest rows at most (default and maximum 1000).
+    #[serde(default)]
+    pub limit: Option<usize>,
+}
+
+/// `GET /audit`: the caller's site's audit log (who changed which profile, when; no values).
+async fn audit_log(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    query: Result<axum::extract::Query<AuditQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<impl IntoResponse, RegistrationError> {
+    let axum::extract::Query(query) =
+        query.map_err(|r| RegistrationError::InvalidField(r.body_text()))?;
+    let profile = query.profile_id.as_deref().map(parse_id).transpose()?;
+    let limit = query.limit.unwrap_or(1000).clamp(1, 1000);
+    let store = state.store.clone();
+    let entries = blocking(move || Ok(store.audit_log(&caller.site, profile, limit)?)).await?;
+    Ok(Json(serde_json::json!({ "audit": entries })))
+}
+
 /// Adds the sums of `extra` to `profile` (profiles hold unnormalised sums, so this is exact).
 fn add_profile(profile: &mut SpeakerProfile, extra: &SpeakerProfile) {
     let add = |sum: &mut Vec<f32>, more: &[f32]| {
@@ -391,6 +454,7 @@ fn add_profile(profile: &mut SpeakerProfile, extra: &SpeakerProfile) {
 
 async fn identify(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<IdentifyAnswer>, RegistrationError> {
     let bytes = body_bytes(body)?;
@@ -398,7 +462,8 @@ async fn identify(
     let identifier = state.identifier.clone();
     blocking(move || {
         let audio = decode_audio(&bytes)?;
-        let candidates = store.voices()?;
+        // Only the caller's site's voices: a robot of one site never names another's people.
+        let candidates = store.voices(&caller.site)?;
         if candidates.is_empty() {
             // Nobody to compare with: skip the embedding.
             return Ok(Json(IdentifyAnswer {

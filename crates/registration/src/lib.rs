@@ -14,6 +14,7 @@
 //! | `DELETE /profiles/{id}` | none | `{"deleted": 1}`; the voice data is erased from the file |
 //! | `DELETE /profiles` | none | `{"deleted": n}` |
 //! | `POST /identify` | WAV | `{profile_id, confidence, score, threshold, speech_seconds, estimated_snr_db, ranking: [{profile_id, score}]}` |
+//! | `GET /audit?profile_id=&limit=` | none | `{"audit": [{at, site, actor, action, profile_id, detail}]}` |
 //! | `GET /health` | none | `{"status": "ok", ...}` |
 //!
 //! Errors are `{"error", "detail"}` JSON: 404 unknown profile, 413 body over the limit (16 MiB by
@@ -23,6 +24,10 @@
 //! 422 and a `detail` asking for more speech or a quieter recording; nothing is stored, so a weak
 //! profile is never made silently. A stored upload answers the speech kept (`added_seconds`), its
 //! estimated SNR and, until 20 s are held, how much more to record (`message`).
+//!
+//! Sites: with an auth file (`auth`, `service_kit::auth`) every call needs a token, whose site's
+//! profiles are the only ones it sees, changes or is identified against; scopes per route in
+//! [`api::access`]. Every change is written to the audit log ([`store`]).
 //!
 //! The threshold depends on the segment's estimated SNR (`speech::identify::IdentifierConfig::threshold_at`).
 //!
@@ -39,7 +44,6 @@ use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use speech::encoder::{EncoderError, VoiceEncoder};
 use speech::identify::{IdentifierConfig, SpeakerIdentifier};
-use tokio::net::TcpListener;
 
 pub mod api;
 mod error;
@@ -65,6 +69,8 @@ pub struct RegistrationConfig {
     pub identifier: IdentifierConfig,
     /// Largest accepted request body.
     pub max_body_bytes: usize,
+    /// The sites and their tokens; `None`: every caller is the local site.
+    pub auth: Option<Arc<service_kit::auth::Auth>>,
 }
 
 impl RegistrationConfig {
@@ -75,6 +81,7 @@ impl RegistrationConfig {
             model_path: None,
             identifier: IdentifierConfig::default(),
             max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+            auth: None,
         }
     }
 }
@@ -117,19 +124,36 @@ impl AppState {
 /// The service's routes.
 pub fn app(state: AppState) -> Router {
     let limit = state.config.max_body_bytes;
-    Router::new()
+    let auth = state.config.auth.clone();
+    let store = state.store.clone();
+    let database = service_kit::ready::Check::new("database", move || {
+        let store = store.clone();
+        async move {
+            tokio::task::spawn_blocking(move || store.check_writable())
+                .await
+                .map_err(|e| e.to_string())?
+                .map_err(|e| e.to_string())
+        }
+    });
+    let router = Router::new()
         .merge(api::router())
         .merge(service_kit::health_router("registration"))
+        .merge(service_kit::ready::ready_router(
+            "registration",
+            vec![database],
+        ))
         .layer(DefaultBodyLimit::max(limit))
-        .with_state(state)
+        .with_state(state);
+    service_kit::auth::require(router, auth, api::access)
 }
 
 /// Serves the service on an already-bound listener until `shutdown` resolves.
 pub async fn run(
-    listener: TcpListener,
+    listener: impl Into<service_kit::Listener>,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    tracing::info!(address = ?listener.local_addr().ok(), "registration listening");
+    let listener = listener.into();
+    tracing::info!(address = ?listener.local_addr().ok(), tls = listener.is_tls(), "registration listening");
     service_kit::serve(listener, app(state), shutdown).await
 }

@@ -19,6 +19,9 @@ struct Args {
     /// Listen on a non-loopback address although no authentication protects the service.
     #[arg(long, env = "CAIR_INSECURE")]
     insecure: bool,
+    /// The sites and their tokens (TOML, see `cair auth token`); every call then needs a token.
+    #[arg(long, env = "CAIR_AUTH_FILE")]
+    auth: Option<PathBuf>,
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_REGISTRATION_PORT", default_value_t = 5003)]
     port: u16,
@@ -31,21 +34,31 @@ struct Args {
     /// Identification threshold on the cosine score (default: the calibrated one).
     #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD")]
     threshold: Option<f32>,
+    /// Optional TLS on this service's port.
+    #[command(flatten)]
+    tls: service_kit::tls::TlsArgs,
+    #[command(flatten)]
+    log: service_kit::LogArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
-    service_kit::init_tracing();
     let args = Args::parse();
+    service_kit::init_tracing(args.log.log_format);
     let mut config = registration::RegistrationConfig::new(args.data_dir);
     config.model_path = args.voice_encoder;
     if let Some(t) = args.threshold {
         config.identifier.threshold = t;
     }
     let result = async {
+        if let Some(path) = &args.auth {
+            config.auth = Some(std::sync::Arc::new(service_kit::auth::Auth::load(path)?));
+        }
+        service_kit::protect::check_bind(&args.host, config.auth.is_some(), args.insecure)
+            .map_err(anyhow::Error::msg)?;
         let state = registration::AppState::new(config)?;
-        service_kit::protect::check_bind(&args.host, args.insecure).map_err(anyhow::Error::msg)?;
         let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
+        let listener = service_kit::Listener::new(listener, args.tls.acceptor()?);
         registration::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }

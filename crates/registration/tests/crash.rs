@@ -7,7 +7,12 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use registration::store::{Gender, Store, StoreOutcome};
+use registration::store::{Gender, Store, StoreOutcome, Who};
+
+const WHO: Who<'static> = Who {
+    site: "local",
+    actor: "test",
+};
 use speech::encoder::EMBEDDING;
 use speech::identify::SpeakerProfile;
 
@@ -32,13 +37,18 @@ fn crash_child_writer() {
     };
     let store = Store::open(std::path::Path::new(&path)).expect("child opens the store");
     loop {
-        for record in store.list().expect("list") {
+        for record in store.list("local").expect("list") {
             let (_, version) = store
-                .voice(record.profile_id)
+                .voice("local", record.profile_id)
                 .expect("read")
                 .expect("exists");
             let outcome = store
-                .store_voice(record.profile_id, version, &version_profile(version + 1))
+                .store_voice(
+                    WHO,
+                    record.profile_id,
+                    version,
+                    &version_profile(version + 1),
+                )
                 .expect("write");
             assert_eq!(outcome, StoreOutcome::Stored);
         }
@@ -48,8 +58,8 @@ fn crash_child_writer() {
 fn check(store: &Store) -> i64 {
     assert_eq!(store.integrity_check().unwrap(), "ok");
     let mut total = 0;
-    for record in store.list().unwrap() {
-        let (voice, version) = store.voice(record.profile_id).unwrap().unwrap();
+    for record in store.list("local").unwrap() {
+        let (voice, version) = store.voice("local", record.profile_id).unwrap().unwrap();
         assert_eq!(version, record.enrollment_version);
         if version == 0 {
             assert!(voice.is_empty());
@@ -75,7 +85,7 @@ fn killing_the_process_mid_enrollment_loses_nothing_committed() {
         let store = Store::open(&path).unwrap();
         for i in 0..3 {
             store
-                .create(&format!("speaker {i}"), Gender::NonBinary, None)
+                .create(WHO, &format!("speaker {i}"), Gender::NonBinary, None)
                 .unwrap();
         }
     }
@@ -92,7 +102,7 @@ fn killing_the_process_mid_enrollment_loses_nothing_committed() {
         let observer = Store::open(&path).unwrap();
         let deadline = Instant::now() + Duration::from_secs(30);
         while observer
-            .list()
+            .list("local")
             .unwrap()
             .iter()
             .map(|r| r.enrollment_version)

@@ -110,6 +110,14 @@ pub mod dialogue {
         /// Seeds the policy's random choices, for reproducible simulated sessions.
         #[serde(default)]
         pub seed: Option<u64>,
+        /// The session's policy parameters: a preset (`paper`, `deployment`); the
+        /// server's when absent.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub preset: Option<String>,
+        /// Policy parameters over the preset's (a JSON object of `PolicyConfig` fields,
+        /// e.g. `{"max_asks": 5}`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub policy_params: Option<serde_json::Value>,
     }
 
     /// The answer to `POST /start`.

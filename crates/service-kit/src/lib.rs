@@ -7,16 +7,23 @@
 //! - [`body_error_name`]: the name of a body that could not be read (too large or cut).
 //! - [`Json`]: a JSON extractor whose rejection uses that shape (axum's default answers
 //!   plain text).
-//! - [`health_router`]: `GET /health`.
+//! - [`health_router`]: `GET /health` (the process answers); [`ready::ready_router`]:
+//!   `GET /ready` (the service's own checks: database writable, services it calls reachable).
 //! - [`init_tracing`], [`shutdown_signal`] and [`serve`]: structured logs, graceful
 //!   shutdown on SIGTERM or Ctrl-C, and serving an already-bound listener (tests bind
 //!   `127.0.0.1:0` and call the same function as `main`).
+//! - [`tls`]: optional TLS (`--tls-cert`, `--tls-key`) on any service's [`Listener`].
 //!
 //! It owns no service logic.
 
 use std::future::Future;
 
+pub mod auth;
 pub mod protect;
+pub mod ready;
+pub mod tls;
+
+pub use tls::Listener;
 
 use axum::Router;
 use axum::extract::rejection::JsonRejection;
@@ -25,7 +32,6 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use serde::{Deserialize, Serialize};
-use tokio::net::TcpListener;
 
 /// The body of every error answer of every service.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,9 +66,16 @@ pub fn service_error_response(error: &impl ServiceError) -> Response {
     if status.is_server_error() {
         tracing::error!(error = %error, "request failed");
     } else {
-        tracing::info!(error = %error, "request rejected");
+        log_rejection(status, error.name(), error);
     }
     error_response(status, error.name(), error.to_string())
+}
+
+/// Logs a refused request: its status and error name at INFO, its detail (which may name a
+/// speaker or quote a transcript) only at DEBUG, so INFO logs hold no personal data.
+pub fn log_rejection(status: StatusCode, name: &str, detail: &dyn std::fmt::Display) {
+    tracing::info!(status = status.as_u16(), error = name, "request rejected");
+    tracing::debug!(error = name, %detail, "request rejected: detail");
 }
 
 /// The name of a request body that could not be read, by the status axum chose:
@@ -113,28 +126,60 @@ pub fn json_rejection_response(rejection: &JsonRejection) -> Response {
 
 /// `GET /health`: `{"status": "ok", "service": NAME, "version": ...}`.
 pub fn health_router<S: Clone + Send + Sync + 'static>(service: &'static str) -> Router<S> {
+    health_router_with(service, serde_json::Map::new())
+}
+
+/// `GET /health` answering `{"status": "ok", "service": ..., "version": ..., ...details}`: a
+/// service adds what an operator needs to know about it (e.g. its speech-to-text engine).
+pub fn health_router_with<S: Clone + Send + Sync + 'static>(
+    service: &'static str,
+    details: serde_json::Map<String, serde_json::Value>,
+) -> Router<S> {
+    let mut body = serde_json::Map::new();
+    body.insert("status".into(), "ok".into());
+    body.insert("service".into(), service.into());
+    body.insert("version".into(), env!("CARGO_PKG_VERSION").into());
+    body.extend(details);
+    let body = serde_json::Value::Object(body);
     Router::new().route(
         "/health",
-        get(move || async move {
-            axum::Json(serde_json::json!({
-                "status": "ok",
-                "service": service,
-                "version": env!("CARGO_PKG_VERSION"),
-            }))
+        get(move || {
+            let body = body.clone();
+            async move { axum::Json(body) }
         }),
     )
 }
 
-/// Sets up structured logs on stderr, filtered by `RUST_LOG` (default `info`).
-/// `CAIR_LOG_FORMAT=json` is not needed: the compact format is one event a line.
+/// How log events are written on stderr.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    /// One human-readable line an event.
+    #[default]
+    Text,
+    /// One JSON object a line (timestamp, level, target, fields), for log collectors.
+    Json,
+}
+
+/// The `--log-format` flag every binary flattens.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::Args)]
+pub struct LogArgs {
+    /// Log format on stderr: text or json (one object a line).
+    #[arg(long, env = "CAIR_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+}
+
+/// Sets up structured logs on stderr in `format`, filtered by `RUST_LOG` (default `info`).
 /// Calling it twice is harmless (the second call keeps the first set-up).
-pub fn init_tracing() {
+pub fn init_tracing(format: LogFormat) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt()
+    let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+        .with_writer(std::io::stderr);
+    let _ = match format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder.json().try_init(),
+    };
 }
 
 /// Resolves on SIGTERM (what `docker stop` sends) or Ctrl-C.
@@ -162,16 +207,16 @@ pub async fn shutdown_signal() {
     tracing::info!("shutdown signal received");
 }
 
-/// Serves `router` on an already-bound listener until `shutdown` resolves, then lets
-/// requests in flight finish; with the limits of [`protect::Protection::from_env`].
+/// Serves `router` on an already-bound listener (plain, or TLS) until `shutdown` resolves,
+/// then lets requests in flight finish; with the limits of [`protect::Protection::from_env`].
 pub async fn serve(
-    listener: TcpListener,
+    listener: impl Into<Listener>,
     router: Router,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let protection = protect::Protection::from_env()
         .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
-    protect::serve_protected(listener, router, protection, shutdown).await
+    protect::serve_protected(listener.into(), router, protection, shutdown).await
 }
 
 #[cfg(test)]

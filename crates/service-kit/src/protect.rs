@@ -35,7 +35,6 @@ use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use hyper_util::rt::{TokioIo, TokioTimer};
 use serde_json::{Map, Value};
-use tokio::net::TcpListener;
 use tokio::sync::{Notify, Semaphore, watch};
 use tower::ServiceExt;
 
@@ -143,23 +142,24 @@ impl Protection {
     }
 }
 
-/// Refuses to listen on a non-loopback address unless told `insecure`: with no
-/// authentication, anyone who can reach the port can read and delete voice profiles.
-pub fn check_bind(host: &str, insecure: bool) -> Result<(), String> {
+/// Refuses to listen on a non-loopback address unless the service checks tokens
+/// (`authenticated`: an `--auth` file) or is told `insecure`: with no authentication,
+/// anyone who can reach the port can read and delete voice profiles.
+pub fn check_bind(host: &str, authenticated: bool, insecure: bool) -> Result<(), String> {
     let loopback = host.eq_ignore_ascii_case("localhost")
         || host_name(host)
             .parse::<IpAddr>()
             .is_ok_and(|ip| ip.is_loopback());
-    if loopback || insecure {
-        if !loopback {
+    if loopback || authenticated || insecure {
+        if !loopback && !authenticated {
             tracing::warn!(%host, "listening beyond loopback with no authentication (--insecure)");
         }
         return Ok(());
     }
     Err(format!(
-        "refusing to listen on {host}: it is not a loopback address and the services have no authentication; \
-         listen on 127.0.0.1 (and put a TLS proxy or the compose file's published Hub in front), \
-         or pass --insecure (CAIR_INSECURE=true) to accept that anyone on the network can use them"
+        "refusing to listen on {host}: it is not a loopback address and no --auth file names the sites and their tokens; \
+         pass --auth FILE (see `cair auth token`), or listen on 127.0.0.1, \
+         or pass --insecure (CAIR_INSECURE=true) to accept that anyone on the network can use the services"
     ))
 }
 
@@ -512,13 +512,15 @@ impl Connections {
 }
 
 /// Serves `router`, wrapped by [`protect`], on an already-bound listener until `shutdown`
-/// resolves, then lets requests in flight finish (at most `shutdown_grace`).
+/// resolves, then lets requests in flight finish (at most `shutdown_grace`). On a TLS
+/// listener the handshake is bounded by the header-read timeout too.
 pub async fn serve_protected(
-    listener: TcpListener,
+    listener: impl Into<crate::Listener>,
     router: Router,
     protection: Protection,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
+    let listener = listener.into();
     let app = protect(router, &protection);
     let connections = Arc::new(Connections::default());
     let (stop, stop_rx) = watch::channel(false);
@@ -532,7 +534,7 @@ pub async fn serve_protected(
         while tasks.try_join_next().is_some() {}
         let accepted = tokio::select! {
             () = &mut shutdown => break,
-            accepted = listener.accept() => accepted,
+            accepted = listener.tcp.accept() => accepted,
         };
         let stream = match accepted {
             Ok((stream, _)) => stream,
@@ -568,24 +570,23 @@ pub async fn serve_protected(
                 }
             })
         };
-        let connection = http
-            .serve_connection(
-                TokioIo::new(stream),
-                hyper_util::service::TowerToHyperService::new(service),
-            )
-            .with_upgrades();
-        let (connections, mut stop_rx) = (connections.clone(), stop_rx.clone());
+        let (connections, stop_rx, http) = (connections.clone(), stop_rx.clone(), http.clone());
+        let tls = listener.tls.clone();
+        let handshake_timeout = protection.header_read_timeout;
         tasks.spawn(async move {
-            let stopped = async move {
-                let _ = stop_rx.wait_for(|stop| *stop).await;
-            };
-            tokio::pin!(connection);
-            tokio::select! {
-                _ = connection.as_mut() => {}
-                () = close.notified() => {}
-                () = stopped => {
-                    connection.as_mut().graceful_shutdown();
-                    let _ = connection.as_mut().await;
+            match tls {
+                None => {
+                    serve_connection(&http, TokioIo::new(stream), service, &close, stop_rx).await
+                }
+                Some(tls) => {
+                    match tokio::time::timeout(handshake_timeout, tls.accept(stream)).await {
+                        Ok(Ok(stream)) => {
+                            serve_connection(&http, TokioIo::new(stream), service, &close, stop_rx)
+                                .await;
+                        }
+                        Ok(Err(error)) => tracing::debug!(%error, "TLS handshake failed"),
+                        Err(_) => tracing::debug!("TLS handshake timed out"),
+                    }
                 }
             }
             connections.closed(id);
@@ -600,6 +601,40 @@ pub async fn serve_protected(
         tracing::warn!("requests still in flight at the end of the shutdown grace; dropped");
     }
     Ok(())
+}
+
+/// Serves HTTP/1 on one accepted connection until it ends, is closed to make room
+/// (`close`), or the service stops (then gracefully).
+async fn serve_connection<I, S>(
+    http: &hyper::server::conn::http1::Builder,
+    io: I,
+    service: S,
+    close: &Notify,
+    mut stop_rx: watch::Receiver<bool>,
+) where
+    I: hyper::rt::Read + hyper::rt::Write + Unpin + Send + 'static,
+    S: tower::Service<hyper::Request<hyper::body::Incoming>, Response = Response>
+        + Clone
+        + Send
+        + 'static,
+    S::Future: Send + 'static,
+    S::Error: std::error::Error + Send + Sync + 'static,
+{
+    let connection = http
+        .serve_connection(io, hyper_util::service::TowerToHyperService::new(service))
+        .with_upgrades();
+    let stopped = async move {
+        let _ = stop_rx.wait_for(|stop| *stop).await;
+    };
+    tokio::pin!(connection);
+    tokio::select! {
+        _ = connection.as_mut() => {}
+        () = close.notified() => {}
+        () = stopped => {
+            connection.as_mut().graceful_shutdown();
+            let _ = connection.as_mut().await;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -661,12 +696,16 @@ mod tests {
     #[test]
     fn only_loopback_binds_without_insecure() {
         for host in ["127.0.0.1", "::1", "localhost", "127.0.0.2"] {
-            assert!(check_bind(host, false).is_ok(), "{host}");
+            assert!(check_bind(host, false, false).is_ok(), "{host}");
         }
         for host in ["0.0.0.0", "::", "192.168.1.4"] {
-            let err = check_bind(host, false).unwrap_err();
-            assert!(err.contains("--insecure"), "{err}");
-            assert!(check_bind(host, true).is_ok());
+            let err = check_bind(host, false, false).unwrap_err();
+            assert!(
+                err.contains("--insecure") && err.contains("--auth"),
+                "{err}"
+            );
+            assert!(check_bind(host, false, true).is_ok());
+            assert!(check_bind(host, true, false).is_ok());
         }
     }
 

@@ -1,13 +1,17 @@
 //! Fitting the simulated groups to the paper's baseline (the N row of Table I) alone.
 //!
-//! **What is fitted.** Six parameters of the participant model, the ones the Neutral
+//! **What is fitted.** Seven parameters of the participant model, the ones the Neutral
 //! sessions can tell apart ([`FitParameter`]): the spread of talkativeness in taking the
 //! floor (`traits.dominance_sd`) and in the length of what one says
 //! (`behaviour.duration_per_dominance`), the tendency of the last speaker to go on talking
 //! to the robot (`behaviour.continuation_boost`), the tendency to follow another child
 //! within a turn (`behaviour.follow_rate`) and to follow a friend
 //! (`behaviour.friend_boost`), and the speaking rate (`traits.rate_mean`, words per second,
-//! which the words error tells apart from the speaking-time error). The
+//! which the words error tells apart from the speaking-time error), and how often a
+//! participant pauses within what they say long enough for the recorder to cut it into two
+//! pieces (`behaviour.pause_split`: a self-transition in the client's `latest_turns`
+//! without any change in who speaks how much, which the communities tell apart from the
+//! errors). The
 //! response to being addressed (`addressed_*`, `bystander_*`) cannot be fitted from N: the
 //! robot names nobody under N. It keeps its prior values, and everything the other
 //! policies do differently is a prediction.
@@ -18,7 +22,8 @@
 //! paper's standard error (sd/√15). The spread of the speaking-time error across sessions
 //! is reported as a fourth z-score (against 26 s, in units of its standard error
 //! sd/√(2·14)) but not fitted: fitting it as well traded the communities away (a first fit
-//! with it reached N communities of only 2.6-2.7 on unseen groups).
+//! with it reached N communities of only 2.6-2.7 on unseen groups). The figures are in
+//! `docs/research-fidelity.md`.
 //!
 //! **How.** Seeded and deterministic: a Latin hypercube of candidates over the box
 //! [`FitParameter::bounds`] (ChaCha8 from the fit seed), then rounds of a compass search
@@ -43,16 +48,18 @@ pub enum FitParameter {
     FollowRate,
     FriendBoost,
     RateMean,
+    PauseSplit,
 }
 
 impl FitParameter {
-    pub const ALL: [Self; 6] = [
+    pub const ALL: [Self; 7] = [
         Self::DominanceSd,
         Self::DurationPerDominance,
         Self::ContinuationBoost,
         Self::FollowRate,
         Self::FriendBoost,
         Self::RateMean,
+        Self::PauseSplit,
     ];
 
     /// Where the parameter lives in [`SimulationParams`].
@@ -64,6 +71,7 @@ impl FitParameter {
             Self::ContinuationBoost => "behaviour.continuation_boost",
             Self::FollowRate => "behaviour.follow_rate",
             Self::FriendBoost => "behaviour.friend_boost",
+            Self::PauseSplit => "behaviour.pause_split",
         }
     }
 
@@ -78,6 +86,8 @@ impl FitParameter {
             Self::FriendBoost => (0.0, 6.0),
             // Children of 11-13 articulate about 1.8-2.8 words/s.
             Self::RateMean => (1.8, 2.8),
+            // Share of utterances with a pause the recorder cuts at.
+            Self::PauseSplit => (0.0, 0.8),
         }
     }
 
@@ -89,6 +99,7 @@ impl FitParameter {
             Self::ContinuationBoost => params.behaviour.continuation_boost,
             Self::FollowRate => params.behaviour.follow_rate,
             Self::FriendBoost => params.behaviour.friend_boost,
+            Self::PauseSplit => params.behaviour.pause_split,
         }
     }
 
@@ -100,12 +111,13 @@ impl FitParameter {
             Self::ContinuationBoost => params.behaviour.continuation_boost = value,
             Self::FollowRate => params.behaviour.follow_rate = value,
             Self::FriendBoost => params.behaviour.friend_boost = value,
+            Self::PauseSplit => params.behaviour.pause_split = value,
         }
     }
 }
 
 /// A point of the search: one value per [`FitParameter::ALL`], in order.
-pub type Point = [f64; 6];
+pub type Point = [f64; FitParameter::ALL.len()];
 
 /// `base` with the fitted parameters set to `point`.
 pub fn apply(base: &SimulationParams, point: &Point) -> SimulationParams {
@@ -172,7 +184,7 @@ pub fn loss(simulated: &NeutralRow, target: &NeutralRow) -> f64 {
 /// is cut into `count` strata, each used once, at a random place within it.
 pub fn latin_hypercube(seed: u64, count: usize) -> Vec<Point> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut points = vec![[0.0; 6]; count];
+    let mut points = vec![[0.0; FitParameter::ALL.len()]; count];
     for (d, p) in FitParameter::ALL.iter().enumerate() {
         let (lo, hi) = p.bounds();
         let mut strata: Vec<usize> = (0..count).collect();
@@ -261,7 +273,11 @@ mod tests {
     fn compass_moves_one_coordinate_within_the_box() {
         let lo = FitParameter::ALL.map(|p| p.bounds().0);
         let n = compass(&lo, 0.25);
-        assert_eq!(n.len(), 6, "only upward moves from the lower corner");
+        assert_eq!(
+            n.len(),
+            FitParameter::ALL.len(),
+            "only upward moves from the lower corner"
+        );
         for q in &n {
             assert_eq!(q.iter().zip(&lo).filter(|(a, b)| a != b).count(), 1);
         }

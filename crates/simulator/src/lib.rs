@@ -30,6 +30,7 @@
 //! | bystander responsiveness | Uniform(0.05, 0.4) | when someone else is named, their rates × it |
 //! | initial shyness | Normal(0.6 − 0.6d, 0.15) in [0, 0.9] | rates × (1 − shyness), pieces × (1 − 0.5 shyness), hesitations; fades as e^(−t/300 s) × 0.85^(pieces said) |
 //! | continuation | `behaviour.continuation_boost` (0; fitted: `simulator::fit`) | the last speaker's open-floor rate × (1 + boost): children talking on with the robot |
+//! | pauses | `behaviour.pause_split` (0; fitted) | probability that what one says is cut by a pause into two pieces of the same speaker (the recorder closes a segment after 0.5 s of silence) |
 //! | sub-group, affinity | sizes 1 (30 %), 2 (55 %), 3 (15 %); affinity Uniform(0.4, 1.0) | following a friend: rates × (1 + 2.5 affinity); friends share a favourite subject |
 //! | speaking rate | Normal(2.2, 0.25) words/s in [1.5, 3.2] | words of a piece |
 //! | interests | 3 subject families, one shared with friends | what they talk about, whether they say yes |
@@ -89,7 +90,7 @@
 //! - *Sub-groups*: classmates come in pairs and trios of friends who back each other up
 //!   and speak right after each other, the premise of the paper's Community policy.
 //!
-//! **Fitted to the baseline.** `cair experiment --fit` estimates six of these parameters
+//! **Fitted to the baseline.** `cair experiment --fit` estimates seven of these parameters
 //! (see [`fit`]) from the paper's N row alone, on fitting groups disjoint from the
 //! experiment's; the defaults above are the prior it starts from.
 //!

@@ -34,6 +34,13 @@ pub struct Behaviour {
     /// conversation, not to the policy).
     #[serde(default)]
     pub continuation_boost: f64,
+    /// Probability that what one participant says is recorded as two pieces: they pause
+    /// longer than the recorder's segment-closing silence (0.5 s) and go on, so the client
+    /// sends two consecutive pieces of the same speaker (a self-transition in its
+    /// `latest_turns`). The words and the speaker's share are the same; only the
+    /// segmentation differs.
+    #[serde(default)]
+    pub pause_split: f64,
     /// The longest silence before somebody answers the robot (s); then the most willing
     /// participant speaks anyway.
     pub max_first_latency: f64,
@@ -85,6 +92,7 @@ impl Default for Behaviour {
             follow_rate: 0.06,
             friend_boost: 2.5,
             continuation_boost: 0.0,
+            pause_split: 0.0,
             max_first_latency: 8.0,
             turn_end_silence: 2.0,
             max_pieces: 5,
@@ -136,6 +144,7 @@ impl Behaviour {
             ));
         }
         let probabilities = [
+            self.pause_split,
             self.shyness_per_piece,
             self.on_topic,
             self.yes_no_start,
@@ -374,14 +383,21 @@ impl Group {
                 previous_family,
                 rng,
             );
-            let seconds = self.duration(speaker, &text, rng);
-            self.clock += seconds;
-            pieces.push(Utterance {
-                speaker,
-                text,
-                seconds,
-            });
-            families.push(family);
+            for (k, text) in self.split_at_pause(text, rng).into_iter().enumerate() {
+                if k > 0 {
+                    // The pause: longer than the recorder's segment end, shorter than its
+                    // turn end.
+                    self.clock += self.behaviour.turn_end_silence / 2.0;
+                }
+                let seconds = self.duration(speaker, &text, rng);
+                self.clock += seconds;
+                pieces.push(Utterance {
+                    speaker,
+                    text,
+                    seconds,
+                });
+                families.push(family);
+            }
             spoke[speaker] = true;
             self.pieces_said[speaker] += 1;
             self.last_speaker = Some(speaker);
@@ -405,6 +421,22 @@ impl Group {
         }
         self.clock += self.behaviour.turn_end_silence + self.behaviour.system_latency;
         pieces
+    }
+
+    /// What one participant says, as the recorder segments it: one piece, or with
+    /// probability `pause_split` (and at least two words) two, cut at a random word.
+    fn split_at_pause(&self, text: String, rng: &mut impl Rng) -> Vec<String> {
+        let p = self.behaviour.pause_split;
+        // No draw at 0, so that sessions without pauses stay what they were.
+        if p <= 0.0 || !rng.random_bool(p) {
+            return vec![text];
+        }
+        let words: Vec<&str> = text.split_whitespace().collect();
+        if words.len() < 2 {
+            return vec![text];
+        }
+        let cut = rng.random_range(1..words.len());
+        vec![words[..cut].join(" "), words[cut..].join(" ")]
     }
 
     /// How long a piece takes: the words at the speaker's rate, plus the recorder's
@@ -667,6 +699,41 @@ mod tests {
     }
 
     #[test]
+    fn a_pause_splits_what_one_says_into_two_pieces_of_the_same_speaker() {
+        let pieces = |split: f64| {
+            let traits = (0..4).map(|i| person(0.5, 0.0, i, 0.0)).collect();
+            let behaviour = Behaviour {
+                pause_split: split,
+                follow_rate: 0.0,
+                ..Behaviour::default()
+            };
+            let mut group = Group::new(traits, behaviour).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(12);
+            let (mut turns, mut pieces, mut words) = (0usize, 0usize, 0usize);
+            for _ in 0..600 {
+                let act = open();
+                group.robot_speaks(&act);
+                let turn = group.respond(&act, &mut rng);
+                assert!(turn.iter().all(|u| u.speaker == turn[0].speaker));
+                assert!(turn.iter().all(|u| !u.text.trim().is_empty()));
+                turns += 1;
+                pieces += turn.len();
+                words += turn
+                    .iter()
+                    .map(|u| u.text.split_whitespace().count())
+                    .sum::<usize>();
+            }
+            (pieces as f64 / turns as f64, words as f64 / turns as f64)
+        };
+        let (none, half) = (pieces(0.0), pieces(0.5));
+        // Without following, one piece a turn; with pauses, ~1.5 (one-word answers stay one).
+        assert_eq!(none.0, 1.0);
+        assert!((1.35..1.55).contains(&half.0), "{half:?}");
+        // The same amount said, within sampling noise.
+        assert!((half.1 / none.1 - 1.0).abs() < 0.1, "{none:?} {half:?}");
+    }
+
+    #[test]
     fn the_named_participant_usually_answers_first() {
         let traits = vec![
             person(0.9, 0.0, 0, 0.0),
@@ -751,6 +818,10 @@ mod tests {
             },
             Behaviour {
                 max_pieces: 0,
+                ..Default::default()
+            },
+            Behaviour {
+                pause_split: 1.5,
                 ..Default::default()
             },
         ] {

@@ -12,8 +12,11 @@ pub const DEBIAN_EN_US_MODEL: &str = "/usr/share/pocketsphinx/model/en-us";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum EngineKind {
-    /// Offline CMU pocketsphinx with Debian's US English model (feature `pocketsphinx`, default).
+    /// Offline multilingual Whisper base through CTranslate2 (feature `whisper`, default).
     #[default]
+    Whisper,
+    /// Offline CMU pocketsphinx with Debian's US English model (feature `pocketsphinx`): the
+    /// small English fallback.
     Pocketsphinx,
     /// A server implementing OpenAI's `POST /v1/audio/transcriptions`.
     Http,
@@ -23,6 +26,7 @@ impl EngineKind {
     /// The name used in configuration and messages.
     pub fn name(self) -> &'static str {
         match self {
+            EngineKind::Whisper => "whisper",
             EngineKind::Pocketsphinx => "pocketsphinx",
             EngineKind::Http => "http",
         }
@@ -30,13 +34,17 @@ impl EngineKind {
 }
 
 /// Speech-to-text configuration. Every field has a default, so `SttConfig::default()` (or no
-/// flags at all) gives the offline pocketsphinx engine for English.
+/// flags at all) gives the offline Whisper engine (Italian and English).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default)]
 pub struct SttConfig {
     /// Which speech-to-text engine transcribes the segments.
-    #[arg(long = "stt-engine", env = "STT_ENGINE", value_enum, default_value_t = EngineKind::Pocketsphinx)]
+    #[arg(long = "stt-engine", env = "CAIR_STT_ENGINE", value_enum, default_value_t = EngineKind::Whisper)]
     pub engine: EngineKind,
+    /// Settings of the offline Whisper engine.
+    #[cfg(feature = "whisper")]
+    #[command(flatten)]
+    pub whisper: crate::WhisperConfig,
     /// Settings of the offline pocketsphinx engine.
     #[command(flatten)]
     pub pocketsphinx: PocketsphinxConfig,
@@ -48,7 +56,9 @@ pub struct SttConfig {
 impl Default for SttConfig {
     fn default() -> Self {
         Self {
-            engine: EngineKind::Pocketsphinx,
+            engine: EngineKind::Whisper,
+            #[cfg(feature = "whisper")]
+            whisper: crate::WhisperConfig::default(),
             pocketsphinx: PocketsphinxConfig::default(),
             http: HttpConfig::default(),
         }
@@ -63,38 +73,41 @@ pub struct PocketsphinxConfig {
     /// Directory of the English acoustic model (pocketsphinx `-hmm`).
     #[arg(
         long = "stt-pocketsphinx-en-hmm",
-        env = "STT_POCKETSPHINX_EN_HMM",
+        env = "CAIR_STT_POCKETSPHINX_EN_HMM",
         default_value = "/usr/share/pocketsphinx/model/en-us/en-us"
     )]
     pub en_hmm: PathBuf,
     /// English language model (pocketsphinx `-lm`, ARPA or binary).
     #[arg(
         long = "stt-pocketsphinx-en-lm",
-        env = "STT_POCKETSPHINX_EN_LM",
+        env = "CAIR_STT_POCKETSPHINX_EN_LM",
         default_value = "/usr/share/pocketsphinx/model/en-us/en-us.lm.bin"
     )]
     pub en_lm: PathBuf,
     /// English pronunciation dictionary (pocketsphinx `-dict`).
     #[arg(
         long = "stt-pocketsphinx-en-dict",
-        env = "STT_POCKETSPHINX_EN_DICT",
+        env = "CAIR_STT_POCKETSPHINX_EN_DICT",
         default_value = "/usr/share/pocketsphinx/model/en-us/cmudict-en-us.dict"
     )]
     pub en_dict: PathBuf,
     /// Directory of an Italian acoustic model; with `it_lm` and `it_dict` enables Italian.
-    #[arg(long = "stt-pocketsphinx-it-hmm", env = "STT_POCKETSPHINX_IT_HMM")]
+    #[arg(long = "stt-pocketsphinx-it-hmm", env = "CAIR_STT_POCKETSPHINX_IT_HMM")]
     pub it_hmm: Option<PathBuf>,
     /// Italian language model.
-    #[arg(long = "stt-pocketsphinx-it-lm", env = "STT_POCKETSPHINX_IT_LM")]
+    #[arg(long = "stt-pocketsphinx-it-lm", env = "CAIR_STT_POCKETSPHINX_IT_LM")]
     pub it_lm: Option<PathBuf>,
     /// Italian pronunciation dictionary.
-    #[arg(long = "stt-pocketsphinx-it-dict", env = "STT_POCKETSPHINX_IT_DICT")]
+    #[arg(
+        long = "stt-pocketsphinx-it-dict",
+        env = "CAIR_STT_POCKETSPHINX_IT_DICT"
+    )]
     pub it_dict: Option<PathBuf>,
     /// Most decoders per language, i.e. segments transcribed in parallel (each holds its own
     /// copy of the model state, tens of MB).
     #[arg(
         long = "stt-pocketsphinx-decoders",
-        env = "STT_POCKETSPHINX_DECODERS",
+        env = "CAIR_STT_POCKETSPHINX_DECODERS",
         default_value_t = 2
     )]
     pub max_decoders: usize,
@@ -123,14 +136,14 @@ pub struct HttpConfig {
     /// e.g. `https://api.openai.com/v1` or `http://127.0.0.1:9000/v1`.
     #[arg(
         long = "stt-http-url",
-        env = "STT_HTTP_URL",
+        env = "CAIR_STT_HTTP_URL",
         default_value = "http://127.0.0.1:8000/v1"
     )]
     pub base_url: String,
     /// Model name sent in the `model` field (`whisper-1` for OpenAI).
     #[arg(
         long = "stt-http-model",
-        env = "STT_HTTP_MODEL",
+        env = "CAIR_STT_HTTP_MODEL",
         default_value = "whisper-1"
     )]
     pub model: String,
@@ -138,7 +151,7 @@ pub struct HttpConfig {
     /// never serialised.
     #[arg(
         long = "stt-http-api-key",
-        env = "STT_HTTP_API_KEY",
+        env = "CAIR_STT_HTTP_API_KEY",
         hide_env_values = true
     )]
     #[serde(skip_serializing, default)]
@@ -146,7 +159,7 @@ pub struct HttpConfig {
     /// Seconds to wait for the whole request, connection included.
     #[arg(
         long = "stt-http-timeout-secs",
-        env = "STT_HTTP_TIMEOUT_SECS",
+        env = "CAIR_STT_HTTP_TIMEOUT_SECS",
         default_value_t = 30.0
     )]
     pub timeout_secs: f64,

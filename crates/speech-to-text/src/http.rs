@@ -157,7 +157,7 @@ impl SpeechToText for HttpEngine {
             let excerpt: String = String::from_utf8_lossy(&body).chars().take(80).collect();
             SttError::BadResponse(format!("expected {{\"text\": ...}}: {e} in {excerpt:?}"))
         })?;
-        Ok(Transcript::from_raw(&answer.text))
+        Ok(Transcript::from_raw(&answer.text, language))
     }
 
     fn name(&self) -> &'static str {

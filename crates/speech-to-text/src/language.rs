@@ -1,8 +1,9 @@
 //! The conversation languages: the workspace's one [`Language`] type (from `dialogue-state`),
-//! which reads every spelling clients send (`en-US`, `it`, `it_IT.UTF-8`, ...).
+//! which reads every spelling clients send (`en-US`, `it`, `it_IT.UTF-8`, ...), and
+//! [`LanguageChoice`]: a given language, or whichever of the two is spoken.
 
-pub use dialogue_state::Language;
 use dialogue_state::UnknownLanguage;
+pub use dialogue_state::{Language, LanguageChoice};
 
 impl From<UnknownLanguage> for crate::SttError {
     fn from(error: UnknownLanguage) -> Self {

@@ -14,7 +14,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::post;
 use serde_json::json;
 
-use crate::{Language, SpeechToText, SttError};
+use crate::{Language, LanguageChoice, SpeechToText, SttError};
 
 /// The route, as OpenAI names it.
 pub const TRANSCRIPTIONS_PATH: &str = "/v1/audio/transcriptions";
@@ -94,7 +94,10 @@ async fn transcribe(
 ) -> Result<Response, ApiError> {
     let mut multipart = multipart.map_err(|e| ApiError::bad_request(e.body_text()))?;
     let mut file = None;
-    let mut language = Language::En;
+    // As OpenAI's API: no `language` field, the engine detects it.
+    let mut language = LanguageChoice::Detect {
+        fallback: Language::En,
+    };
     let mut format = Format::Json;
     while let Some(field) = multipart
         .next_field()
@@ -108,12 +111,14 @@ async fn transcribe(
         match name.as_str() {
             "file" => file = Some(field.bytes().await.map_err(read_error)?),
             "language" => {
-                language = field
-                    .text()
-                    .await
-                    .map_err(read_error)?
-                    .parse::<Language>()
-                    .map_err(SttError::from)?
+                language = LanguageChoice::Given(
+                    field
+                        .text()
+                        .await
+                        .map_err(read_error)?
+                        .parse::<Language>()
+                        .map_err(SttError::from)?,
+                )
             }
             "response_format" => {
                 format = match field.text().await.map_err(read_error)?.trim() {
@@ -133,7 +138,7 @@ async fn transcribe(
     let file =
         file.ok_or_else(|| ApiError::bad_request("the multipart field `file` is missing"))?;
     let audio = speech::audio::load_wav(&file).map_err(SttError::from)?;
-    let transcript = tokio::task::spawn_blocking(move || engine.transcribe(&audio, language))
+    let transcript = tokio::task::spawn_blocking(move || engine.transcribe_in(&audio, language))
         .await
         .map_err(|e| {
             tracing::error!(error = %e, "transcription task failed");

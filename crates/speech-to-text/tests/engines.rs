@@ -164,8 +164,17 @@ fn pocketsphinx_reports_missing_model_files() {
 
 #[test]
 fn build_engine_follows_the_configuration() {
-    let engine = build_engine(&SttConfig::default()).unwrap();
-    assert_eq!(engine.name(), "pocketsphinx");
+    let default = if cfg!(feature = "whisper") {
+        "whisper"
+    } else {
+        "pocketsphinx"
+    };
+    assert_eq!(build_engine(&SttConfig::default()).unwrap().name(), default);
+    let pocketsphinx = SttConfig {
+        engine: speech_to_text::EngineKind::Pocketsphinx,
+        ..SttConfig::default()
+    };
+    assert_eq!(build_engine(&pocketsphinx).unwrap().name(), "pocketsphinx");
     let mut config = SttConfig {
         engine: speech_to_text::EngineKind::Http,
         ..SttConfig::default()

@@ -1,6 +1,6 @@
 //! The voice services as deployed, with the real models: the Registration service (encoder
-//! weights from `scripts/setup/voice-encoder.sh`) and the Audio Recorder (offline pocketsphinx
-//! from `scripts/setup/speech-to-text.sh`), each on a free loopback port.
+//! weights from `scripts/setup/voice-encoder.sh`) and the Audio Recorder (offline Whisper from
+//! `scripts/setup/whisper.sh` by default), each on a free loopback port.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -26,10 +26,17 @@ pub async fn registration(dir: &Path) -> Service {
 /// The Audio Recorder with the default speech-to-text engine, identifying speakers at
 /// `registration_url`.
 pub async fn recorder(registration_url: &str) -> Service {
-    let engine = speech_to_text::build_engine(&speech_to_text::SttConfig::default())
-        .unwrap_or_else(|e| {
-            panic!("{e} (install pocketsphinx with scripts/setup/speech-to-text.sh)")
-        });
+    recorder_with(registration_url, &speech_to_text::SttConfig::default()).await
+}
+
+/// The Audio Recorder with the speech-to-text engine `stt` configures.
+pub async fn recorder_with(registration_url: &str, stt: &speech_to_text::SttConfig) -> Service {
+    let engine = speech_to_text::build_engine(stt).unwrap_or_else(|e| {
+        panic!(
+            "{e} (the models are installed by scripts/setup/whisper.sh and \
+             scripts/setup/speech-to-text.sh)"
+        )
+    });
     let config = audio_recorder::RecorderConfig {
         registration_url: registration_url.to_owned(),
         ..audio_recorder::RecorderConfig::default()

@@ -69,7 +69,7 @@ async function getJson(url) {
 
 async function listSessions() {
   $("list").hidden = false;
-  const sessions = await getJson("/dashboard/api/sessions");
+  const sessions = await getJson("dashboard/api/sessions");
   const body = $("sessions").querySelector("tbody");
   body.replaceChildren();
   if (sessions.length === 0) {
@@ -81,7 +81,7 @@ async function listSessions() {
     row.className = "session";
     row.dataset.sessionId = s.session_id;
     const link = document.createElement("a");
-    link.href = `/dashboard?session=${encodeURIComponent(s.session_id)}&lang=${lang}`;
+    link.href = `dashboard?session=${encodeURIComponent(s.session_id)}&lang=${lang}`;
     link.textContent = s.session_id.slice(0, 8);
     row.insertCell().append(link);
     row.insertCell().textContent = s.policy || "";
@@ -109,26 +109,26 @@ async function openSession(id) {
   view.id = id;
   $("view").hidden = false;
   $("session-id").textContent = id;
-  $("download-log").href = `/dashboard/api/sessions/${encodeURIComponent(id)}/log`;
+  $("download-log").href = `dashboard/api/sessions/${encodeURIComponent(id)}/log`;
   try {
-    const session = await getJson(`/dashboard/api/sessions/${encodeURIComponent(id)}`);
+    const session = await getJson(`dashboard/api/sessions/${encodeURIComponent(id)}`);
     view.profiles = session.profiles || {};
     addRecords(session.records);
   } catch (e) {
     // A session with no logged turn yet: the live feed fills it.
   }
-  const events = new EventSource(`/dashboard/api/sessions/${encodeURIComponent(id)}/live`);
+  const events = new EventSource(`dashboard/api/sessions/${encodeURIComponent(id)}/live`);
   events.addEventListener("open", async () => {
     // Turns logged between the first read and the subscription come from the log again.
     try {
-      addRecords((await getJson(`/dashboard/api/sessions/${encodeURIComponent(id)}`)).records);
+      addRecords((await getJson(`dashboard/api/sessions/${encodeURIComponent(id)}`)).records);
     } catch (e) { /* nothing logged yet */ }
     $("live-badge").hidden = false;
   });
   events.addEventListener("error", () => { $("live-badge").hidden = true; });
   events.addEventListener("turn", (e) => addRecords(JSON.parse(e.data).records));
   events.addEventListener("lagged", async () => {
-    const session = await getJson(`/dashboard/api/sessions/${encodeURIComponent(id)}`);
+    const session = await getJson(`dashboard/api/sessions/${encodeURIComponent(id)}`);
     addRecords(session.records);
   });
   $("slider").addEventListener("input", (e) => {

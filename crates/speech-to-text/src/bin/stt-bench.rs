@@ -5,10 +5,13 @@
 //! the repository's subset in `crates/test-support/fixtures/fsdd` (one digit word per recording;
 //! `--fsdd` for the whole dataset).
 //!
-//! Run: `cargo run --release -p speech-to-text --bin stt-bench -- [--engines pocketsphinx,http]
-//! [--fsdd-per-speaker-digit 2] [--verbose]`. The `http` engine is measured against
-//! `openai_compatible_router` serving pocketsphinx on a loopback port, so its numbers are
-//! pocketsphinx's plus the cost of the HTTP round trip.
+//! Run: `cargo run --release -p speech-to-text --bin stt-bench -- [--engines whisper,pocketsphinx,http]
+//! [--whisper-variants int8,float32,int8-speech] [--faster-whisper PYTHON] [--fsdd-per-speaker-digit 2]
+//! [--detect-language] [--verbose]`. The `http` engine is measured against `openai_compatible_router` serving
+//! pocketsphinx on a loopback port, so its numbers are pocketsphinx's plus the cost of the HTTP
+//! round trip. `--faster-whisper` runs `scripts/bench/faster_whisper_bench.py` with that Python
+//! (which must have `faster-whisper` installed) on the same weights and the same audio, written to
+//! WAV files, for each compute type: the reference the Whisper engine is held to.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -16,17 +19,36 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use speech::audio::{Audio, load_wav};
+use speech::audio::{Audio, load_wav, write_wav_16bit};
 use speech_to_text::{
-    EngineKind, HttpConfig, Language, SpeechToText, SttConfig, SttError, WordErrors, build_engine,
-    normalise, openai_compatible_router, word_error_rate,
+    EncoderWindow, EngineKind, HttpConfig, Language, LanguageChoice, SpeechToText, SttConfig,
+    SttError, WhisperCompute, WhisperConfig, WhisperEngine, WordErrors, build_engine, normalise,
+    openai_compatible_router, word_error_rate,
 };
 
 #[derive(Parser)]
 struct Args {
-    /// Engines to measure, comma-separated: pocketsphinx, http.
-    #[arg(long, value_delimiter = ',', default_value = "pocketsphinx,http")]
+    /// Engines to measure, comma-separated: whisper, pocketsphinx, http.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "whisper,pocketsphinx,http"
+    )]
     engines: Vec<EngineKind>,
+    /// Whisper variants: compute type (int8, float32), optionally `-full` (30 s encoder window)
+    /// or `-speechN` (the clip plus N s), `-tK` (K threads).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "int8,float32,int8-speech"
+    )]
+    whisper_variants: Vec<String>,
+    /// Threads of one Whisper transcription (ours and faster-whisper's).
+    #[arg(long, default_value_t = 2)]
+    whisper_threads: usize,
+    /// A Python with faster-whisper installed: adds its rows (int8 and float32) on the same audio.
+    #[arg(long)]
+    faster_whisper: Option<PathBuf>,
     /// The fixtures' directory (holding sentences.tsv).
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures"))]
     fixtures: PathBuf,
@@ -39,6 +61,10 @@ struct Args {
     /// Print every hypothesis.
     #[arg(long)]
     verbose: bool,
+    /// Also measure each engine with the language detected (`language=auto`, the other
+    /// language as fallback), counting the utterances whose language it got wrong.
+    #[arg(long)]
+    detect_language: bool,
 }
 
 struct Utterance {
@@ -141,16 +167,34 @@ fn cpu_seconds() -> Option<f64> {
     Some((utime + stime) / 100.0)
 }
 
-fn measure(engine: &dyn SpeechToText, label: &str, set: &str, utts: &[Utterance], verbose: bool) {
+/// Transcribes every utterance in its own language or, with `detect`, in the one detected (the
+/// other language as fallback), and prints a row.
+fn measure(
+    engine: &dyn SpeechToText,
+    label: &str,
+    set: &str,
+    utts: &[Utterance],
+    verbose: bool,
+    detect: bool,
+) {
     let mut errors = WordErrors::default();
     let (mut audio_s, mut busy_s, mut done, mut failed) = (0.0, 0.0, 0usize, Vec::new());
+    let mut wrong_language = 0;
     let cpu_start = cpu_seconds();
     for u in utts {
+        let choice = if detect {
+            LanguageChoice::Detect {
+                fallback: u.language.other(),
+            }
+        } else {
+            LanguageChoice::Given(u.language)
+        };
         let start = Instant::now();
-        let result = engine.transcribe(&u.audio, u.language);
+        let result = engine.transcribe_in(&u.audio, choice);
         let elapsed = start.elapsed().as_secs_f64();
         match result {
             Ok(t) => {
+                wrong_language += usize::from(t.language != u.language);
                 let e = word_error_rate(&u.reference, &t.text);
                 errors.add(e);
                 audio_s += u.audio.duration_seconds();
@@ -168,13 +212,18 @@ fn measure(engine: &dyn SpeechToText, label: &str, set: &str, utts: &[Utterance]
     }
     let cpu = cpu_start.zip(cpu_seconds()).map(|(a, b)| b - a);
     if done > 0 {
-        let cpu_rtf = cpu.map_or("n/a".to_owned(), |c| format!("{:.3}", c / audio_s));
-        println!(
-            "{label:<20} {set:<22} {done:>5} {:>6} {:>7.1}% {:>8.3} {cpu_rtf:>8} {audio_s:>7.1}",
-            errors.reference_words,
-            100.0 * errors.rate(),
-            busy_s / audio_s
-        );
+        let label = if detect {
+            format!("{label} auto")
+        } else {
+            label.to_owned()
+        };
+        print_row(&label, set, done, errors, busy_s, cpu, audio_s);
+        if detect {
+            println!(
+                "{:<26} {set:<22} language wrong on {wrong_language} of {done}",
+                ""
+            );
+        }
     }
     if let Some(e) = failed.first() {
         let what = match e {
@@ -183,6 +232,132 @@ fn measure(engine: &dyn SpeechToText, label: &str, set: &str, utts: &[Utterance]
         };
         println!("{label:<20} {set:<22} {:>5} {what}: {e}", failed.len());
     }
+}
+
+fn print_row(
+    label: &str,
+    set: &str,
+    done: usize,
+    errors: WordErrors,
+    busy_s: f64,
+    cpu_s: Option<f64>,
+    audio_s: f64,
+) {
+    let cpu_rtf = cpu_s.map_or("n/a".to_owned(), |c| format!("{:.3}", c / audio_s));
+    println!(
+        "{label:<26} {set:<22} {done:>5} {:>6} {:>7.1}% {:>8.3} {cpu_rtf:>8} {audio_s:>7.1}",
+        errors.reference_words,
+        100.0 * errors.rate(),
+        busy_s / audio_s
+    );
+}
+
+/// One Whisper variant: `int8`, `float32`, with `-full` for the 30 s encoder window, `-speechN`
+/// for the clip plus N seconds (default: the engine's default window), and `-tK` for K threads.
+fn whisper_variant(name: &str, threads: usize) -> Result<WhisperEngine> {
+    let (name, threads) = match name.rsplit_once("-t") {
+        Some((rest, k)) if k.parse::<usize>().is_ok() => (rest, k.parse()?),
+        _ => (name, threads),
+    };
+    let default = WhisperConfig::default();
+    let (compute, window, pad) = match (name.strip_suffix("-full"), name.split_once("-speech")) {
+        (Some(compute), _) => (compute, EncoderWindow::Full, default.window_pad_secs),
+        (None, Some((compute, secs))) => (compute, EncoderWindow::Speech, secs.parse()?),
+        (None, None) => (name, default.window, default.window_pad_secs),
+    };
+    let compute_type = match compute {
+        "int8" => WhisperCompute::Int8,
+        "float32" => WhisperCompute::Float32,
+        other => bail!("unknown whisper variant {other:?} (int8, float32, int8-speech, ...)"),
+    };
+    Ok(WhisperEngine::new(&WhisperConfig {
+        compute_type,
+        window,
+        window_pad_secs: pad,
+        threads,
+        ..WhisperConfig::default()
+    })?)
+}
+
+/// faster-whisper's rows: every utterance written to a WAV file, the script run once per compute
+/// type, its hypotheses scored here with the same normalisation and WER.
+fn faster_whisper(python: &Path, sets: &[(String, Vec<Utterance>)], threads: usize) -> Result<()> {
+    let script =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/bench/faster_whisper_bench.py");
+    let dir = std::env::temp_dir().join(format!("stt-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let mut manifest = String::new();
+    let mut wavs = Vec::new();
+    for (s, (_, utts)) in sets.iter().enumerate() {
+        for (i, u) in utts.iter().enumerate() {
+            let path = dir.join(format!("{s}-{i}.wav"));
+            std::fs::write(&path, write_wav_16bit(&u.audio))?;
+            let language = match u.language {
+                Language::It => "it",
+                Language::En => "en",
+            };
+            manifest.push_str(&serde_json::json!({"wav": path, "language": language}).to_string());
+            manifest.push('\n');
+            wavs.push(path);
+        }
+    }
+    for compute in ["int8", "float32"] {
+        use std::io::Write;
+        let mut child = std::process::Command::new(python)
+            .arg(&script)
+            .args([
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("../../models/whisper-base")
+                    .as_os_str(),
+                compute.as_ref(),
+                threads.to_string().as_ref(),
+                "5".as_ref(),
+            ])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .with_context(|| format!("running {}", python.display()))?;
+        child
+            .stdin
+            .take()
+            .context("stdin")?
+            .write_all(manifest.as_bytes())?;
+        let output = child.wait_with_output()?;
+        if !output.status.success() {
+            bail!("faster-whisper ({compute}) failed: {}", output.status);
+        }
+        let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&output.stdout)
+            .lines()
+            .map(serde_json::from_str)
+            .collect::<Result<_, _>>()?;
+        let mut next = lines.iter();
+        for (set, utts) in sets {
+            let (mut errors, mut wall, mut cpu, mut audio_s) =
+                (WordErrors::default(), 0.0, 0.0, 0.0);
+            for u in utts {
+                let line = next.next().context("faster-whisper skipped an utterance")?;
+                let text = normalise(line["text"].as_str().unwrap_or_default());
+                errors.add(word_error_rate(&u.reference, &text));
+                wall += line["wall_s"].as_f64().unwrap_or(0.0);
+                cpu += line["cpu_s"].as_f64().unwrap_or(0.0);
+                audio_s += u.audio.duration_seconds();
+            }
+            print_row(
+                &format!("faster-whisper {compute}"),
+                set,
+                utts.len(),
+                errors,
+                wall,
+                Some(cpu),
+                audio_s,
+            );
+        }
+    }
+    for w in wavs {
+        let _ = std::fs::remove_file(w);
+    }
+    let _ = std::fs::remove_dir(&dir);
+    Ok(())
 }
 
 fn main() -> Result<()> {
@@ -210,17 +385,29 @@ fn main() -> Result<()> {
     }
 
     println!(
-        "{:<20} {:<22} {:>5} {:>6} {:>8} {:>8} {:>8} {:>7}",
+        "{:<26} {:<22} {:>5} {:>6} {:>8} {:>8} {:>8} {:>7}",
         "engine", "set", "utts", "words", "WER", "RTF", "CPU-RTF", "audio s"
     );
+    let pocketsphinx = SttConfig {
+        engine: EngineKind::Pocketsphinx,
+        ..SttConfig::default()
+    };
+    let mut engines: Vec<(String, Box<dyn SpeechToText>)> = Vec::new();
     for kind in &args.engines {
-        let (label, engine): (String, Box<dyn SpeechToText>) = match kind {
+        match kind {
+            EngineKind::Whisper => {
+                for variant in &args.whisper_variants {
+                    engines.push((
+                        format!("whisper {variant}"),
+                        Box::new(whisper_variant(variant, args.whisper_threads)?),
+                    ));
+                }
+            }
             EngineKind::Pocketsphinx => {
-                ("pocketsphinx".into(), build_engine(&SttConfig::default())?)
+                engines.push(("pocketsphinx".into(), build_engine(&pocketsphinx)?));
             }
             EngineKind::Http => {
-                let backend: Arc<dyn SpeechToText> =
-                    Arc::from(build_engine(&SttConfig::default())?);
+                let backend: Arc<dyn SpeechToText> = Arc::from(build_engine(&pocketsphinx)?);
                 let config = SttConfig {
                     engine: EngineKind::Http,
                     http: HttpConfig {
@@ -229,18 +416,28 @@ fn main() -> Result<()> {
                     },
                     ..SttConfig::default()
                 };
-                ("http→pocketsphinx".into(), build_engine(&config)?)
+                engines.push(("http→pocketsphinx".into(), build_engine(&config)?));
             }
-        };
+        }
+    }
+    for (label, engine) in engines {
         // One untimed call first: the first decode pays for page faults in the model files.
         if let Some((_, utts)) = sets.first()
             && let Some(u) = utts.first()
         {
             let _ = engine.transcribe(&u.audio, u.language);
         }
-        for (set, utts) in &sets {
-            measure(engine.as_ref(), &label, set, utts, args.verbose);
+        for detect in [false, true] {
+            if detect && !args.detect_language {
+                continue;
+            }
+            for (set, utts) in &sets {
+                measure(engine.as_ref(), &label, set, utts, args.verbose, detect);
+            }
         }
+    }
+    if let Some(python) = &args.faster_whisper {
+        faster_whisper(python, &sets, args.whisper_threads)?;
     }
     Ok(())
 }

@@ -189,7 +189,7 @@ impl SpeechToText for PocketsphinxEngine {
         let pool = self.pool(language)?;
         let pcm = audio::to_pcm16(audio)?;
         let raw = pool.decode(&pcm)?;
-        Ok(Transcript::from_raw(&raw))
+        Ok(Transcript::from_raw(&raw, language))
     }
 
     fn name(&self) -> &'static str {

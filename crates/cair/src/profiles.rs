@@ -1,0 +1,160 @@
+//! `cair profiles export|delete --site SITE`: a data subject's request, answered from the
+//! data directory itself (the server may be running: SQLite waits for its writer).
+//!
+//! - **export**: the site's profiles (or one), their metadata and enrolment status, the
+//!   audit log rows about them, and every session log record of the site that names them;
+//!   the export itself is written to the audit log.
+//! - **delete**: erases the profiles and their voice data (`registration::store`: secure
+//!   delete, WAL truncated), writes the deletion to the audit log, and replaces the
+//!   profile ids in the site's session logs by a pseudonym (`erased-…`), so the logs keep
+//!   their statistics but no longer point at the person.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use registration::store::{Store, Who};
+use serde_json::{Value, json};
+use uuid::Uuid;
+
+/// Who the audit log names for changes made with this command.
+pub const CLI_ACTOR: &str = "cli";
+
+fn check_site(site: &str) -> anyhow::Result<()> {
+    if !service_kit::auth::valid_site_name(site) {
+        bail!("--site {site:?} is not a site name (1-64 of a-z, 0-9, '-', '_')");
+    }
+    Ok(())
+}
+
+fn open(data_dir: &Path) -> anyhow::Result<Store> {
+    let path = data_dir.join(registration::store::DB_FILE);
+    if !path.exists() {
+        bail!("no profile database at {}", path.display());
+    }
+    Store::open(&path).with_context(|| format!("opening {}", path.display()))
+}
+
+/// The session logs of a site (`DATA_DIR/sessions[/SITE]/*.jsonl`).
+fn session_logs(data_dir: &Path, site: &str) -> Vec<PathBuf> {
+    let dir = hub::session_log::site_dir(&data_dir.join("sessions"), site);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "jsonl"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// The data a site holds about its profiles (or `profile` only), as JSON.
+pub fn export(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Result<Value> {
+    check_site(site)?;
+    let store = open(data_dir)?;
+    let profiles: Vec<_> = store
+        .list(site)?
+        .into_iter()
+        .filter(|p| profile.is_none_or(|id| p.profile_id == id))
+        .collect();
+    if let Some(id) = profile
+        && profiles.is_empty()
+    {
+        bail!("site {site} has no profile {id}");
+    }
+    let ids: Vec<Uuid> = profiles.iter().map(|p| p.profile_id).collect();
+    let names: Vec<String> = ids.iter().map(Uuid::to_string).collect();
+    let mut audit = Vec::new();
+    for id in &ids {
+        audit.extend(store.audit_log(site, Some(*id), 1000)?);
+    }
+    let mut records = Vec::new();
+    for path in session_logs(data_dir, site) {
+        let file = std::fs::File::open(&path)?;
+        for line in BufReader::new(file).lines() {
+            let line = line?;
+            if names.iter().any(|n| line.contains(n.as_str()))
+                && let Ok(record) = serde_json::from_str::<Value>(&line)
+            {
+                records.push(record);
+            }
+        }
+    }
+    store.record_export(
+        Who {
+            site,
+            actor: CLI_ACTOR,
+        },
+        &ids,
+    )?;
+    Ok(json!({
+        "site": site,
+        "profiles": profiles,
+        "audit": audit,
+        "session_records": records,
+    }))
+}
+
+/// What [`delete`] did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Deleted {
+    /// Profiles erased.
+    pub profiles: usize,
+    /// Session log files rewritten with a pseudonym.
+    pub logs_rewritten: usize,
+}
+
+/// Erases the site's profile `profile` (or, with `None`, every profile of the site) and
+/// pseudonymises them in the site's session logs.
+pub fn delete(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Result<Deleted> {
+    check_site(site)?;
+    let store = open(data_dir)?;
+    let ids: Vec<Uuid> = match profile {
+        Some(id) => vec![id],
+        None => store.list(site)?.iter().map(|p| p.profile_id).collect(),
+    };
+    let who = Who {
+        site,
+        actor: CLI_ACTOR,
+    };
+    let mut erased = 0;
+    for id in &ids {
+        if store.delete(who, *id)? {
+            erased += 1;
+        } else if profile.is_some() {
+            bail!("site {site} has no profile {id}");
+        }
+    }
+    let pseudonyms: Vec<(String, String)> = ids
+        .iter()
+        .map(|id| {
+            let pseudonym = Uuid::new_v4().simple().to_string();
+            (id.to_string(), format!("erased-{}", &pseudonym[..12]))
+        })
+        .collect();
+    let mut logs_rewritten = 0;
+    for path in session_logs(data_dir, site) {
+        let text = std::fs::read_to_string(&path)?;
+        if !pseudonyms.iter().any(|(id, _)| text.contains(id.as_str())) {
+            continue;
+        }
+        let mut rewritten = text;
+        for (id, pseudonym) in &pseudonyms {
+            rewritten = rewritten.replace(id.as_str(), pseudonym);
+        }
+        // Written beside, then renamed over: a crash leaves the old or the new file whole.
+        let tmp = path.with_extension("jsonl.tmp");
+        {
+            let mut file = std::fs::File::create(&tmp)?;
+            file.write_all(rewritten.as_bytes())?;
+            file.sync_all()?;
+        }
+        std::fs::rename(&tmp, &path)?;
+        logs_rewritten += 1;
+    }
+    Ok(Deleted {
+        profiles: erased,
+        logs_rewritten,
+    })
+}

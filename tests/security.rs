@@ -613,32 +613,34 @@ async fn an_abandoned_long_wav_stops_costing_cpu() {
     );
     let (cpu_at_close, closed) = (cpu_seconds(), Instant::now());
     drop(stream);
-    // Quiet: a whole second with under 0.05 CPU s. Without the fix every one of the turn's
-    // ~40 segments is transcribed (minutes of CPU); with it only those already in
-    // speech-to-text (at most one per core) finish, since pocketsphinx cannot be
-    // interrupted inside one segment.
-    let mut series = Vec::new();
-    let mut last = cpu_at_close;
-    let quiet_after = loop {
-        tokio::time::sleep(Duration::from_secs(1)).await;
+    // Sampled every 100 ms until 1.5 s pass with under 0.02 CPU s in each sample: the last busy
+    // sample says when the work stopped. Without the fix every one of the turn's ~40 segments is
+    // transcribed (tens of CPU seconds); with it a segment in speech-to-text stops at its next
+    // step (Whisper: before encoding, detecting or decoding a window).
+    let step = Duration::from_millis(100);
+    let (mut last, mut last_busy, mut quiet_since) = (cpu_at_close, Duration::ZERO, Instant::now());
+    while quiet_since.elapsed() < Duration::from_millis(1500) {
+        tokio::time::sleep(step).await;
         let now = cpu_seconds();
-        series.push(format!("{:.2}", now - last));
-        if now - last < 0.05 {
-            break Some(closed.elapsed());
+        if now - last >= 0.02 {
+            last_busy = closed.elapsed();
+            quiet_since = Instant::now();
         }
         last = now;
-        if closed.elapsed() > Duration::from_secs(45) {
-            break None;
-        }
-    };
+        assert!(
+            closed.elapsed() < Duration::from_secs(45),
+            "still busy 45 s after the client went"
+        );
+    }
     println!(
-        "CPU s in each second after the client went: {}; quiet after {quiet_after:?}, {:.2} CPU s in all",
-        series.join(", "),
+        "115 s WAV abandoned: last busy {:.2} s after the client went, {:.2} CPU s in all",
+        last_busy.as_secs_f64(),
         cpu_seconds() - cpu_at_close
     );
+    // A bound far above the target (1 s) and far below the whole turn's work.
     assert!(
-        quiet_after.is_some(),
-        "still busy 45 s after the client went"
+        last_busy < Duration::from_secs(10),
+        "busy for {last_busy:?} after the client went"
     );
     let _ = stop.send(());
     server.await.unwrap().unwrap();

@@ -24,16 +24,23 @@ pub enum RecorderError {
     /// Speech-to-text failed on a segment.
     #[error("speech-to-text failed: {0}")]
     Stt(speech_to_text::SttError),
+    /// The request's client went away; its work was stopped (nobody reads this answer).
+    #[error("the client went away")]
+    ClientGone,
     /// A blocking task panicked or was cancelled.
     #[error("internal task failed: {0}")]
     Task(String),
 }
+
+/// nginx's "client closed request": not an error of the service.
+const CLIENT_CLOSED_REQUEST: u16 = 499;
 
 impl From<speech_to_text::SttError> for RecorderError {
     fn from(e: speech_to_text::SttError) -> Self {
         use speech_to_text::SttError as S;
         match e {
             S::UnsupportedLanguage(_) | S::ModelMissing { .. } => Self::SttUnavailable(e),
+            S::Stopped => Self::ClientGone,
             other => Self::Stt(other),
         }
     }
@@ -47,6 +54,9 @@ impl service_kit::ServiceError for RecorderError {
             }
             Self::Body { status, .. } => *status,
             Self::Stt(_) => StatusCode::BAD_GATEWAY,
+            Self::ClientGone => {
+                StatusCode::from_u16(CLIENT_CLOSED_REQUEST).unwrap_or(StatusCode::BAD_REQUEST)
+            }
             Self::Task(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -58,6 +68,7 @@ impl service_kit::ServiceError for RecorderError {
             Self::BadAudio(e) => e.code(),
             Self::SttUnavailable(_) => "language_unavailable",
             Self::Stt(_) => "speech_to_text_failed",
+            Self::ClientGone => "client_gone",
             Self::Task(_) => "internal_error",
         }
     }

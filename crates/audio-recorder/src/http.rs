@@ -67,7 +67,7 @@ async fn turn(
         let mut events = Vec::new();
         for second in audio.samples.chunks(audio.sample_rate.max(1) as usize) {
             if flag.load(Ordering::Relaxed) {
-                return Err(RecorderError::Task("the client went away".into()));
+                return Err(RecorderError::ClientGone);
             }
             events.extend(segmenter.push(second));
         }
@@ -89,9 +89,9 @@ async fn turn(
             tokio::spawn(async move {
                 let _slot = slots.acquire_owned().await;
                 if abandoned.load(Ordering::Relaxed) {
-                    return Err(RecorderError::Task("the client went away".into()));
+                    return Err(RecorderError::ClientGone);
                 }
-                process_segment(&state, &caller, seg, rate, settings).await
+                process_segment(&state, &caller, seg, rate, settings, abandoned).await
             })
         })
         .collect();

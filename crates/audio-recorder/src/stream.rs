@@ -17,6 +17,9 @@
 //!
 //! Turns are answered in order; the stream continues with the next turn after each.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use axum::Router;
 use axum::extract::rejection::QueryRejection;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
@@ -81,6 +84,8 @@ struct Session {
     settings: TurnSettings,
     rate: u32,
     out: mpsc::UnboundedSender<serde_json::Value>,
+    /// Set once the client is gone: segments still being transcribed stop.
+    client_gone: Arc<AtomicBool>,
     /// Segments of the turn in progress, being processed.
     current: Vec<JoinHandle<Result<SegmentResult, RecorderError>>>,
     /// The previous turn's task: each turn waits for it, so answers leave in order.
@@ -99,8 +104,9 @@ impl Session {
                 Event::Segment(segment) => {
                     let (state, caller) = (self.state.clone(), self.caller.clone());
                     let (rate, settings) = (self.rate, self.settings);
+                    let stop = self.client_gone.clone();
                     self.current.push(tokio::spawn(async move {
-                        process_segment(&state, &caller, segment, rate, settings).await
+                        process_segment(&state, &caller, segment, rate, settings, stop).await
                     }));
                 }
                 Event::TurnEnded { silence_start, at } => {
@@ -156,6 +162,8 @@ async fn session(
 ) {
     let (mut sink, mut source) = socket.split();
     let (out, mut rx) = mpsc::unbounded_channel::<serde_json::Value>();
+    let client_gone = Arc::new(AtomicBool::new(false));
+    let gone = client_gone.clone();
     let writer = tokio::spawn(async move {
         while let Some(v) = rx.recv().await {
             if sink
@@ -163,6 +171,7 @@ async fn session(
                 .await
                 .is_err()
             {
+                gone.store(true, Ordering::Relaxed);
                 return;
             }
         }
@@ -175,6 +184,7 @@ async fn session(
         settings,
         rate,
         out: out.clone(),
+        client_gone: client_gone.clone(),
         current: Vec::new(),
         previous: None,
     };
@@ -211,7 +221,12 @@ async fn session(
                     "detail": "text frames must be {\"event\": \"end\"}; audio goes in binary frames"
                 }));
             }
-            Ok(Message::Close(_)) | Err(_) => break,
+            Ok(Message::Close(_)) => break,
+            Err(_) => {
+                // The connection broke: nobody is left to read the answers.
+                client_gone.store(true, Ordering::Relaxed);
+                break;
+            }
             Ok(Message::Ping(_) | Message::Pong(_)) => {}
         }
     }

@@ -4,6 +4,8 @@
 //! when the confidence is above `min_confidence` (default 0.3) and otherwise replaced by the
 //! generic one, and consecutive pieces of one speaker are merged.
 
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use dialogue_state::{GENERIC_SPEAKER, Piece, Turn};
@@ -183,20 +185,22 @@ struct IdentifyAnswer {
     confidence: f64,
 }
 
-/// Transcribes and identifies one segment concurrently.
+/// Transcribes and identifies one segment concurrently; the transcription stops between its
+/// steps once `stop` is set (the request's client has gone).
 pub async fn process_segment(
     state: &AppState,
     caller: &Principal,
     segment: Segment,
     sample_rate: u32,
     settings: TurnSettings,
+    stop: Arc<AtomicBool>,
 ) -> Result<SegmentResult, RecorderError> {
     let audio = Audio::new(segment.samples, sample_rate);
     let stt = state.stt.clone();
     let stt_audio = audio.clone();
     let language = settings.language;
     let transcription =
-        tokio::task::spawn_blocking(move || stt.transcribe_in(&stt_audio, language));
+        tokio::task::spawn_blocking(move || stt.transcribe_until(&stt_audio, language, &stop));
     let identification = identify(state, caller, &audio);
     let (transcript, identified) = tokio::join!(transcription, identification);
     let transcript = transcript.map_err(|e| RecorderError::Task(e.to_string()))??;

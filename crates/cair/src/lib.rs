@@ -4,6 +4,7 @@
 //! It owns how the services are put together; each service owns its own behaviour.
 
 pub mod client;
+pub mod config_file;
 pub mod experiment;
 pub mod profiles;
 pub mod system;

@@ -135,7 +135,13 @@ struct ClientArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(args_override_self = true)]
 struct ServeArgs {
+    /// A TOML file of these settings, one key per flag without `--` (`hub-port = 5000`,
+    /// `no-voice = true`); a flag on the command line overrides the file, the file overrides
+    /// the `CAIR_*` environment.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
     /// Address every service listens on.
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
     host: String,
@@ -197,6 +203,24 @@ struct ServeArgs {
     /// The Audio Recorder's speech-to-text engine and its settings.
     #[command(flatten)]
     stt: speech_to_text::SttConfig,
+    /// Start without the voice services (Registration, Audio Recorder): text turns only.
+    /// Without it a missing voice model stops `cair serve` with a message naming it.
+    #[arg(long, env = "CAIR_NO_VOICE")]
+    no_voice: bool,
+    /// The voice encoder's weights (default: models/voice-encoder/pretrained.pt).
+    #[arg(long, env = "CAIR_VOICE_ENCODER")]
+    voice_encoder: Option<PathBuf>,
+    /// The speaker identification threshold on the cosine score, -1 to 1 (default: the
+    /// calibrated one).
+    #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD", value_parser = cosine_threshold)]
+    identify_threshold: Option<f32>,
+}
+
+fn cosine_threshold(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(t) if (-1.0..=1.0).contains(&t) => Ok(t),
+        _ => Err(format!("{text:?} is not a cosine score between -1 and 1")),
+    }
 }
 
 #[derive(Debug, Args)]
@@ -252,7 +276,14 @@ fn analyze(args: &AnalyzeCommand) -> anyhow::Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let args = match expand_config_file(std::env::args_os().collect()) {
+        Ok(args) => args,
+        Err(error) => {
+            eprintln!("cair: {error}");
+            return ExitCode::from(2);
+        }
+    };
+    let cli = Cli::parse_from(args);
     let result = match cli.command {
         Command::Serve(args) => serve(*args),
         Command::Client(args) => client(args),
@@ -276,6 +307,16 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `cair serve --config FILE`: the file's settings put before the command line's.
+fn expand_config_file(args: Vec<std::ffi::OsString>) -> Result<Vec<std::ffi::OsString>, String> {
+    let command = <Cli as clap::CommandFactory>::command();
+    let known: Vec<&str> = command
+        .find_subcommand("serve")
+        .map(|serve| serve.get_arguments().filter_map(|a| a.get_long()).collect())
+        .unwrap_or_default();
+    cair::config_file::expand_serve_args(args, &known)
 }
 
 fn auth_token(site: &str, name: &str, scopes: &[String]) -> anyhow::Result<ExitCode> {
@@ -324,6 +365,8 @@ fn profiles(command: ProfilesCommand) -> anyhow::Result<ExitCode> {
 }
 
 fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
+    // Read into the command line before parsing (`expand_config_file`); declared for --help.
+    let _ = args.config;
     service_kit::init_tracing(args.log.log_format);
     let auth = args.sites.load_auth()?;
     service_kit::protect::check_bind(&args.host, auth.is_some(), args.insecure)
@@ -358,6 +401,13 @@ fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
         retention: args.sites.retention(),
         site_limits: args.sites.site_limits(),
         hub_tls: args.tls,
+        voice: if args.no_voice {
+            cair::system::VoiceServices::Off
+        } else {
+            cair::system::VoiceServices::Required
+        },
+        voice_encoder: args.voice_encoder,
+        identify_threshold: args.identify_threshold,
     };
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(async {

@@ -56,6 +56,24 @@ pub struct SystemConfig {
     pub site_limits: hub::session_log::SiteLimits,
     /// TLS on the Hub's ports (`--tls-cert`, `--tls-key`); none: plain HTTP.
     pub hub_tls: service_kit::tls::TlsArgs,
+    /// Whether the Registration service and the Audio Recorder must start.
+    pub voice: VoiceServices,
+    /// The voice encoder's weights; the installed ones (`models/voice-encoder`) when `None`.
+    pub voice_encoder: Option<PathBuf>,
+    /// The identification threshold on the cosine score; the calibrated one when `None`.
+    pub identify_threshold: Option<f32>,
+}
+
+/// What `start` does about the voice services (Registration and the Audio Recorder).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VoiceServices {
+    /// Both must start: a missing model is an error naming it (`cair serve`).
+    Required,
+    /// Started when their models are installed, else left out with a warning (the text
+    /// conversation does not need them; tests that need no voice run anywhere).
+    IfInstalled,
+    /// Not started (`cair serve --no-voice`).
+    Off,
 }
 
 impl Default for SystemConfig {
@@ -80,6 +98,9 @@ impl Default for SystemConfig {
             retention: None,
             site_limits: hub::session_log::SiteLimits::default(),
             hub_tls: service_kit::tls::TlsArgs::default(),
+            voice: VoiceServices::IfInstalled,
+            voice_encoder: None,
+            identify_threshold: None,
         }
     }
 }
@@ -291,19 +312,35 @@ async fn sweep_client_logs(
 }
 
 /// Starts the Registration service and the Audio Recorder. Their models (voice encoder weights,
-/// pocketsphinx) are installed by scripts/setup; when one is missing the service is left out with
-/// a warning, since the text conversation does not need it.
+/// Whisper) are installed by scripts/setup; a missing one is an error under
+/// [`VoiceServices::Required`], a warning (the service left out) under `IfInstalled`.
 async fn start_voice(
     config: &SystemConfig,
     tasks: &mut JoinSet<std::io::Result<()>>,
     stop_rx: &watch::Receiver<bool>,
 ) -> anyhow::Result<(Option<SocketAddr>, Option<SocketAddr>)> {
-    let registration_config = registration::RegistrationConfig {
+    const HINT: &str = "install the models (bash scripts/setup.sh) or start without voice \
+                        services (--no-voice)";
+    if config.voice == VoiceServices::Off {
+        tracing::info!(
+            "voice services off (--no-voice): registration and audio recorder not started"
+        );
+        return Ok((None, None));
+    }
+    let required = config.voice == VoiceServices::Required;
+    let mut registration_config = registration::RegistrationConfig {
         auth: config.auth.clone(),
+        model_path: config.voice_encoder.clone(),
         ..registration::RegistrationConfig::new(&config.data_dir)
     };
+    if let Some(threshold) = config.identify_threshold {
+        registration_config.identifier.threshold = threshold;
+    }
     let state = match registration::AppState::new(registration_config) {
         Ok(state) => state,
+        Err(error) if required => {
+            anyhow::bail!("the Registration service cannot start: {error}; {HINT}")
+        }
         Err(error) => {
             tracing::warn!(%error, "registration and audio recorder not started");
             return Ok((None, None));
@@ -319,6 +356,9 @@ async fn start_voice(
     tasks.spawn(registration::run(listener, state, stopped(stop_rx.clone())));
     let engine = match speech_to_text::build_engine(&config.stt) {
         Ok(engine) => engine,
+        Err(error) if required => {
+            anyhow::bail!("the Audio Recorder cannot start its speech-to-text: {error}; {HINT}")
+        }
         Err(error) => {
             tracing::warn!(%error, "audio recorder not started");
             return Ok((Some(registration), None));

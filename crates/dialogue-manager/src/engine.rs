@@ -32,6 +32,8 @@ use service_api::SentencePiece;
 use service_api::dialogue::{ContinueResponse, StartResponse, TurnRequest, TurnResponse};
 use service_api::state_keys;
 
+use crate::phrases::Phrases;
+
 /// Keys of our fields in `DialogueState.extra`.
 pub const LANGUAGE_FIELD: &str = state_keys::LANGUAGE;
 pub const POLICY_FIELD: &str = state_keys::POLICY;
@@ -54,6 +56,8 @@ pub enum EngineError {
     InvalidState(String),
     #[error("the turn has no piece of speech")]
     EmptyTurn,
+    #[error("{0}")]
+    Phrases(#[from] crate::phrases::PhrasesError),
 }
 
 /// The Dialogue Manager's logic, shared by all requests (read-only).
@@ -62,21 +66,7 @@ pub struct DialogueEngine {
     ontology: Arc<Ontology>,
     default_policy: PolicyKind,
     policy_config: PolicyConfig,
-}
-
-fn greeting(language: Language) -> &'static str {
-    match language {
-        Language::En => "Hello everyone! I'm happy to talk with you all.",
-        Language::It => "Ciao a tutti! Sono contento di parlare con voi.",
-    }
-}
-
-/// Said when every sentence of the ontology has been used in this session.
-fn exhausted(language: Language) -> &'static str {
-    match language {
-        Language::En => "We have talked about so many things! What else would you like to tell me?",
-        Language::It => "Abbiamo parlato di tante cose! Cos'altro vorreste raccontarmi?",
-    }
+    phrases: &'static Phrases,
 }
 
 fn parse_language(code: &str) -> Result<Language, EngineError> {
@@ -94,7 +84,13 @@ impl DialogueEngine {
             ontology,
             default_policy,
             policy_config,
+            phrases: Phrases::shipped()?,
         })
+    }
+
+    /// The fixed phrases and the LLM's prompts.
+    pub fn phrases(&self) -> &'static Phrases {
+        self.phrases
     }
 
     pub fn ontology(&self) -> &Ontology {
@@ -146,7 +142,7 @@ impl DialogueEngine {
             .extra
             .insert(POLICY_FIELD.into(), Value::from(policy.code()));
         let mut said = Vec::new();
-        let mut first = greeting(language).to_owned();
+        let mut first = self.phrases.greeting(language).to_owned();
         // Open on the first root topic; the policy addresses people once they have spoken.
         let opening_topic = self
             .ontology
@@ -442,7 +438,7 @@ impl DialogueEngine {
                 *topic = question.topic.clone();
                 PendingQuestion::new(question.id.clone(), question.text.clone())
             }
-            None => PendingQuestion::new("exhausted", exhausted(language)),
+            None => PendingQuestion::new("exhausted", self.phrases.exhausted(language)),
         }
     }
 }

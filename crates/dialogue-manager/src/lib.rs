@@ -25,9 +25,11 @@ use service_kit::Json;
 
 pub mod engine;
 pub mod llm;
+pub mod phrases;
 
 pub use engine::{DialogueEngine, EngineError};
 pub use llm::{LlmClient, LlmConfig};
+pub use phrases::{Phrases, PhrasesError};
 
 /// The Dialogue Manager's shared state.
 #[derive(Clone)]
@@ -62,11 +64,13 @@ fn split_addressee(text: &str) -> (Option<&str>, &str) {
 /// The LLM's version of `piece` (a question), or `piece` itself when the LLM fails.
 async fn phrase_question(
     llm: &LlmClient,
+    phrases: &Phrases,
     state: &DialogueState,
     piece: &SentencePiece,
 ) -> SentencePiece {
     let (addressee, question) = split_addressee(piece.text());
     let messages = llm::question_prompt(
+        phrases,
         session_language(state),
         &state.topic,
         &llm::history(state),
@@ -103,6 +107,8 @@ impl IntoResponse for EngineError {
                 (StatusCode::UNPROCESSABLE_ENTITY, "invalid_dialogue_state")
             }
             EngineError::EmptyTurn => (StatusCode::UNPROCESSABLE_ENTITY, "empty_turn"),
+            // Found at start, before serving; here only for completeness.
+            EngineError::Phrases(_) => (StatusCode::INTERNAL_SERVER_ERROR, "internal_error"),
         };
         service_kit::log_rejection(status, name, &self);
         service_kit::error_response(status, name, self.to_string())
@@ -148,6 +154,7 @@ async fn turn(
         .filter(|p| p.sentence_type() == "s")
     {
         let messages = llm::reply_prompt(
+            state.engine.phrases(),
             session_language(&response.dialogue_state),
             &response.dialogue_state.topic,
             &llm::history(&response.dialogue_state),
@@ -179,6 +186,7 @@ async fn continuation(
             if response.dialogue_sentence[i].sentence_type() == "q" {
                 let phrased = phrase_question(
                     llm,
+                    state.engine.phrases(),
                     &response.dialogue_state,
                     &response.dialogue_sentence[i],
                 )

@@ -13,6 +13,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use service_api::state_keys;
 
+use crate::phrases::Phrases;
+
 /// The longest reply we let the robot say from the LLM, in characters.
 pub const MAX_REPLY_CHARS: usize = 400;
 /// History entries fed to the LLM (the 2024 client keeps 6).
@@ -155,26 +157,20 @@ pub fn history(state: &DialogueState) -> Vec<ChatMessage> {
     well_formed.into_iter().skip(skip).collect()
 }
 
-fn system_prompt(language: Language, topic: &str) -> String {
-    format!(
-        "You are Pepper, a friendly social robot talking with a group of people. \
-         Always answer in {lang}, in one or two short spoken sentences, with no lists, \
-         no emoji, no names and no questions unless asked to. The conversation is about: {topic}.",
-        lang = language.english_name(),
-        topic = if topic.is_empty() { "anything" } else { topic },
-    )
-}
-
 /// Messages asking for the robot's reply to the user's turn. `ontology_reply` is what the
 /// ontology would say, given as a hint of tone and content.
 pub fn reply_prompt(
+    phrases: &Phrases,
     language: Language,
     topic: &str,
     history: &[ChatMessage],
     user_turn: &str,
     ontology_reply: &str,
 ) -> Vec<ChatMessage> {
-    let mut messages = vec![ChatMessage::new("system", system_prompt(language, topic))];
+    let mut messages = vec![ChatMessage::new(
+        "system",
+        phrases.system_prompt(language, topic),
+    )];
     messages.extend(history.iter().cloned());
     // The 2024 client puts the user's words in the history itself; add them only if not.
     if history.last().is_none_or(|m| m.role != "user") {
@@ -185,30 +181,27 @@ pub fn reply_prompt(
     }
     messages.push(ChatMessage::new(
         "system",
-        format!(
-            "Reply briefly to what was just said, without asking anything. A suitable reply would be: \"{}\"",
-            truncate(ontology_reply, MAX_HISTORY_CHARS)
-        ),
+        phrases.reply_instruction(&truncate(ontology_reply, MAX_HISTORY_CHARS)),
     ));
     messages
 }
 
 /// Messages asking the LLM to phrase the policy's question for the addressed person.
 pub fn question_prompt(
+    phrases: &Phrases,
     language: Language,
     topic: &str,
     history: &[ChatMessage],
     question: &str,
 ) -> Vec<ChatMessage> {
-    let mut messages = vec![ChatMessage::new("system", system_prompt(language, topic))];
+    let mut messages = vec![ChatMessage::new(
+        "system",
+        phrases.system_prompt(language, topic),
+    )];
     messages.extend(history.iter().cloned());
     messages.push(ChatMessage::new(
         "system",
-        format!(
-            "Now ask one person of the group this question in your own words, as one short \
-             question, without greeting and without a name: \"{}\"",
-            truncate(question, MAX_HISTORY_CHARS)
-        ),
+        phrases.question_instruction(&truncate(question, MAX_HISTORY_CHARS)),
     ));
     messages
 }
@@ -278,7 +271,14 @@ mod tests {
         let h = history(&state);
         assert_eq!(h.len(), 2);
         assert_eq!(h[1].content, "mi piace il calcio");
-        let prompt = reply_prompt(Language::It, "Football", &h, "mi piace il calcio", "Bello!");
+        let prompt = reply_prompt(
+            Phrases::shipped().unwrap(),
+            Language::It,
+            "Football",
+            &h,
+            "mi piace il calcio",
+            "Bello!",
+        );
         assert!(prompt[0].content.contains("Italian"));
         // The user's words are in the history already: not repeated.
         assert_eq!(prompt.iter().filter(|m| m.role == "user").count(), 1);

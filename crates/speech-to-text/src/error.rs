@@ -71,4 +71,7 @@ pub enum SttError {
     /// The server answered 2xx, but not with `{"text": "..."}`.
     #[error("speech-to-text server sent a malformed answer: {0}")]
     BadResponse(String),
+    /// The caller gave the transcription up ([`crate::SpeechToText::transcribe_until`]).
+    #[error("the transcription was stopped: its result is no longer wanted")]
+    Stopped,
 }

@@ -1,6 +1,6 @@
 //! The HTTP engine: a client of OpenAI's `POST /v1/audio/transcriptions` (multipart `file`,
 //! `model`, `language`; answer `{"text": "..."}`), which OpenAI, local Whisper servers and
-//! [`crate::openai_compatible_router`] all implement.
+//! the `stt-server` crate all implement.
 
 use std::time::Duration;
 

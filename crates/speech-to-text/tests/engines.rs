@@ -16,8 +16,9 @@ use axum::routing::post;
 use speech::audio::{Audio, load_wav, write_wav_16bit};
 use speech_to_text::{
     HttpConfig, HttpEngine, Language, PocketsphinxConfig, PocketsphinxEngine, SpeechToText,
-    SttConfig, SttError, TRANSCRIPTIONS_PATH, build_engine, openai_compatible_router,
+    SttConfig, SttError, build_engine,
 };
+use stt_server::{TRANSCRIPTIONS_PATH, openai_compatible_router};
 use tower::ServiceExt;
 
 fn fixture(name: &str) -> Audio {
@@ -414,6 +415,15 @@ async fn router_answers_json_and_text() {
     let (status, body) = call(multipart(&[("file", &wav), ("response_format", b"text")])).await;
     assert_eq!(status, StatusCode::OK);
     assert_words(&body, &["brothers", "sisters"]);
+}
+
+#[tokio::test]
+async fn router_health_names_the_engine() {
+    let (status, body) = call(Request::get("/health").body(Body::empty()).unwrap()).await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    let v: serde_json::Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(v["service"], "stt-server", "{body}");
+    assert_eq!(v["engine"], "pocketsphinx", "{body}");
 }
 
 #[tokio::test]

@@ -15,6 +15,7 @@ pub mod features;
 pub mod text;
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use ct2rs::sys::{ComputeType, Config, Device, StorageView, Whisper, WhisperOptions};
 use serde::{Deserialize, Serialize};
@@ -330,12 +331,31 @@ impl SpeechToText for WhisperEngine {
         self.transcribe_in(audio, LanguageChoice::Given(language))
     }
 
-    /// Detection reads the first window; the rest of a long clip is decoded in its language.
     fn transcribe_in(
         &self,
         audio: &speech::audio::Audio,
         choice: LanguageChoice,
     ) -> Result<Transcript, SttError> {
+        self.transcribe_until(audio, choice, &AtomicBool::new(false))
+    }
+
+    /// Detection reads the first window; the rest of a long clip is decoded in its language.
+    /// `stop` is read before each encoding, detection and decoding: each takes a fraction of a
+    /// second on a speech segment, and CTranslate2 cannot be interrupted inside one.
+    fn transcribe_until(
+        &self,
+        audio: &speech::audio::Audio,
+        choice: LanguageChoice,
+        stop: &AtomicBool,
+    ) -> Result<Transcript, SttError> {
+        let go_on = || {
+            if stop.load(Ordering::Relaxed) {
+                Err(SttError::Stopped)
+            } else {
+                Ok(())
+            }
+        };
+        go_on()?;
         let audio = to_engine_rate(audio)?;
         // As whisper.transcribe: the clip followed by 30 s of silence, decoded 30 s at a time.
         let mel = self.features.log_mel(&audio.samples, WINDOW_SAMPLES);
@@ -345,10 +365,13 @@ impl SpeechToText for WhisperEngine {
         let mut start = 0;
         while start < speech_frames {
             let in_window = (speech_frames - start).min(WINDOW_FRAMES);
+            go_on()?;
             let encoded = self.encode_window(&mel, start, in_window)?;
             if start == 0 && matches!(choice, LanguageChoice::Detect { .. }) {
+                go_on()?;
                 language = self.detect_language(&encoded)?.unwrap_or(language);
             }
+            go_on()?;
             let piece = self.decode_window(&encoded, in_window, language)?;
             if !piece.trim().is_empty() {
                 pieces.push(piece);

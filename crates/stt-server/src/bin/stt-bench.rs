@@ -5,7 +5,7 @@
 //! the repository's subset in `crates/test-support/fixtures/fsdd` (one digit word per recording;
 //! `--fsdd` for the whole dataset).
 //!
-//! Run: `cargo run --release -p speech-to-text --bin stt-bench -- [--engines whisper,pocketsphinx,http]
+//! Run: `cargo run --release -p stt-server --bin stt-bench -- [--engines whisper,pocketsphinx,http]
 //! [--whisper-variants int8,float32,int8-speech] [--faster-whisper PYTHON] [--fsdd-per-speaker-digit 2]
 //! [--detect-language] [--verbose]`. The `http` engine is measured against `openai_compatible_router` serving
 //! pocketsphinx on a loopback port, so its numbers are pocketsphinx's plus the cost of the HTTP
@@ -23,8 +23,9 @@ use speech::audio::{Audio, load_wav, write_wav_16bit};
 use speech_to_text::{
     EncoderWindow, EngineKind, HttpConfig, Language, LanguageChoice, SpeechToText, SttConfig,
     SttError, WhisperCompute, WhisperConfig, WhisperEngine, WordErrors, build_engine, normalise,
-    openai_compatible_router, word_error_rate,
+    word_error_rate,
 };
+use stt_server::openai_compatible_router;
 
 #[derive(Parser)]
 struct Args {
@@ -50,7 +51,7 @@ struct Args {
     #[arg(long)]
     faster_whisper: Option<PathBuf>,
     /// The fixtures' directory (holding sentences.tsv).
-    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures"))]
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../speech-to-text/tests/fixtures"))]
     fixtures: PathBuf,
     /// The FSDD recordings' directory (the repository's subset holds indices 0-12).
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../test-support/fixtures/fsdd/recordings"))]

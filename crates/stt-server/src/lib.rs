@@ -1,5 +1,7 @@
-//! An OpenAI-compatible `POST /v1/audio/transcriptions` endpoint on top of any engine, so that the
-//! Audio Recorder (or a test) can offer its offline engine to HTTP clients.
+//! An OpenAI-compatible `POST /v1/audio/transcriptions` endpoint on top of any
+//! [`speech_to_text`] engine, so that one machine's offline engine serves several Audio
+//! Recorders (their `--stt-engine http`) or any OpenAI client. The `stt-server` binary serves it;
+//! `stt-bench` measures every engine, the `http` one through this router.
 //!
 //! Errors answer in OpenAI's shape, `{"error": {"message", "type", "param", "code"}}`, rather than
 //! the house `{"error", "detail"}`, because the clients of this endpoint are OpenAI clients.
@@ -14,7 +16,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::post;
 use serde_json::json;
 
-use crate::{Language, LanguageChoice, SpeechToText, SttError};
+use speech_to_text::{Language, LanguageChoice, SpeechToText, SttError};
 
 /// The route, as OpenAI names it.
 pub const TRANSCRIPTIONS_PATH: &str = "/v1/audio/transcriptions";
@@ -29,8 +31,12 @@ const MAX_UPLOAD_BYTES: usize = 25 * 1024 * 1024;
 /// default, or `text`); `model`, `prompt`, `temperature` and any other field are accepted and
 /// ignored. The answer is `{"text": "..."}` with the normalised transcript.
 pub fn openai_compatible_router(engine: Arc<dyn SpeechToText>) -> Router {
+    let mut details = serde_json::Map::new();
+    details.insert("engine".into(), engine.name().into());
+    details.insert("compute_type".into(), engine.compute_type().into());
     Router::new()
         .route(TRANSCRIPTIONS_PATH, post(transcribe))
+        .merge(service_kit::health_router_with("stt-server", details))
         .layer(DefaultBodyLimit::max(MAX_UPLOAD_BYTES))
         .with_state(engine)
 }

@@ -1,0 +1,63 @@
+//! The speech-to-text server: one machine's engine (offline Whisper by default) behind OpenAI's
+//! `POST /v1/audio/transcriptions`, for Audio Recorders started with `--stt-engine http
+//! --stt-http-url http://HOST:5010/v1`. Run: `cargo run --release -p stt-server -- --port 5010`.
+
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use clap::Parser;
+
+/// Configuration, from flags or the environment.
+#[derive(Debug, Parser)]
+#[command(
+    name = "stt-server",
+    version,
+    about = "CAIR-rs speech-to-text server: an OpenAI-compatible transcription endpoint"
+)]
+struct Config {
+    /// Port to listen on; 0 picks a free one.
+    #[arg(long, env = "CAIR_STT_SERVER_PORT", default_value_t = 5010)]
+    port: u16,
+    /// Address to listen on; loopback by default (it has no authentication: a non-loopback
+    /// address needs `--insecure`).
+    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
+    host: String,
+    /// Listen beyond loopback although nothing authenticates the callers.
+    #[arg(long, env = "CAIR_INSECURE")]
+    insecure: bool,
+    /// The engine and its settings.
+    #[command(flatten)]
+    stt: speech_to_text::SttConfig,
+    /// Optional TLS on this service's port.
+    #[command(flatten)]
+    tls: service_kit::tls::TlsArgs,
+    #[command(flatten)]
+    log: service_kit::LogArgs,
+}
+
+#[tokio::main]
+async fn main() -> ExitCode {
+    let config = Config::parse();
+    service_kit::init_tracing(config.log.log_format);
+    let result = async {
+        service_kit::protect::check_bind(&config.host, false, config.insecure)
+            .map_err(anyhow::Error::msg)?;
+        // The model is loaded before the port opens: a missing one fails here, naming its file.
+        let engine: Arc<dyn speech_to_text::SpeechToText> =
+            Arc::from(speech_to_text::build_engine(&config.stt)?);
+        let listener = tokio::net::TcpListener::bind((config.host.as_str(), config.port)).await?;
+        tracing::info!(addr = %listener.local_addr()?, engine = engine.name(), "stt-server listening");
+        let listener = service_kit::Listener::new(listener, config.tls.acceptor()?);
+        let router = stt_server::openai_compatible_router(engine);
+        service_kit::serve(listener, router, service_kit::shutdown_signal()).await?;
+        anyhow::Ok(())
+    }
+    .await;
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("stt-server: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,110 @@
+//! `cair serve`'s configuration: the `--config` file, and the voice services required unless
+//! `--no-voice`.
+
+use std::process::Command;
+
+use cair::system::{SystemConfig, VoiceServices};
+
+fn cair() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cair"))
+}
+
+#[test]
+fn a_config_file_sets_flags_and_the_command_line_wins() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cair.toml");
+    // A public host without --auth: refused before anything binds, which shows the file was read.
+    std::fs::write(&file, "host = \"0.0.0.0\"\nno-session-logs = true\n").unwrap();
+    let output = cair()
+        .args(["serve", "--config"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("refusing to listen on 0.0.0.0"), "{stderr}");
+    // The command line's --policy overrides the file's, and a bad value names the flag.
+    std::fs::write(&file, "policy = \"BS\"\n").unwrap();
+    let output = cair()
+        .args(["serve", "--config"])
+        .arg(&file)
+        .args(["--policy", "XX"])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("--policy") && stderr.contains("XX"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_bad_config_file_is_named_with_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cair.toml");
+    std::fs::write(&file, "hub-port = 5000\nhub-prot = 5001\n").unwrap();
+    let output = cair()
+        .args(["serve", "--config"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("cair.toml") && stderr.contains("line 2") && stderr.contains("hub-prot"),
+        "{stderr}"
+    );
+    std::fs::write(&file, "hub-port = \"many\"\n").unwrap();
+    let output = cair()
+        .args(["serve", "--config"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("--hub-port") && stderr.contains("many"),
+        "{stderr}"
+    );
+}
+
+fn free_ports(voice: VoiceServices, data: &std::path::Path) -> SystemConfig {
+    SystemConfig {
+        hub_port: 0,
+        dialogue_manager_port: 0,
+        plan_manager_port: 0,
+        registration_port: 0,
+        audio_recorder_port: 0,
+        data_dir: data.to_owned(),
+        session_logs: false,
+        voice,
+        voice_encoder: Some(data.join("no-such-encoder.pt")),
+        ..SystemConfig::default()
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn voice_services_are_required_unless_turned_off() {
+    let data = tempfile::tempdir().unwrap();
+    let error = match cair::system::start(free_ports(VoiceServices::Required, data.path())).await {
+        Ok(system) => {
+            system.shutdown().await.unwrap();
+            panic!("started without its voice encoder")
+        }
+        Err(error) => format!("{error:#}"),
+    };
+    assert!(
+        error.contains("no-such-encoder.pt") && error.contains("--no-voice"),
+        "{error}"
+    );
+    let system = cair::system::start(free_ports(VoiceServices::Off, data.path()))
+        .await
+        .unwrap();
+    assert!(system.registration.is_none() && system.audio_recorder.is_none());
+    let health = reqwest::get(format!("{}/health", system.hub_url()))
+        .await
+        .unwrap();
+    assert_eq!(health.status(), 200);
+    system.shutdown().await.unwrap();
+}

@@ -589,6 +589,13 @@ async fn ready_names_the_service_that_is_down() {
     // Liveness does not depend on the services behind.
     let (status, _) = get(&client, &format!("{}/health", split.hub_url)).await;
     assert_eq!(status, 200);
+
+    // Without the Plan Manager turns go on (no plans): reported, still ready.
+    let split = common::start_split(false).await;
+    let (status, body) = get(&client, &format!("{}/ready", split.hub_url)).await;
+    assert_eq!(status, 200, "{body}");
+    assert_eq!(body["checks"]["plan_manager"], "failing", "{body}");
+    assert_eq!(body["checks"]["dialogue_manager"], "ok", "{body}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -228,18 +228,17 @@ pub fn app(state: AppState) -> Router {
             http.clone(),
             &config.dialogue_manager_url,
         ),
+        // Turns go on without plans (no robot actions) and without Registration (the
+        // dashboard shows ids for names): reported, not required.
         service_kit::ready::Check::http_health(
             "plan_manager",
             http.clone(),
             &config.plan_manager_url,
-        ),
+        )
+        .optional(),
     ];
     if let Some(url) = &config.registration_url {
-        checks.push(service_kit::ready::Check::http_health(
-            "registration",
-            http,
-            url,
-        ));
+        checks.push(service_kit::ready::Check::http_health("registration", http, url).optional());
     }
     let router = Router::new()
         .merge(compat::router())

@@ -12,31 +12,27 @@ fn bench(c: &mut Criterion) {
         (
             "request_en",
             "pepper can you please turn the volume up",
-            Language::English,
+            Language::En,
         ),
         (
             "request_late_en",
             "show me an exercise for the arms",
-            Language::English,
+            Language::En,
         ),
-        (
-            "request_it",
-            "che tempo fa domani a genova",
-            Language::Italian,
-        ),
+        ("request_it", "che tempo fa domani a genova", Language::It),
         (
             "conversation_en",
             "i like to play football with my friends on sunday",
-            Language::English,
+            Language::En,
         ),
         (
             "conversation_it",
             "mi piace molto andare al mare con la mia famiglia",
-            Language::Italian,
+            Language::It,
         ),
     ];
     // Compile the rules outside the measurement.
-    let _ = recognize("warm up", Language::English);
+    let _ = recognize("warm up", Language::En);
     for (name, text, language) in cases {
         c.bench_function(name, |b| b.iter(|| recognize(black_box(text), language)));
     }

@@ -3,7 +3,7 @@
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
-use crate::intent::UnknownLanguage;
+use dialogue_state::UnknownLanguage;
 
 /// Everything `POST /plan` can refuse. Malformed JSON, missing fields and wrong types
 /// are answered by [`service_kit::Json`]'s rejection, with the same body shape.

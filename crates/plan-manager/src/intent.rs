@@ -22,65 +22,14 @@ mod pattern;
 mod rules;
 
 use std::fmt;
-use std::str::FromStr;
 use std::sync::LazyLock;
 
 use data::LanguageRules;
 pub use data::RulesError;
+/// The languages the Plan Manager understands: the system's one type, so every spelling
+/// the other services accept (`it_IT.UTF-8`, `en`, ...) is accepted here too.
+pub use dialogue_state::Language;
 use pattern::{Capture, Pattern};
-
-/// The languages the Plan Manager understands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Language {
-    English,
-    Italian,
-}
-
-/// A language code that is not English or Italian, or not a language code at all.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "unknown language {0:?}: expected `en` or `it`, optionally with a region (`en-US`, `it-IT`)"
-)]
-pub struct UnknownLanguage(pub String);
-
-impl Language {
-    /// Parses a client code: `en`, `it`, or with a region subtag (`en-US`, `it_IT`),
-    /// case-insensitively.
-    pub fn from_code(code: &str) -> Result<Self, UnknownLanguage> {
-        let unknown = || UnknownLanguage(code.to_owned());
-        let mut parts = code.split(['-', '_']);
-        let language = match parts.next().map(str::to_ascii_lowercase).as_deref() {
-            Some("en") => Self::English,
-            Some("it") => Self::Italian,
-            _ => return Err(unknown()),
-        };
-        // Region and script subtags: 1 to 8 ASCII letters or digits each (BCP 47).
-        for subtag in parts {
-            if subtag.is_empty()
-                || subtag.len() > 8
-                || !subtag.bytes().all(|b| b.is_ascii_alphanumeric())
-            {
-                return Err(unknown());
-            }
-        }
-        Ok(language)
-    }
-
-    /// The two-letter code.
-    pub fn code(self) -> &'static str {
-        match self {
-            Self::English => "en",
-            Self::Italian => "it",
-        }
-    }
-}
-
-impl FromStr for Language {
-    type Err = UnknownLanguage;
-    fn from_str(code: &str) -> Result<Self, Self::Err> {
-        Self::from_code(code)
-    }
-}
 
 /// Declares [`Action`] with its wire names, in the order of the client's list.
 macro_rules! actions {
@@ -167,18 +116,10 @@ pub(crate) struct Token {
     pub(crate) glue: bool,
 }
 
-/// Folds a lower-case letter to the form patterns are written in.
-pub(crate) fn fold(c: char) -> char {
-    match c {
-        'à' | 'á' | 'â' | 'ä' | 'ã' | 'å' => 'a',
-        'è' | 'é' | 'ê' | 'ë' => 'e',
-        'ì' | 'í' | 'î' | 'ï' => 'i',
-        'ò' | 'ó' | 'ô' | 'ö' | 'õ' => 'o',
-        'ù' | 'ú' | 'û' | 'ü' => 'u',
-        'ç' => 'c',
-        'ñ' => 'n',
-        _ => c,
-    }
+/// Whether `word` is one key as [`tokenize`] makes it (what request files must use):
+/// letters and digits, folded by the system's one folding, [`dialogue_state::fold_text`].
+pub(crate) fn is_folded(word: &str) -> bool {
+    word.chars().all(char::is_alphanumeric) && dialogue_state::fold_text(word) == word
 }
 
 fn is_apostrophe(c: char) -> bool {
@@ -210,16 +151,20 @@ pub(crate) fn tokenize(text: &str, language: Language) -> Vec<Token> {
     for (i, &c) in chars.iter().enumerate() {
         if c.is_alphanumeric() {
             current.raw.push(c);
-            current.key.push(fold(c));
+            // The same folding as `dialogue_state::fold_text`, one letter at a time.
+            dialogue_state::push_folded(&mut current.key, c);
+        } else if dialogue_state::is_combining_mark(c) && !current.raw.is_empty() {
+            // A decomposed accent (`e` + U+0301): kept as said, dropped from the key.
+            current.raw.push(c);
         } else if is_apostrophe(c)
             && !current.raw.is_empty()
             && chars.get(i + 1).is_some_and(|n| n.is_alphanumeric())
         {
             match language {
                 // `what's`, `don't`: one word, matched without the apostrophe.
-                Language::English => current.raw.push('\''),
+                Language::En => current.raw.push('\''),
                 // `l'ora`, `com'è`: two words.
-                Language::Italian => finish(&mut tokens, &mut current, true),
+                Language::It => finish(&mut tokens, &mut current, true),
             }
         } else if c == '%' {
             finish(&mut tokens, &mut current, false);
@@ -391,8 +336,8 @@ impl Recognizer {
     /// The request `text` makes, if it makes one.
     pub fn recognize(&self, text: &str, language: Language) -> Option<PlanRequest> {
         let rules = match language {
-            Language::English => self.english,
-            Language::Italian => self.italian,
+            Language::En => self.english,
+            Language::It => self.italian,
         };
         let tokens = tokenize(text, language);
         let core = core(&tokens, rules);

@@ -21,7 +21,8 @@ pub struct Utterance {
 /// The body of `POST /plan`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PlanBody {
-    /// The client's language code: `en-US`, `it-IT`, `en`, `it`.
+    /// The client's language, in any spelling [`Language`] reads: `en-US`, `it-IT`, `en`,
+    /// `it_IT.UTF-8`, ...
     pub language: String,
     /// The turn's pieces in speaking order.
     pub utterances: Vec<Utterance>,
@@ -50,7 +51,7 @@ async fn plan(
     State(state): State<AppState>,
     Json(body): Json<PlanBody>,
 ) -> Result<Json<PlanAnswer>, PlanError> {
-    let language = Language::from_code(&body.language)?;
+    let language: Language = body.language.parse()?;
     if body.utterances.is_empty() {
         return Err(PlanError::NoUtterances);
     }

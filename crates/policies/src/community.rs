@@ -340,30 +340,70 @@ pub(crate) fn partition(
     resolution: f64,
     rng: &mut ChaCha8Rng,
 ) -> Result<SpeakerPartition, PolicyError> {
-    let n = roster.len();
-    if n <= MAX_SMALL {
-        let mut graph = SmallGraph::new(n);
-        for_each_edge(stats, roster, config, |a, b, w| graph.add_edge(a, b, w));
-        let p = graph.louvain_with(resolution, rng);
-        Ok(SpeakerPartition {
-            membership: p.membership[..n].iter().map(|&c| usize::from(c)).collect(),
-            communities: p.communities,
-        })
+    if roster.len() <= MAX_SMALL {
+        Ok(partition_dense(stats, roster, config, resolution, rng))
     } else {
-        let mut edges = Vec::new();
-        for_each_edge(stats, roster, config, |a, b, w| edges.push((a, b, w)));
-        let graph = Graph::from_edges(n, edges)?;
-        let r = louvain_with(&graph, resolution, rng)?;
-        Ok(SpeakerPartition {
-            membership: r.membership,
-            communities: r.communities,
-        })
+        partition_sparse(stats, roster, config, resolution, rng)
     }
 }
 
-/// The communities of the registered speakers (Louvain on [`community_graph`]), each in
-/// mapping order, communities in order of their first member.
-pub fn speaker_communities(
+fn partition_dense(
+    stats: &DialogueStatistics,
+    roster: &Roster<'_>,
+    config: &CommunityGraph,
+    resolution: f64,
+    rng: &mut ChaCha8Rng,
+) -> SpeakerPartition {
+    let n = roster.len();
+    let mut graph = SmallGraph::new(n);
+    for_each_edge(stats, roster, config, |a, b, w| graph.add_edge(a, b, w));
+    let p = graph.louvain_with(resolution, rng);
+    SpeakerPartition {
+        membership: p.membership[..n].iter().map(|&c| usize::from(c)).collect(),
+        communities: p.communities,
+    }
+}
+
+fn partition_sparse(
+    stats: &DialogueStatistics,
+    roster: &Roster<'_>,
+    config: &CommunityGraph,
+    resolution: f64,
+    rng: &mut ChaCha8Rng,
+) -> Result<SpeakerPartition, PolicyError> {
+    let mut edges = Vec::new();
+    for_each_edge(stats, roster, config, |a, b, w| edges.push((a, b, w)));
+    let graph = Graph::from_edges(roster.len(), edges)?;
+    let r = louvain_with(&graph, resolution, rng)?;
+    Ok(SpeakerPartition {
+        membership: r.membership,
+        communities: r.communities,
+    })
+}
+
+/// [`speaker_communities`] with the sparse Louvain at every size, for the benchmark that
+/// compares it with the fixed-array path.
+#[doc(hidden)]
+pub fn speaker_communities_sparse(
+    stats: &DialogueStatistics,
+    config: &CommunityGraph,
+    resolution: f64,
+    seed: u64,
+) -> Result<Vec<Vec<String>>, PolicyError> {
+    communities_by(partition_sparse, stats, config, resolution, seed)
+}
+
+type Partitioner = fn(
+    &DialogueStatistics,
+    &Roster<'_>,
+    &CommunityGraph,
+    f64,
+    &mut ChaCha8Rng,
+) -> Result<SpeakerPartition, PolicyError>;
+
+/// The checks and the seeded run that both entry points share.
+fn communities_by(
+    partition: Partitioner,
     stats: &DialogueStatistics,
     config: &CommunityGraph,
     resolution: f64,
@@ -374,4 +414,35 @@ pub fn speaker_communities(
     let roster = Roster::new(stats)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     Ok(partition(stats, &roster, config, resolution, &mut rng)?.all(&roster))
+}
+
+/// The fixed-array Louvain as [`partition`] runs it (graph built edge by edge, membership
+/// collected), for the benchmark; `edges` as `for_each_edge` reports them, `n ≤ 8`.
+#[doc(hidden)]
+pub fn dense_louvain(
+    n: usize,
+    edges: &[(usize, usize, f64)],
+    resolution: f64,
+    seed: u64,
+) -> (Vec<usize>, usize) {
+    let mut graph = SmallGraph::new(n);
+    for &(a, b, w) in edges {
+        graph.add_edge(a, b, w);
+    }
+    let p = graph.louvain_with(resolution, &mut ChaCha8Rng::seed_from_u64(seed));
+    (
+        p.membership[..n].iter().map(|&c| usize::from(c)).collect(),
+        p.communities,
+    )
+}
+
+/// The communities of the registered speakers (Louvain on [`community_graph`]), each in
+/// mapping order, communities in order of their first member.
+pub fn speaker_communities(
+    stats: &DialogueStatistics,
+    config: &CommunityGraph,
+    resolution: f64,
+    seed: u64,
+) -> Result<Vec<Vec<String>>, PolicyError> {
+    communities_by(partition, stats, config, resolution, seed)
 }

@@ -127,6 +127,8 @@ pub mod synthetic;
 pub use community::{
     CommunityGraph, EdgeWeights, TransitionSource, community_graph, speaker_communities,
 };
+#[doc(hidden)]
+pub use community::{dense_louvain, speaker_communities_sparse};
 pub use error::PolicyError;
 pub use graph::Graph;
 pub use louvain::{LEVEL_THRESHOLD, Level, LouvainResult, louvain, modularity};

@@ -5,6 +5,24 @@
 //! step for step (same visiting order from the same seed, same candidate order, same
 //! tie-breaking, same aggregation), so it gives the same partition; it only trades the
 //! sparse rows and heap buffers for a dense matrix on the stack.
+//!
+//! Kept because it is at least 2× faster at the sizes the policy uses (issue 12's rule
+//! for a second Louvain). `nice -n 10 cargo bench -p policies --bench policies --
+//! louvain_speakers --warm-up-time 1 --measurement-time 2` prints the table (CPU per
+//! graph, 16 simulated sessions per size, building the graph included; shared 2-core
+//! machine, figures vary by ±20 % between runs):
+//!
+//! | speakers | paper graph: sparse / dense | whole-session graph: sparse / dense |
+//! |---|---|---|
+//! | 2 | 649 / 249 ns (2.6×) | 616 / 274 ns (2.2×) |
+//! | 4 | 1228 / 517 ns (2.4×) | 1439 / 553 ns (2.6×) |
+//! | 6 | 1325 / 583 ns (2.3×) | 2140 / 1002 ns (2.1×) |
+//! | 8 | 1701 / 920 ns (1.8×) | 2527 / 1097 ns (2.3×) |
+//!
+//! Over 2-8 speakers and three runs the ratio was 1.8-3.3×, 2.2-2.6× at the paper's four.
+//! From statistics to communities (`speaker_communities`, where the graph's weights are
+//! also counted) it is 1.4-2.5×, and a whole Community decision with four speakers took
+//! 1.0-1.2 µs CPU against 1.6-2.6 µs with the sparse path forced (a one-off measurement).
 
 #![allow(
     clippy::needless_range_loop,

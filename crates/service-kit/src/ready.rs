@@ -2,7 +2,9 @@
 //! answers). Each service names its checks (database writable, a service it calls
 //! reachable); every check runs on each call, at once, each bounded by [`CHECK_TIMEOUT`].
 //! 200 `{"status": "ready", "checks": {name: "ok"}}`, or 503 `not_ready` naming the failing
-//! checks (the reasons go to the log, not to the caller).
+//! checks. A check marked [`Check::optional`] (a service the work can go on without) is
+//! reported, `"failing"`, but does not make the service unready. The reasons (addresses,
+//! errors) go to the log, not to the caller: `/ready` needs no token.
 
 use std::future::Future;
 use std::pin::Pin;
@@ -24,6 +26,7 @@ type CheckFuture = Pin<Box<dyn Future<Output = Result<(), String>> + Send>>;
 #[derive(Clone)]
 pub struct Check {
     name: &'static str,
+    required: bool,
     run: Arc<dyn Fn() -> CheckFuture + Send + Sync>,
 }
 
@@ -42,7 +45,16 @@ impl Check {
     {
         Self {
             name,
+            required: true,
             run: Arc::new(move || Box::pin(run())),
+        }
+    }
+
+    /// The same check, reported but not required: its failure leaves the service ready.
+    pub fn optional(self) -> Self {
+        Self {
+            required: false,
+            ..self
         }
     }
 
@@ -89,19 +101,22 @@ async fn readiness(service: &'static str, checks: &[Check]) -> Response {
             Ok(outcome) => outcome,
             Err(_) => Err(format!("no answer within {CHECK_TIMEOUT:?}")),
         };
-        (check.name, outcome)
+        (check, outcome)
     }))
     .await;
     let mut states = Map::new();
     let mut failures = Vec::new();
-    for (name, outcome) in outcomes {
+    for (check, outcome) in outcomes {
         match outcome {
             Ok(()) => {
-                states.insert(name.into(), "ok".into());
+                states.insert(check.name.into(), "ok".into());
             }
             Err(reason) => {
-                states.insert(name.into(), "failing".into());
-                failures.push(format!("{name}: {reason}"));
+                tracing::warn!(service, check = check.name, %reason, required = check.required, "readiness check failing");
+                states.insert(check.name.into(), "failing".into());
+                if check.required {
+                    failures.push(check.name);
+                }
             }
         }
     }
@@ -111,7 +126,7 @@ async fn readiness(service: &'static str, checks: &[Check]) -> Response {
     }
     let body = json!({
         "error": "not_ready",
-        "detail": failures.join("; "),
+        "detail": format!("failing: {} (the reasons are in the service's log)", failures.join(", ")),
         "service": service,
         "checks": Value::Object(states),
     });
@@ -151,9 +166,27 @@ mod tests {
         assert_eq!(body["error"], "not_ready");
         assert_eq!(body["checks"]["database"], "ok");
         assert_eq!(body["checks"]["registration"], "failing");
+        let detail = body["detail"].as_str().unwrap();
+        assert!(detail.contains("registration"), "{body}");
         assert!(
-            body["detail"].as_str().unwrap().contains("refused"),
-            "{body}"
+            !detail.contains("refused"),
+            "reasons stay in the log: {body}"
+        );
+    }
+
+    #[tokio::test]
+    async fn an_optional_check_is_reported_but_not_required() {
+        let ok = Check::new("dialogue_manager", || async { Ok(()) });
+        let down = Check::new("plan_manager", || async { Err("refused".to_owned()) }).optional();
+        let (status, body) = call(vec![ok.clone(), down.clone()]).await;
+        assert_eq!(status, StatusCode::OK, "{body}");
+        assert_eq!(body["checks"]["plan_manager"], "failing", "{body}");
+        let required_down = Check::new("dialogue_manager", || async { Err("x".to_owned()) });
+        let (status, body) = call(vec![required_down, down]).await;
+        assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "{body}");
+        assert_eq!(
+            body["detail"],
+            "failing: dialogue_manager (the reasons are in the service's log)"
         );
     }
 

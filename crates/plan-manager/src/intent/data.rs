@@ -11,7 +11,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::pattern::{Pattern, Vocabulary};
-use super::{Action, Build, Rule, fold, rules};
+use super::{Action, Build, Rule, is_folded, rules};
 
 /// A request file that cannot be used, with where the problem is.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -221,10 +221,4 @@ impl LanguageRules {
             rules: compiled,
         })))
     }
-}
-
-/// Whether `word` is a key as [`fold`] makes it: lower-case letters and digits, folded.
-fn is_folded(word: &str) -> bool {
-    word.chars()
-        .all(|c| c.is_alphanumeric() && !c.is_uppercase() && fold(c) == c)
 }

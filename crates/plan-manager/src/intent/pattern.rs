@@ -155,10 +155,9 @@ impl Pattern {
     }
 }
 
-/// Whether `word` is a key as [`super::fold`] would produce it.
+/// Whether `word` is a key as [`super::tokenize`] would produce it (`%` is a key too).
 fn is_folded(word: &str) -> bool {
-    word.chars()
-        .all(|c| c == '%' || (c.is_alphanumeric() && !c.is_uppercase() && super::fold(c) == c))
+    word.split('%').all(super::is_folded)
 }
 
 fn starts_with(tokens: &[Token], at: usize, words: &[&str]) -> bool {
@@ -250,7 +249,7 @@ mod tests {
     }
 
     fn check(pattern: &'static str, text: &str, expected: Option<&[(&str, &str)]>) {
-        let tokens = tokenize(text, Language::English);
+        let tokens = tokenize(text, Language::En);
         let found = compile(pattern).unwrap().matches(&tokens).map(|captures| {
             captures
                 .into_iter()

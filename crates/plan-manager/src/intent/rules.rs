@@ -161,7 +161,7 @@ fn place(found: &Found<'_>) -> Option<Params> {
     if starts_with_any(tokens, &found.rules.refuse.not_places) {
         return None;
     }
-    if found.language == Language::Italian
+    if found.language == Language::It
         && found.value("prep") == Some("a")
         && looks_infinitive(&tokens[0].key)
     {
@@ -212,21 +212,21 @@ fn language_name(code: &str, language: Language) -> &str {
         .iter()
         .find(|(c, _, _)| *c == code)
         .map_or(code, |(_, en, it)| match language {
-            Language::English => en,
-            Language::Italian => it,
+            Language::En => en,
+            Language::It => it,
         })
 }
 
 fn direction_words(direction: &str, language: Language) -> &'static str {
     match (language, direction) {
-        (Language::English, "forward") => "forward",
-        (Language::English, "backward") => "back",
-        (Language::English, "left") => "to the left",
-        (Language::English, "right") => "to the right",
-        (Language::Italian, "forward") => "in avanti",
-        (Language::Italian, "backward") => "indietro",
-        (Language::Italian, "left") => "a sinistra",
-        (Language::Italian, "right") => "a destra",
+        (Language::En, "forward") => "forward",
+        (Language::En, "backward") => "back",
+        (Language::En, "left") => "to the left",
+        (Language::En, "right") => "to the right",
+        (Language::It, "forward") => "in avanti",
+        (Language::It, "backward") => "indietro",
+        (Language::It, "left") => "a sinistra",
+        (Language::It, "right") => "a destra",
         _ => "",
     }
 }
@@ -238,7 +238,7 @@ pub(super) fn sentence(
     parameters: &[(&'static str, String)],
 ) -> String {
     use Action::*;
-    use Language::{English as En, Italian as It};
+    use Language::{En, It};
     let get = |key| param(parameters, key);
     match (action, language) {
         (Volume, En) => match get("level") {

@@ -1,6 +1,6 @@
 use super::*;
 
-use Language::{English as En, Italian as It};
+use Language::{En, It};
 
 /// Recognises `input` and compares the plan item (`None`: no request).
 fn check(input: (&str, Language), expected: Option<&str>) {
@@ -604,28 +604,34 @@ fn accents_and_case_are_folded_but_kept_in_parameters() {
 }
 
 #[test]
-fn language_codes() {
-    for (code, expected) in [
-        ("en", Some(En)),
-        ("en-US", Some(En)),
-        ("EN-gb", Some(En)),
-        ("en_US", Some(En)),
-        ("it", Some(It)),
-        ("it-IT", Some(It)),
-        ("it-CH", Some(It)),
-        ("fr-FR", None),
-        ("", None),
-        ("english", None),
-        ("en-", None),
-        ("en-US-", None),
-        ("en US", None),
-        ("e", None),
+fn every_spelling_of_a_language_picks_its_rules() {
+    // The shared parser (tested in `dialogue-state`): what matters here is that each
+    // spelling reaches the same rules.
+    for (spelling, text, plan) in [
+        ("en_US.UTF-8", "what time is it", "#action=time"),
+        ("EN-gb", "what time is it", "#action=time"),
+        ("english", "what time is it", "#action=time"),
+        ("it_IT.UTF-8", "che ore sono", "#action=time"),
+        ("it-CH", "che ore sono", "#action=time"),
+        ("ita", "che ore sono", "#action=time"),
     ] {
-        assert_eq!(Language::from_code(code).ok(), expected, "{code:?}");
+        let language: Language = spelling.parse().unwrap();
+        check((text, language), Some(plan));
     }
-    assert_eq!("it-IT".parse::<Language>().map(Language::code), Ok("it"));
-    let err = Language::from_code("de-DE").unwrap_err();
-    assert!(err.to_string().contains("de-DE"));
+    let err = "de-DE".parse::<Language>().unwrap_err();
+    assert!(err.to_string().contains("de-DE"), "{err}");
+}
+
+#[test]
+fn keys_are_folded_like_the_rest_of_the_system() {
+    for text in ["Che tempo farà a Forlì?", "perche\u{301} l'œuvre Straße"] {
+        let keys: Vec<String> = tokenize(text, It).into_iter().map(|t| t.key).collect();
+        assert_eq!(keys.join(" "), dialogue_state::fold_text(text), "{text:?}");
+    }
+    // A decomposed accent stays in the word as said.
+    let tokens = tokenize("citta\u{300} bella", It);
+    assert_eq!(tokens[0].raw, "citta\u{300}");
+    assert_eq!(tokens[1].key, "bella");
 }
 
 #[test]

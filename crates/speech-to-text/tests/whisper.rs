@@ -252,3 +252,37 @@ fn the_full_window_and_float32_hear_the_same_sentence() {
         assert!(wer.rate() <= 0.34, "{config:?}: {:?}", heard.text);
     }
 }
+
+/// A stop set while a long clip is being transcribed ends the work at the next step, with
+/// `Stopped`; one set before the start does no work at all.
+#[test]
+fn a_stop_ends_the_transcription_between_steps() {
+    let engine = whisper();
+    let sentence = fixture("en-05.wav");
+    // About a minute of speech: several 30 s windows, each encoded then decoded.
+    let mut samples = Vec::new();
+    while samples.len() < 60 * sentence.sample_rate as usize {
+        samples.extend_from_slice(&sentence.samples);
+    }
+    let long = Audio::new(samples, sentence.sample_rate);
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let given = LanguageChoice::Given(Language::En);
+    assert!(matches!(
+        engine.transcribe_until(&long, given, &stop),
+        Err(SttError::Stopped)
+    ));
+    stop.store(false, std::sync::atomic::Ordering::Relaxed);
+    let (result, after_stop) = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| engine.transcribe_until(&long, given, &stop));
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let stopped_at = std::time::Instant::now();
+        let result = worker.join().unwrap();
+        (result, stopped_at.elapsed())
+    });
+    println!(
+        "stopped {:.2} s after the stop was set",
+        after_stop.as_secs_f64()
+    );
+    assert!(matches!(result, Err(SttError::Stopped)), "{result:?}");
+}

@@ -20,16 +20,10 @@ use common::turn;
 
 async fn start(policy: PolicyKind, language: Option<Language>, data_dir: &Path) -> System {
     cair::system::start(SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: data_dir.to_owned(),
         session_logs: true,
         policy,
         language,
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(data_dir)
     })
     .await
     .expect("the system starts")
@@ -359,12 +353,6 @@ async fn chat_server(delay: Duration, fail: bool) -> (String, tokio::task::JoinH
 
 async fn start_with_llm(url: String, timeout: Duration, dir: &Path) -> System {
     cair::system::start(SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: dir.to_owned(),
         session_logs: false,
         policy: PolicyKind::BalancingSoft,
         llm: Some(dialogue_manager::LlmConfig {
@@ -373,7 +361,7 @@ async fn start_with_llm(url: String, timeout: Duration, dir: &Path) -> System {
             api_key: None,
             timeout,
         }),
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(dir)
     })
     .await
     .unwrap()

@@ -458,15 +458,9 @@ async fn a_session_chooses_its_policy_parameters_at_the_start_and_its_log_keeps_
     let data_dir = tempfile::tempdir().unwrap();
     // The server's own parameters: the deployment preset (3 asks).
     let system = cair::system::start(cair::system::SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: data_dir.path().to_owned(),
         session_logs: true,
         policy_config: policies::PolicyConfig::deployment(),
-        ..cair::system::SystemConfig::default()
+        ..cair::system::SystemConfig::on_free_ports(data_dir.path())
     })
     .await
     .expect("the system starts");

@@ -97,15 +97,9 @@ async fn shown(client: &Client) -> Vec<(String, String, String, String)> {
 async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
     let dir = tempfile::tempdir().unwrap();
     let system = cair::system::start(SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: dir.path().to_owned(),
         session_logs: true,
         policy: PolicyKind::CommunitySoft,
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(dir.path())
     })
     .await
     .unwrap();
@@ -299,14 +293,8 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
 async fn the_session_list_and_bad_ids() {
     let dir = tempfile::tempdir().unwrap();
     let system = cair::system::start(SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: dir.path().to_owned(),
         session_logs: true,
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(dir.path())
     })
     .await
     .unwrap();

@@ -292,14 +292,8 @@ fn without_session_id(path: &Path) -> Vec<Value> {
 async fn a_simulated_session_is_reproducible_from_its_seed() {
     let data = scratch("repro");
     let system = cair::system::start(SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: data.clone(),
         session_logs: true,
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(data.clone())
     })
     .await
     .unwrap();

@@ -21,14 +21,8 @@ async fn start_system() -> (cair::system::System, tempfile::TempDir) {
     let data = tempfile::tempdir().unwrap();
     let data_dir = data.path().to_owned();
     let system = cair::system::start(cair::system::SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir,
         session_logs: false,
-        ..cair::system::SystemConfig::default()
+        ..cair::system::SystemConfig::on_free_ports(data_dir)
     })
     .await
     .expect("the system starts");
@@ -651,14 +645,8 @@ async fn an_abandoned_long_wav_stops_costing_cpu() {
 async fn a_retried_turn_is_logged_once() {
     let data_dir = tempfile::tempdir().unwrap();
     let system = cair::system::start(cair::system::SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: data_dir.path().to_owned(),
         session_logs: true,
-        ..cair::system::SystemConfig::default()
+        ..cair::system::SystemConfig::on_free_ports(data_dir.path())
     })
     .await
     .unwrap();

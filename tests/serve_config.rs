@@ -71,16 +71,10 @@ fn a_bad_config_file_is_named_with_its_line() {
 
 fn free_ports(voice: VoiceServices, data: &std::path::Path) -> SystemConfig {
     SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: data.to_owned(),
         session_logs: false,
         voice,
         voice_encoder: Some(data.join("no-such-encoder.pt")),
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(data)
     }
 }
 

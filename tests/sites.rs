@@ -57,17 +57,11 @@ async fn start(
     retention: Option<Duration>,
 ) -> cair::system::System {
     cair::system::start(cair::system::SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: data_dir.to_owned(),
         session_logs: true,
         auth: Some(Arc::new(Auth::parse(auth, "test").unwrap())),
         site_limits: limits,
         retention,
-        ..cair::system::SystemConfig::default()
+        ..cair::system::SystemConfig::on_free_ports(data_dir)
     })
     .await
     .expect("the system starts")

@@ -17,14 +17,8 @@ use test_support::service::{Service, closed_url, free_port, wait_for_port};
 pub async fn start_system() -> System {
     let data_dir = std::env::temp_dir().join(format!("cair-test-{}", std::process::id()));
     cair::system::start(SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir,
         session_logs: false,
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(data_dir)
     })
     .await
     .expect("the system starts")

@@ -73,17 +73,10 @@ async fn main() -> ExitCode {
             ..audio_recorder::RecorderConfig::default()
         };
         let state = audio_recorder::AppState::new(config, Arc::from(engine))?;
-        let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
-        let listener = service_kit::Listener::new(listener, args.tls.acceptor()?);
+        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
         audio_recorder::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }
     .await;
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("audio-recorder: {error:#}");
-            ExitCode::FAILURE
-        }
-    }
+    service_kit::exit_code("audio-recorder", result)
 }

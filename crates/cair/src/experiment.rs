@@ -187,15 +187,9 @@ async fn start_system(
     std::fs::create_dir_all(&sessions_dir)
         .with_context(|| format!("creating {}", sessions_dir.display()))?;
     system::start(SystemConfig {
-        hub_port: 0,
-        dialogue_manager_port: 0,
-        plan_manager_port: 0,
-        registration_port: 0,
-        audio_recorder_port: 0,
-        data_dir: data_dir.to_owned(),
         session_logs: true,
         policy_config: policy_config.clone(),
-        ..SystemConfig::default()
+        ..SystemConfig::on_free_ports(data_dir)
     })
     .await
 }

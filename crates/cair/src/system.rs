@@ -64,6 +64,22 @@ pub struct SystemConfig {
     pub identify_threshold: Option<f32>,
 }
 
+impl SystemConfig {
+    /// Every service on a free loopback port (the system picks), data under `data_dir`: for
+    /// tests and for embedding the server in another program.
+    pub fn on_free_ports(data_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            hub_port: 0,
+            dialogue_manager_port: 0,
+            plan_manager_port: 0,
+            registration_port: 0,
+            audio_recorder_port: 0,
+            data_dir: data_dir.into(),
+            ..Self::default()
+        }
+    }
+}
+
 /// What `start` does about the voice services (Registration and the Audio Recorder).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VoiceServices {

@@ -61,17 +61,10 @@ async fn main() -> ExitCode {
             engine: Arc::new(engine),
             llm,
         };
-        let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
-        let listener = service_kit::Listener::new(listener, args.tls.acceptor()?);
+        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
         dialogue_manager::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }
     .await;
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("dialogue-manager: {error:#}");
-            ExitCode::FAILURE
-        }
-    }
+    service_kit::exit_code("dialogue-manager", result)
 }

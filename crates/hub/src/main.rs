@@ -71,17 +71,10 @@ async fn main() -> ExitCode {
         };
         let state = hub::AppState::new(config)?;
         tokio::spawn(hub::retention(state.clone(), std::future::pending()));
-        let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
-        let listener = service_kit::Listener::new(listener, args.tls.acceptor()?);
+        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
         hub::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }
     .await;
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("hub: {error:#}");
-            ExitCode::FAILURE
-        }
-    }
+    service_kit::exit_code("hub", result)
 }

@@ -30,35 +30,19 @@ struct Config {
 async fn main() -> ExitCode {
     let config = Config::parse();
     service_kit::init_tracing(config.log.log_format);
-    // The request files are checked before serving: a broken one names its file and line.
-    if let Err(e) = plan_manager::Recognizer::shipped() {
-        tracing::error!(error = %e, "cannot load the request rules");
-        return ExitCode::FAILURE;
+    let result = async {
+        // The request files are checked before serving: a broken one names its file and line.
+        plan_manager::Recognizer::shipped()?;
+        let listener = service_kit::bind(&config.host, config.port, &config.tls).await?;
+        tracing::info!(addr = %listener.local_addr()?, "plan-manager listening");
+        plan_manager::run(
+            listener,
+            plan_manager::AppState::new(),
+            service_kit::shutdown_signal(),
+        )
+        .await?;
+        anyhow::Ok(())
     }
-    let state = plan_manager::AppState::new();
-    let listener = match tokio::net::TcpListener::bind((config.host.as_str(), config.port)).await {
-        Ok(listener) => listener,
-        Err(e) => {
-            tracing::error!(host = %config.host, port = config.port, error = %e, "cannot bind");
-            return ExitCode::FAILURE;
-        }
-    };
-    match listener.local_addr() {
-        Ok(addr) => tracing::info!(%addr, "plan-manager listening"),
-        Err(e) => tracing::warn!(error = %e, "listening, address unknown"),
-    }
-    let listener = match config.tls.acceptor() {
-        Ok(tls) => service_kit::Listener::new(listener, tls),
-        Err(e) => {
-            tracing::error!(error = %e, "cannot set up TLS");
-            return ExitCode::FAILURE;
-        }
-    };
-    match plan_manager::run(listener, state, service_kit::shutdown_signal()).await {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!(error = %e, "server failed");
-            ExitCode::FAILURE
-        }
-    }
+    .await;
+    service_kit::exit_code("plan-manager", result)
 }

@@ -57,17 +57,10 @@ async fn main() -> ExitCode {
         service_kit::protect::check_bind(&args.host, config.auth.is_some(), args.insecure)
             .map_err(anyhow::Error::msg)?;
         let state = registration::AppState::new(config)?;
-        let listener = tokio::net::TcpListener::bind((args.host.as_str(), args.port)).await?;
-        let listener = service_kit::Listener::new(listener, args.tls.acceptor()?);
+        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
         registration::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }
     .await;
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("registration: {error:#}");
-            ExitCode::FAILURE
-        }
-    }
+    service_kit::exit_code("registration", result)
 }

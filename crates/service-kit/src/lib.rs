@@ -207,6 +207,35 @@ pub async fn shutdown_signal() {
     tracing::info!("shutdown signal received");
 }
 
+/// A service binary's listener: `host:port` bound, with TLS when `tls` names a certificate
+/// (checked first, so a bad certificate fails before the port is taken).
+pub async fn bind(host: &str, port: u16, tls: &tls::TlsArgs) -> std::io::Result<Listener> {
+    let acceptor = tls
+        .acceptor()
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+    let listener = tokio::net::TcpListener::bind((host, port))
+        .await
+        .map_err(|e| {
+            std::io::Error::new(e.kind(), format!("cannot listen on {host}:{port}: {e}"))
+        })?;
+    Ok(Listener::new(listener, acceptor))
+}
+
+/// A service binary's exit status: `result`'s error, if any, on stderr after the service's
+/// name (`{:#}`, so an `anyhow` error shows its causes).
+pub fn exit_code<E: std::fmt::Display>(
+    service: &str,
+    result: Result<(), E>,
+) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("{service}: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 /// Serves `router` on an already-bound listener (plain, or TLS) until `shutdown` resolves,
 /// then lets requests in flight finish; with the limits of [`protect::Protection::from_env`].
 pub async fn serve(

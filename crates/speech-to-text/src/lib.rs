@@ -146,9 +146,7 @@ pub trait SpeechToText: Send + Sync {
         choice: LanguageChoice,
         stop: &AtomicBool,
     ) -> Result<Transcript, SttError> {
-        if stop.load(Ordering::Relaxed) {
-            return Err(SttError::Stopped);
-        }
+        go_on(stop)?;
         self.transcribe_in(audio, choice)
     }
 
@@ -160,6 +158,15 @@ pub trait SpeechToText: Send + Sync {
     /// The numeric precision of an in-process model (`int8`, `float32`), for `/health`.
     fn compute_type(&self) -> Option<&'static str> {
         None
+    }
+}
+
+/// `Err(Stopped)` once `stop` is set: what an engine checks between its steps.
+pub(crate) fn go_on(stop: &AtomicBool) -> Result<(), SttError> {
+    if stop.load(Ordering::Relaxed) {
+        Err(SttError::Stopped)
+    } else {
+        Ok(())
     }
 }
 

@@ -45,19 +45,13 @@ async fn main() -> ExitCode {
         // The model is loaded before the port opens: a missing one fails here, naming its file.
         let engine: Arc<dyn speech_to_text::SpeechToText> =
             Arc::from(speech_to_text::build_engine(&config.stt)?);
-        let listener = tokio::net::TcpListener::bind((config.host.as_str(), config.port)).await?;
-        tracing::info!(addr = %listener.local_addr()?, engine = engine.name(), "stt-server listening");
-        let listener = service_kit::Listener::new(listener, config.tls.acceptor()?);
+        let listener = service_kit::bind(&config.host, config.port, &config.tls).await?;
+        let addr = listener.local_addr()?;
+        tracing::info!(%addr, engine = engine.name(), "stt-server listening");
         let router = stt_server::openai_compatible_router(engine);
         service_kit::serve(listener, router, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }
     .await;
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("stt-server: {error:#}");
-            ExitCode::FAILURE
-        }
-    }
+    service_kit::exit_code("stt-server", result)
 }

@@ -15,7 +15,7 @@ pub mod features;
 pub mod text;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use ct2rs::sys::{ComputeType, Config, Device, StorageView, Whisper, WhisperOptions};
 use serde::{Deserialize, Serialize};
@@ -24,20 +24,17 @@ use crate::audio::to_engine_rate;
 use crate::{Language, LanguageChoice, SpeechToText, SttError, Transcript};
 use features::{FeatureExtractor, HOP, N_MELS, WINDOW_FRAMES, WINDOW_SAMPLES};
 
-/// Environment variable naming the model directory when no flag does.
-pub const MODEL_ENV: &str = "CAIR_WHISPER_MODEL";
 /// Files the model directory must hold.
 const MODEL_FILES: [&str; 3] = ["model.bin", "config.json", "vocabulary.json"];
 /// faster-whisper's defaults for dropping a window as silence.
 const NO_SPEECH_THRESHOLD: f32 = 0.6;
 const LOG_PROB_THRESHOLD: f32 = -1.0;
 
-/// `$CAIR_WHISPER_MODEL`, else `<repository>/models/whisper-base` (where setup puts it).
+/// `<repository>/models/whisper-base`, where setup puts the model. The library reads no
+/// environment: a binary's `--stt-whisper-model` flag (or `CAIR_WHISPER_MODEL`, read by clap)
+/// names another directory.
 pub fn default_model_dir() -> PathBuf {
-    match std::env::var_os(MODEL_ENV) {
-        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/whisper-base"),
-    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/whisper-base")
 }
 
 /// Numeric precision of the model's matrix products.
@@ -348,13 +345,7 @@ impl SpeechToText for WhisperEngine {
         choice: LanguageChoice,
         stop: &AtomicBool,
     ) -> Result<Transcript, SttError> {
-        let go_on = || {
-            if stop.load(Ordering::Relaxed) {
-                Err(SttError::Stopped)
-            } else {
-                Ok(())
-            }
-        };
+        let go_on = || crate::go_on(stop);
         go_on()?;
         let audio = to_engine_rate(audio)?;
         // As whisper.transcribe: the clip followed by 30 s of silence, decoded 30 s at a time.

@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
 use speech_to_text::{EncoderWindow, EngineKind, SttConfig, WhisperConfig};
+use test_support::http::post_wav;
 use test_support::voice::{enroll, recorder_with, registration, wav};
 use tokio_tungstenite::tungstenite::Message;
 
@@ -150,28 +151,18 @@ async fn main() {
         let mut after_speech = Vec::new();
         // One untimed turn: the first decode pays for page faults in the model files.
         let (warm, _) = turn(SPEAKERS[0], 0);
-        let _ = http
-            .post(format!("{}/turn", rec.url))
-            .header("content-type", "audio/wav")
-            .body(wav(&warm, RATE))
-            .send()
-            .await;
+        let (status, answer) =
+            post_wav(&http, &format!("{}/turn", rec.url), wav(&warm, RATE)).await;
+        assert_eq!(status, 200, "warm-up turn: {answer}");
         for t in 0..turns {
             let speaker = t % SPEAKERS.len();
             let (samples, speech_end) = turn(SPEAKERS[speaker], t + 1);
             let body = wav(&samples, RATE);
             let start = Instant::now();
-            let answer: Value = http
-                .post(format!("{}/turn", rec.url))
-                .header("content-type", "audio/wav")
-                .body(body)
-                .send()
-                .await
-                .expect("POST /turn")
-                .json()
-                .await
-                .expect("turn answer");
+            let (status, answer) = post_wav(&http, &format!("{}/turn", rec.url), body).await;
             posted.push(start.elapsed().as_secs_f64());
+            // An error answer is quick: timed, it would pass for a fast turn.
+            assert_eq!(status, 200, "turn {t}: {answer}");
             let (latency, since_speech, streamed_answer) =
                 stream_turn(&rec.url, &samples, speech_end).await;
             streamed.push(latency);

@@ -49,7 +49,7 @@ async fn turn(
     }
     // The work runs only while the client still waits: when it goes, axum drops this
     // future, `abandoned` is set, and the segmenter (checked every second of audio) and the
-    // segments not yet started stop (a segment already in speech-to-text finishes).
+    // segments not yet started stop; one in speech-to-text stops at its engine's next step.
     let abandoned = AbandonedOnDrop::default();
     let flag = abandoned.0.clone();
     let max_seconds = state.config.max_audio_seconds;

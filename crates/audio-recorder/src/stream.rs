@@ -2,8 +2,9 @@
 //!
 //! Query: `rate` (required, 4000-192000 Hz) and the parameters of `POST /turn`.
 //! Client to server: binary frames of 16-bit little-endian mono PCM, any length (an odd trailing
-//! byte is kept for the next frame); a text frame `{"event": "end"}` (or closing the socket) ends
-//! the stream: the open segment is closed and the last turn answered.
+//! byte is kept for the next frame); a text frame `{"event": "end"}` ends the stream: the open
+//! segment is closed and the last turn answered. Closing the socket instead stops the work
+//! still running (nothing can be sent after a close).
 //!
 //! Server to client, JSON text frames:
 //! - `{"event": "speech started", "at": s}` when a loud chunk opens a segment;
@@ -221,7 +222,11 @@ async fn session(
                     "detail": "text frames must be {\"event\": \"end\"}; audio goes in binary frames"
                 }));
             }
-            Ok(Message::Close(_)) => break,
+            Ok(Message::Close(_)) => {
+                // Nothing can be sent after a close: work still running is for nobody.
+                client_gone.store(true, Ordering::Relaxed);
+                break;
+            }
             Err(_) => {
                 // The connection broke: nobody is left to read the answers.
                 client_gone.store(true, Ordering::Relaxed);

@@ -2,7 +2,7 @@
 //!
 //! A key is a `cair serve` flag without its leading `--` (`hub-port = 5000`, `no-voice = true`,
 //! `policy = "BS"`; `_` may stand for `-`). A string or number is the flag's value, `true` sets a
-//! switch (`false` leaves it off), an array repeats the flag. The file's settings come first on
+//! switch (`false` leaves it off), an array is one value with its items comma-separated. The file's settings come first on
 //! the command line, so a flag given there (or its `CAIR_*` environment variable, which clap reads
 //! only when the flag is absent) is overridden by the command line: command line > file >
 //! environment > default.
@@ -79,7 +79,7 @@ pub fn flags_from_toml(text: &str, known_flags: &[&str]) -> Result<Vec<String>, 
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         let line = e
             .span()
-            .map(|span| text[..span.start.min(text.len())].lines().count().max(1));
+            .map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
         match line {
             Some(line) => format!("line {line}: {}", e.message()),
             None => e.message().to_owned(),
@@ -98,24 +98,28 @@ pub fn flags_from_toml(text: &str, known_flags: &[&str]) -> Result<Vec<String>, 
                 at()
             ));
         }
-        let values = match value {
-            toml::Value::Array(items) => items.iter().collect(),
-            one => vec![one],
+        let bad = || {
+            format!(
+                "{} must be a string, a number, true/false or an array of them",
+                at()
+            )
         };
-        for item in values {
-            match item {
-                toml::Value::String(s) => flags.extend([format!("--{flag}"), s.clone()]),
-                toml::Value::Integer(n) => flags.extend([format!("--{flag}"), n.to_string()]),
-                toml::Value::Float(x) => flags.extend([format!("--{flag}"), x.to_string()]),
-                toml::Value::Boolean(true) => flags.push(format!("--{flag}")),
-                toml::Value::Boolean(false) => {}
-                toml::Value::Array(_) | toml::Value::Table(_) | toml::Value::Datetime(_) => {
-                    return Err(format!(
-                        "{} must be a string, a number, true/false or an array of them",
-                        at()
-                    ));
-                }
+        let scalar = |item: &toml::Value| match item {
+            toml::Value::String(s) => Some(s.clone()),
+            toml::Value::Integer(n) => Some(n.to_string()),
+            toml::Value::Float(x) => Some(x.to_string()),
+            _ => None,
+        };
+        match value {
+            toml::Value::Boolean(true) => flags.push(format!("--{flag}")),
+            toml::Value::Boolean(false) => {}
+            // One flag with the items comma-separated (`hub-extra-ports = [5005, 5006]`): a
+            // repeated flag would keep only its last value.
+            toml::Value::Array(items) => {
+                let items: Option<Vec<String>> = items.iter().map(scalar).collect();
+                flags.extend([format!("--{flag}"), items.ok_or_else(bad)?.join(",")]);
             }
+            one => flags.extend([format!("--{flag}"), scalar(one).ok_or_else(bad)?]),
         }
     }
     Ok(flags)
@@ -161,9 +165,7 @@ mod tests {
                 "--policy",
                 "BS",
                 "--speaker",
-                "a",
-                "--speaker",
-                "b"
+                "a,b"
             ]
         );
     }
@@ -184,6 +186,11 @@ mod tests {
         assert!(e.contains("must be"), "{e}");
         let e = flags_from_toml("policy = \"N\"\nhost = \n", FLAGS).unwrap_err();
         assert!(e.contains("line 2"), "{e}");
+        // An error at the start of a line is on that line, not the one before.
+        let e = flags_from_toml("policy = \"N\"\npolicy = \"BS\"\n", FLAGS).unwrap_err();
+        assert!(e.contains("line 2"), "{e}");
+        let e = flags_from_toml("speaker = [\"a\", [1]]\n", FLAGS).unwrap_err();
+        assert!(e.contains("speaker") && e.contains("must be"), "{e}");
     }
 
     #[test]

@@ -448,3 +448,38 @@ fn check_ontology(file: &std::path::Path) -> anyhow::Result<ExitCode> {
         ExitCode::FAILURE
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn serve_args(args: &[&str]) -> ServeArgs {
+        let args = args.iter().map(std::ffi::OsString::from).collect();
+        let cli = Cli::try_parse_from(expand_config_file(args).unwrap()).unwrap();
+        match cli.command {
+            Command::Serve(args) => *args,
+            other => panic!("not serve: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_command_line_overrides_the_config_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("cair.toml");
+        std::fs::write(
+            &file,
+            "policy = \"BS\"\nhub-port = 5100\nhub-extra-ports = [5005, 5006]\n",
+        )
+        .unwrap();
+        let path = file.to_str().unwrap();
+        let args = serve_args(&["cair", "serve", "--config", path, "--policy", "CS"]);
+        assert_eq!(args.policy, PolicyKind::CommunitySoft);
+        assert_eq!(
+            args.hub_port, 5100,
+            "the file's value where the command line is silent"
+        );
+        assert_eq!(args.hub_extra_ports, "5005,5006");
+        let args = serve_args(&["cair", "serve", "--config", path]);
+        assert_eq!(args.policy, PolicyKind::BalancingSoft);
+    }
+}

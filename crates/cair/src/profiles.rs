@@ -1,5 +1,6 @@
 //! `cair profiles export|delete --site SITE`: a data subject's request, answered from the
-//! data directory itself (the server may be running: SQLite waits for its writer).
+//! data directory itself (the server may be running: SQLite waits for its writer, and a log
+//! the Hub appends to meanwhile is read again).
 //!
 //! - **export**: the site's profiles (or one), their metadata and enrolment status, the
 //!   audit log rows about them, and every session log record of the site that names them;
@@ -67,7 +68,8 @@ pub fn export(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
     let names: Vec<String> = ids.iter().map(Uuid::to_string).collect();
     let mut audit = Vec::new();
     for id in &ids {
-        audit.extend(store.audit_log(site, Some(*id), 1000)?);
+        // Every row: a data subject's export is complete (SQLite reads a huge LIMIT as none).
+        audit.extend(store.audit_log(site, Some(*id), i64::MAX as usize)?);
     }
     let mut records = Vec::new();
     for path in session_logs(data_dir, site) {
@@ -94,6 +96,34 @@ pub fn export(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
         "audit": audit,
         "session_records": records,
     }))
+}
+
+/// Replaces the ids in one session log by their pseudonyms; `false` when it names none.
+/// Written beside, then renamed over, so a crash leaves the old or the new file whole; read
+/// again when the Hub appended a turn meanwhile (the file grew), so no turn is lost. The window
+/// left, between the last length check and the rename, is microseconds: stop the server for
+/// a guarantee.
+fn rewrite_log(path: &Path, pseudonyms: &[(String, String)]) -> anyhow::Result<bool> {
+    loop {
+        let text = std::fs::read_to_string(path)?;
+        if !pseudonyms.iter().any(|(id, _)| text.contains(id.as_str())) {
+            return Ok(false);
+        }
+        let mut rewritten = text.clone();
+        for (id, pseudonym) in pseudonyms {
+            rewritten = rewritten.replace(id.as_str(), pseudonym);
+        }
+        let tmp = path.with_extension("jsonl.tmp");
+        {
+            let mut file = std::fs::File::create(&tmp)?;
+            file.write_all(rewritten.as_bytes())?;
+            file.sync_all()?;
+        }
+        if std::fs::metadata(path)?.len() == text.len() as u64 {
+            std::fs::rename(&tmp, path)?;
+            return Ok(true);
+        }
+    }
 }
 
 /// What [`delete`] did.
@@ -123,7 +153,9 @@ pub fn delete(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
         if store.delete(who, *id)? {
             erased += 1;
         } else if profile.is_some() {
-            bail!("site {site} has no profile {id}");
+            // Already gone (deleted through the API, or a run cut off after this step): its
+            // traces in the logs are still pseudonymised, so a second run finishes the job.
+            eprintln!("site {site} has no profile {id} any more; rewriting its session logs");
         }
     }
     let pseudonyms: Vec<(String, String)> = ids
@@ -135,23 +167,9 @@ pub fn delete(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
         .collect();
     let mut logs_rewritten = 0;
     for path in session_logs(data_dir, site) {
-        let text = std::fs::read_to_string(&path)?;
-        if !pseudonyms.iter().any(|(id, _)| text.contains(id.as_str())) {
-            continue;
+        if rewrite_log(&path, &pseudonyms)? {
+            logs_rewritten += 1;
         }
-        let mut rewritten = text;
-        for (id, pseudonym) in &pseudonyms {
-            rewritten = rewritten.replace(id.as_str(), pseudonym);
-        }
-        // Written beside, then renamed over: a crash leaves the old or the new file whole.
-        let tmp = path.with_extension("jsonl.tmp");
-        {
-            let mut file = std::fs::File::create(&tmp)?;
-            file.write_all(rewritten.as_bytes())?;
-            file.sync_all()?;
-        }
-        std::fs::rename(&tmp, &path)?;
-        logs_rewritten += 1;
     }
     Ok(Deleted {
         profiles: erased,

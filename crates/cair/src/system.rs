@@ -194,7 +194,7 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
     let mut tasks = JoinSet::new();
 
     // The Dialogue and Plan Managers are the Hub's alone (no token of their own): loopback.
-    let internal_host = if service_kit::protect::check_bind(&config.host, false, false).is_ok() {
+    let internal_host = if service_kit::protect::is_loopback(&config.host) {
         config.host.as_str()
     } else {
         "127.0.0.1"

@@ -127,18 +127,25 @@ impl SessionKey {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
             Err(e) => return Err(e),
         }
+        // Written whole under a name of this process's own, then linked into place: a crash
+        // cannot leave a short key file, and a link that exists already is another process's
+        // key, which wins.
         let key = Self::random();
+        let tag = u32::from_le_bytes([key.0[0], key.0[1], key.0[2], key.0[3]]);
+        let tmp = dir.join(format!("{KEY_FILE}.{}-{tag:08x}.tmp", std::process::id()));
         let mut options = std::fs::OpenOptions::new();
-        options.write(true).create_new(true);
+        options.write(true).create(true).truncate(true);
         #[cfg(unix)]
         std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
-        match options.open(&path) {
-            Ok(mut file) => {
-                file.write_all(&key.0)?;
-                file.sync_all()?;
-                Ok(key)
-            }
-            // Another process created it first: use theirs.
+        {
+            let mut file = options.open(&tmp)?;
+            file.write_all(&key.0)?;
+            file.sync_all()?;
+        }
+        let linked = std::fs::hard_link(&tmp, &path);
+        let _ = std::fs::remove_file(&tmp);
+        match linked {
+            Ok(()) => Ok(key),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Self::load_or_create(dir),
             Err(e) => Err(e),
         }
@@ -330,8 +337,13 @@ pub fn sweep_files(dir: &Path, ext: &str, cutoff: SystemTime) -> std::io::Result
             continue;
         };
         if metadata.is_file() && metadata.modified().is_ok_and(|m| m < cutoff) {
-            std::fs::remove_file(&path)?;
-            deleted += 1;
+            // One file that cannot go must not keep every other past its retention.
+            match std::fs::remove_file(&path) {
+                Ok(()) => deleted += 1,
+                Err(error) => {
+                    tracing::warn!(path = %path.display(), %error, "cannot delete a log past its retention");
+                }
+            }
         }
     }
     Ok(deleted)
@@ -488,7 +500,6 @@ pub fn records(info: &SessionInfo, logged: &LoggedTurn<'_>) -> Vec<LogRecord> {
 /// What [`append`] wrote.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Appended {
-    pub path: PathBuf,
     /// Bytes added (0 for a retried turn).
     pub bytes: u64,
     /// Whether the file was created.
@@ -511,7 +522,6 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
     {
         tracing::debug!(turn, logged, "turn already logged (a retried request)");
         return Ok(Appended {
-            path,
             bytes: 0,
             new_file: false,
         });
@@ -527,7 +537,6 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
         .open(&path)?;
     file.write_all(&buffer)?;
     Ok(Appended {
-        path,
         bytes: buffer.len() as u64,
         new_file,
     })

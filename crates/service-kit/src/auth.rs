@@ -324,11 +324,6 @@ impl Auth {
     pub fn site(&self, name: &str) -> Option<&SiteSettings> {
         self.sites.iter().find(|s| s.name == name)
     }
-
-    /// Every site.
-    pub fn sites(&self) -> &[SiteSettings] {
-        &self.sites
-    }
 }
 
 /// Who is calling: a token of a site, or the local caller when there is no auth file.

@@ -142,14 +142,19 @@ impl Protection {
     }
 }
 
+/// Whether `host` (a name or an address, bracketed or not) is this machine's loopback.
+pub fn is_loopback(host: &str) -> bool {
+    host.eq_ignore_ascii_case("localhost")
+        || host_name(host)
+            .parse::<IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
 /// Refuses to listen on a non-loopback address unless the service checks tokens
 /// (`authenticated`: an `--auth` file) or is told `insecure`: with no authentication,
 /// anyone who can reach the port can read and delete voice profiles.
 pub fn check_bind(host: &str, authenticated: bool, insecure: bool) -> Result<(), String> {
-    let loopback = host.eq_ignore_ascii_case("localhost")
-        || host_name(host)
-            .parse::<IpAddr>()
-            .is_ok_and(|ip| ip.is_loopback());
+    let loopback = is_loopback(host);
     if loopback || authenticated || insecure {
         if !loopback && !authenticated {
             tracing::warn!(%host, "listening beyond loopback with no authentication (--insecure)");

@@ -9,9 +9,9 @@
 //! (`behaviour.friend_boost`), and the speaking rate (`traits.rate_mean`, words per second,
 //! which the words error tells apart from the speaking-time error), and how often a
 //! participant pauses within what they say long enough for the recorder to cut it into two
-//! pieces (`behaviour.pause_split`: a self-transition in the client's `latest_turns`
-//! without any change in who speaks how much, which the communities tell apart from the
-//! errors). The
+//! pieces (`behaviour.pause_split`: a self-transition in the client's `latest_turns`, with
+//! the same words and one more recorder overhead per extra piece, which the communities tell
+//! apart from the errors). The
 //! response to being addressed (`addressed_*`, `bystander_*`) cannot be fitted from N: the
 //! robot names nobody under N. It keeps its prior values, and everything the other
 //! policies do differently is a prediction.

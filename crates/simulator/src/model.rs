@@ -37,8 +37,8 @@ pub struct Behaviour {
     /// Probability that what one participant says is recorded as two pieces: they pause
     /// longer than the recorder's segment-closing silence (0.5 s) and go on, so the client
     /// sends two consecutive pieces of the same speaker (a self-transition in its
-    /// `latest_turns`). The words and the speaker's share are the same; only the
-    /// segmentation differs.
+    /// `latest_turns`). The words are the same; each extra piece adds one recorder overhead
+    /// (0.8 s) to the speaker's speaking time, as a real second segment would.
     #[serde(default)]
     pub pause_split: f64,
     /// The longest silence before somebody answers the robot (s); then the most willing

@@ -285,4 +285,9 @@ fn a_stop_ends_the_transcription_between_steps() {
         after_stop.as_secs_f64()
     );
     assert!(matches!(result, Err(SttError::Stopped)), "{result:?}");
+    // One step at most (a 30 s window's decoding took 1.8 s here), not the whole minute.
+    assert!(
+        after_stop < std::time::Duration::from_secs(10),
+        "{after_stop:?}"
+    );
 }

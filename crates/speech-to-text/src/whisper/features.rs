@@ -46,6 +46,8 @@ impl LogMel {
         let mut out = vec![0.0; N_MELS * len];
         for band in 0..N_MELS {
             let row = &self.values[band * self.n_frames..(band + 1) * self.n_frames];
+            // Past the end: silence, not a panic.
+            let start = start.min(row.len());
             let available = row.len().saturating_sub(start).min(len);
             out[band * len..band * len + available].copy_from_slice(&row[start..start + available]);
         }

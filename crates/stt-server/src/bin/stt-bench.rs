@@ -38,11 +38,7 @@ struct Args {
     engines: Vec<EngineKind>,
     /// Whisper variants: compute type (int8, float32), optionally `-full` (30 s encoder window)
     /// or `-speechN` (the clip plus N s), `-tK` (K threads).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "int8,float32,int8-speech"
-    )]
+    #[arg(long, value_delimiter = ',', default_value = "int8,float32,int8-full")]
     whisper_variants: Vec<String>,
     /// Threads of one Whisper transcription (ours and faster-whisper's).
     #[arg(long, default_value_t = 2)]
@@ -263,7 +259,15 @@ fn whisper_variant(name: &str, threads: usize) -> Result<WhisperEngine> {
     let default = WhisperConfig::default();
     let (compute, window, pad) = match (name.strip_suffix("-full"), name.split_once("-speech")) {
         (Some(compute), _) => (compute, EncoderWindow::Full, default.window_pad_secs),
-        (None, Some((compute, secs))) => (compute, EncoderWindow::Speech, secs.parse()?),
+        (None, Some((compute, secs))) => {
+            // `-speech` alone: the engine's default padding.
+            let pad = if secs.is_empty() {
+                default.window_pad_secs
+            } else {
+                secs.parse()?
+            };
+            (compute, EncoderWindow::Speech, pad)
+        }
         (None, None) => (name, default.window, default.window_pad_secs),
     };
     let compute_type = match compute {

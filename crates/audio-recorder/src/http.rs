@@ -1,25 +1,26 @@
 //! `POST /turn`: a whole turn as one WAV.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 
-use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Query, State};
-use axum::routing::post;
-use service_kit::Json;
-use service_kit::auth::Caller;
+use service_kit::auth::{Caller, Refusals};
+use service_kit::openapi::{Binary, OpenApiRouter, routes};
+use service_kit::{ErrorBody, Json};
 use speech::audio::{AudioError, load_wav};
 use speech::segmenter::{Segmenter, segments};
 use tokio::sync::Semaphore;
+
+use speech_to_text::StopOnDrop;
 
 use crate::turn::{TurnAnswer, TurnParams, assemble, process_segment};
 use crate::{AppState, RecorderError};
 
 /// The route.
-pub fn router() -> Router<AppState> {
-    Router::new().route("/turn", post(turn))
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(turn))
 }
 
 /// Maps a query rejection to the shared error shape.
@@ -27,6 +28,17 @@ pub fn query_error(r: &QueryRejection) -> RecorderError {
     RecorderError::InvalidParameter(r.body_text())
 }
 
+/// A whole turn as one WAV: segmented, each segment transcribed and its speaker identified
+/// (in parallel), merged into the turn XML the robot sends the Hub. Scope `robot`.
+#[utoipa::path(post, path = "/turn", tag = "turns", params(TurnParams),
+    request_body(content = inline(Binary), content_type = "audio/wav", description = "The turn's audio (PCM or float WAV, any rate, mono or stereo)"),
+    responses(
+        (status = 200, description = "The turn XML, its pieces and segments", body = TurnAnswer),
+        (status = 413, description = "`body_too_large`", body = ErrorBody),
+        (status = 422, description = "`invalid_parameter`, `not_wav` and the other WAV errors (`too_long`, ...), `language_unavailable`", body = ErrorBody),
+        (status = 499, description = "`client_gone`: the client closed the connection (logged only)", body = ErrorBody),
+        (status = 502, description = "`speech_to_text_failed`", body = ErrorBody),
+        Refusals))]
 async fn turn(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -50,8 +62,8 @@ async fn turn(
     // The work runs only while the client still waits: when it goes, axum drops this
     // future, `abandoned` is set, and the segmenter (checked every second of audio) and the
     // segments not yet started stop; one in speech-to-text stops at its engine's next step.
-    let abandoned = AbandonedOnDrop::default();
-    let flag = abandoned.0.clone();
+    let abandoned = StopOnDrop::default();
+    let flag = abandoned.flag();
     let max_seconds = state.config.max_audio_seconds;
     let (segs, rate) = tokio::task::spawn_blocking(move || {
         let audio = load_wav(&bytes)?;
@@ -84,7 +96,7 @@ async fn turn(
     let tasks: Vec<_> = segs
         .into_iter()
         .map(|seg| {
-            let (state, slots, abandoned) = (state.clone(), slots.clone(), abandoned.0.clone());
+            let (state, slots, abandoned) = (state.clone(), slots.clone(), abandoned.flag());
             let caller = caller.clone();
             tokio::spawn(async move {
                 let _slot = slots.acquire_owned().await;
@@ -100,17 +112,4 @@ async fn turn(
         results.push(t.await.map_err(|e| RecorderError::Task(e.to_string()))??);
     }
     Ok(Json(assemble(results)))
-}
-
-/// Set when the request's future is dropped (its client disconnected).
-#[derive(Default)]
-struct AbandonedOnDrop(Arc<AtomicBool>);
-
-impl Drop for AbandonedOnDrop {
-    fn drop(&mut self) {
-        if !self.0.swap(true, Ordering::Relaxed) && std::thread::panicking() {
-            return;
-        }
-        tracing::debug!("turn request ended; work not yet started is skipped");
-    }
 }

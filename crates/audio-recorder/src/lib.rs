@@ -118,23 +118,28 @@ pub fn app(state: AppState) -> Router {
         state.http.clone(),
         &state.config.registration_url,
     );
-    let router = Router::new()
+    let routes = service_kit::openapi::router()
         .merge(http::router())
         .merge(stream::router())
         .merge(service_kit::health_router_with("audio-recorder", details))
         .merge(service_kit::ready::ready_router(
             "audio-recorder",
             vec![registration],
-        ))
-        .layer(DefaultBodyLimit::max(limit))
-        .with_state(state);
+        ));
+    let router = service_kit::openapi::serve_document(
+        routes,
+        "CAIR-rs Audio Recorder",
+        "A turn's audio segmented, transcribed and its speakers identified, answered as the turn the robot sends the Hub. With --auth, /turn and /stream need a token with the `robot` scope (`Authorization: Bearer TOKEN` or the /site/TOKEN path prefix).",
+    )
+    .layer(DefaultBodyLimit::max(limit))
+    .with_state(state);
     service_kit::auth::require(router, auth, access)
 }
 
-/// Every route but `/health` and `/ready` is the robot's (`service_kit::auth`).
+/// Every route but `/health`, `/ready` and `/openapi.json` is the robot's (`service_kit::auth`).
 pub fn access(_: &axum::http::Method, path: &str) -> service_kit::auth::Access {
     use service_kit::auth::{Access, Scope};
-    if path == "/health" || path == "/ready" {
+    if path == "/health" || path == "/ready" || path == "/openapi.json" {
         Access::Public
     } else {
         Access::Needs(Scope::Robot)

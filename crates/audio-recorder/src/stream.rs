@@ -21,13 +21,11 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use axum::Router;
 use axum::extract::rejection::QueryRejection;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Query, State};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
 use futures_util::{SinkExt, StreamExt};
 use serde_json::json;
 use service_kit::ServiceError;
@@ -39,16 +37,25 @@ use tokio::task::JoinHandle;
 use crate::http::query_error;
 use crate::turn::{SegmentResult, TurnParams, TurnSettings, assemble, process_segment};
 use crate::{AppState, RecorderError};
-use service_kit::auth::{Caller, Principal};
+use service_kit::ErrorBody;
+use service_kit::auth::{Caller, Principal, Refusals};
+use service_kit::openapi::{OpenApiRouter, routes};
 
 /// Largest accepted WebSocket message (1 MiB: about 12 s of 44.1 kHz PCM).
 pub const MAX_FRAME_BYTES: usize = 1 << 20;
 
 /// The route.
-pub fn router() -> Router<AppState> {
-    Router::new().route("/stream", get(stream))
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(stream))
 }
 
+/// A live microphone's turns over a WebSocket: binary frames of 16-bit little-endian mono
+/// PCM in, JSON events and turns out (see the module docs). Scope `robot`.
+#[utoipa::path(get, path = "/stream", tag = "turns", params(TurnParams),
+    responses(
+        (status = 101, description = "Switching to the WebSocket: events `speech started`, `user finished talking`, `turn` (a TurnAnswer), `error`, `end`"),
+        (status = 422, description = "`invalid_parameter`: `rate` missing or out of range, another parameter wrong, or not a WebSocket upgrade", body = ErrorBody),
+        Refusals))]
 async fn stream(
     State(state): State<AppState>,
     Caller(caller): Caller,

@@ -18,7 +18,8 @@ use speech_to_text::{Language, LanguageChoice};
 use crate::{AppState, RecorderError};
 
 /// The query parameters of `POST /turn` and `GET /stream`; every one has a default.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct TurnParams {
     /// `"adaptive"` (default) or a fixed RMS threshold on the recorder's 0-1000 scale (the
@@ -135,7 +136,7 @@ impl TurnParams {
 }
 
 /// One piece of the answer (a segment, or consecutive segments of one speaker merged).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct PieceOut {
     /// The speaker, or the generic id.
     pub profile_id: String,
@@ -153,11 +154,12 @@ pub struct PieceOut {
     pub confidence: f64,
     /// The language it was transcribed in (`"it"`, `"en"`; detected under `language=auto`; the
     /// first segment's when merged).
+    #[schema(value_type = String, example = "it")]
     pub language: Language,
 }
 
 /// The answer for one turn.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct TurnAnswer {
     /// The turn XML the robot client sends to the Hub; `""` when no speech was recognised.
     pub client_sentence: String,

@@ -14,14 +14,14 @@ use axum::Router;
 use axum::extract::{DefaultBodyLimit, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use axum::routing::post;
 use dialogue_state::{DialogueState, Language};
 use service_api::SentencePiece;
 use service_api::dialogue::{
     ContinueRequest, ContinueResponse, StartRequest, StartResponse, TurnRequest, TurnResponse,
 };
 use service_api::state_keys;
-use service_kit::Json;
+use service_kit::openapi::routes;
+use service_kit::{ErrorBody, Json, JsonBodyRejections};
 
 pub mod engine;
 pub mod llm;
@@ -115,6 +115,14 @@ impl IntoResponse for EngineError {
     }
 }
 
+/// A new session: its first sentence and dialogue state.
+#[utoipa::path(post, path = "/start", tag = "dialogue",
+    request_body = StartRequest,
+    responses(
+        (status = 200, description = "The first sentence and the initial dialogue state", body = StartResponse),
+        (status = 400, description = "`unknown_language`, `unknown_policy`, `bad_json`", body = ErrorBody),
+        (status = 422, description = "`invalid_policy_params`, `invalid_json_fields`", body = ErrorBody),
+        JsonBodyRejections))]
 async fn start(
     State(state): State<AppState>,
     Json(request): Json<StartRequest>,
@@ -133,6 +141,15 @@ async fn start(
     )?))
 }
 
+/// The answer to a user's turn, addressed by the session's policy.
+#[utoipa::path(post, path = "/turn", tag = "dialogue",
+    request_body = TurnRequest,
+    responses(
+        (status = 200, description = "What the robot says and the next dialogue state", body = TurnResponse),
+        (status = 400, description = "`unknown_language`, `unknown_policy` (in the state), `bad_json`", body = ErrorBody),
+        (status = 422, description = "`invalid_dialogue_state`, `invalid_dialogue`, `invalid_policy_input`, `empty_turn`, `invalid_json_fields`", body = ErrorBody),
+        (status = 500, description = "`internal_error`", body = ErrorBody),
+        JsonBodyRejections))]
 async fn turn(
     State(state): State<AppState>,
     Json(request): Json<TurnRequest>,
@@ -176,6 +193,14 @@ async fn turn(
     Ok(Json(response))
 }
 
+/// What follows the reply for a 2024 client that asked in two requests (`req_type` 2).
+#[utoipa::path(post, path = "/continue", tag = "dialogue",
+    request_body = ContinueRequest,
+    responses(
+        (status = 200, description = "`dialogue_sentence[1..]`: what the robot says after the reply", body = ContinueResponse),
+        (status = 400, description = "`unknown_language`, `bad_json`", body = ErrorBody),
+        (status = 422, description = "`invalid_dialogue_state`, `invalid_json_fields`", body = ErrorBody),
+        JsonBodyRejections))]
 async fn continuation(
     State(state): State<AppState>,
     Json(request): Json<ContinueRequest>,
@@ -212,18 +237,23 @@ async fn continuation(
 
 /// The Dialogue Manager's routes.
 pub fn app(state: AppState) -> Router {
-    Router::new()
-        .route("/start", post(start))
-        .route("/turn", post(turn))
-        .route("/continue", post(continuation))
+    let routes = service_kit::openapi::router()
+        .routes(routes!(start))
+        .routes(routes!(turn))
+        .routes(routes!(continuation))
         .merge(service_kit::health_router("dialogue-manager"))
         // Everything it needs is loaded before it serves: ready once it answers.
         .merge(service_kit::ready::ready_router(
             "dialogue-manager",
             Vec::new(),
-        ))
-        .layer(DefaultBodyLimit::max(8 << 20))
-        .with_state(state)
+        ));
+    service_kit::openapi::serve_document(
+        routes,
+        "CAIR-rs Dialogue Manager",
+        "The next sentence from the ontology (or an LLM) and whom to address, by the session's policy.",
+    )
+    .layer(DefaultBodyLimit::max(8 << 20))
+    .with_state(state)
 }
 
 /// Serves the Dialogue Manager on an already-bound listener until `shutdown` resolves.

@@ -1,11 +1,9 @@
 //! The compatible API of `shared/protocol.md`, exactly as the existing clients call it.
 
-use axum::Router;
 use axum::body::Bytes;
 use axum::extract::{Query, State};
 use axum::http::HeaderMap;
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
 use dialogue_state::{
     ClientSentence, DialogueState, DialogueStatistics, GENERIC_SPEAKER, Piece, Turn,
 };
@@ -17,25 +15,32 @@ use service_api::SpeakerTraits;
 use service_api::dialogue::StartRequest;
 use service_api::state_keys;
 
-use service_kit::auth::{Caller, Principal};
+use service_api::dialogue::StartResponse;
+use service_kit::ErrorBody;
+use service_kit::auth::{Caller, Principal, Refusals};
+use service_kit::openapi::{Binary, OpenApiRouter, routes};
 
 use crate::session_log::SessionInfo;
 use crate::turn::{Counting, TurnInput, hub_counts};
 use crate::{AppState, HubError, codec, turn, upstream};
 
-pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/CAIR_hub", get(start_default).put(put_turn))
-        .route("/CAIR_hub/start", get(start_with_language))
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(start_default, put_turn))
+        .routes(routes!(start_with_language))
 }
 
 /// Options of a new session, from the body of `GET /CAIR_hub/start` or the query string.
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Default, Deserialize, utoipa::ToSchema, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct StartOptions {
+    /// `it-IT`, `en-US`, `it`, `en_US.UTF-8`, ...; the server's when absent.
     #[serde(default)]
     pub language: Option<String>,
+    /// `N`, `BH`, `BS`, `CH`, `CS`; the server's when absent.
     #[serde(default)]
     pub policy: Option<String>,
+    /// Seeds the policy's random choices (reproducible sessions).
     #[serde(default)]
     pub seed: Option<u64>,
     /// Marks the session's log as simulated (the group-conversation simulator sets it).
@@ -44,13 +49,17 @@ pub struct StartOptions {
     /// The session's policy parameters: a preset (`paper`, `deployment`)...
     #[serde(default)]
     pub preset: Option<String>,
-    /// ...and fields over it (a JSON object, body only); the Dialogue Manager checks them.
+    /// ...and fields over it (a JSON object, body only; `gamma_time`, `gamma_words`,
+    /// `window_s`, `community_graph`, `resolution`, `max_asks`, `silence_repeats`); the
+    /// Dialogue Manager checks them.
     #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    #[param(value_type = Option<String>)]
     pub policy_params: Option<Value>,
 }
 
 /// The 2023 client's `prev_speaker_info`.
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Default, Deserialize, utoipa::ToSchema)]
 pub struct PrevSpeakerInfo {
     #[serde(default)]
     pub id: String,
@@ -88,17 +97,25 @@ fn request_kind<'de, D: Deserializer<'de>>(
     Ok(Some(kind))
 }
 
-/// The body of `PUT /CAIR_hub`.
-#[derive(Debug, Deserialize)]
+/// The body of `PUT /CAIR_hub` (zlib-compressed JSON as the robot clients send it, or plain
+/// JSON with `Content-Type: application/json`).
+#[derive(Debug, Deserialize, utoipa::ToSchema)]
 pub struct PutRequest {
+    /// The turn XML `<response><profile_id value=...>text<speaking_time>s</speaking_time></profile_id>...</response>`, or plain text for single-user clients.
     pub client_sentence: String,
+    /// Send back what the last answer returned.
+    #[schema(value_type = Object)]
     pub dialogue_state: DialogueState,
+    /// The multi-party client's statistics (see the protocol; index 0 is the generic speaker).
     #[serde(default)]
+    #[schema(value_type = Option<Object>)]
     pub dialogue_statistics: Option<DialogueStatistics>,
     #[serde(default)]
     pub prev_speaker_info: Option<PrevSpeakerInfo>,
     /// 2024 client: absent for the 2023 one.
+    /// `1` (or `"reply"`): the reply; `2` (or `"continuation"`): what follows it.
     #[serde(default, deserialize_with = "request_kind")]
+    #[schema(value_type = Option<u8>)]
     pub req_type: Option<RequestKind>,
     /// 2024 client: gender and age of each registered speaker (no names).
     #[serde(default)]
@@ -107,10 +124,13 @@ pub struct PutRequest {
     // bounded like the rest by the body limits.
 }
 
-/// The answer to a multi-party client's PUT.
-#[derive(Debug, Serialize)]
+/// The answer to a multi-party client's PUT (a single-user client's `dialogue_sentence` is
+/// a string).
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 struct MultiPartyAnswer {
+    #[schema(value_type = Object)]
     dialogue_state: DialogueState,
+    #[schema(value_type = Option<Object>)]
     dialogue_statistics: Option<DialogueStatistics>,
     plan_sentence: String,
     plan: String,
@@ -168,6 +188,15 @@ pub(crate) async fn start_session(
     Ok(start)
 }
 
+/// Starts a session in the server's default language and policy (the 2023 and 2024 clients).
+#[utoipa::path(get, path = "/CAIR_hub", tag = "compatible", params(StartOptions),
+    responses(
+        (status = 200, description = "The first sentence and the initial dialogue state", body = StartResponse),
+        (status = 400, description = "`unknown_language`, `unknown_policy`, `not_zlib`, `bad_json`", body = ErrorBody),
+        (status = 422, description = "`invalid_policy_params`, `invalid_request`", body = ErrorBody),
+        (status = 429, description = "`site_quota_exceeded`: the site is at its cap of session logs", body = ErrorBody),
+        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
+        Refusals))]
 async fn start_default(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -176,6 +205,15 @@ async fn start_default(
     Ok(axum::Json(start_session(&state, &caller, query).await?).into_response())
 }
 
+#[utoipa::path(get, path = "/CAIR_hub/start", tag = "compatible", params(StartOptions),
+    request_body(content = StartOptions, description = "Optional: the options as JSON (plain or zlib)", content_type = "application/json"),
+    responses(
+        (status = 200, description = "The first sentence and the initial dialogue state", body = StartResponse),
+        (status = 400, description = "`unknown_language`, `unknown_policy`, `not_zlib`, `bad_json`", body = ErrorBody),
+        (status = 422, description = "`invalid_policy_params`, `invalid_request`", body = ErrorBody),
+        (status = 429, description = "`site_quota_exceeded`: the site is at its cap of session logs", body = ErrorBody),
+        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
+        Refusals))]
 /// `GET /CAIR_hub/start`: the language (and our optional `policy`, `seed`, `preset`,
 /// `policy_params`) in a JSON body
 /// (plain or zlib-compressed) or in the query string.
@@ -203,6 +241,22 @@ async fn start_with_language(
     Ok(axum::Json(start_session(&state, &caller, options).await?).into_response())
 }
 
+/// One turn of the compatible API: the robot's answer, the next state and statistics, and a
+/// plan when someone asked for an action.
+#[utoipa::path(put, path = "/CAIR_hub", tag = "compatible",
+    request_body(description = "zlib (RFC 1950) of the UTF-8 JSON of PutRequest (application/octet-stream), or that JSON", content(
+        (inline(Binary) = "application/octet-stream"),
+        (PutRequest = "application/json"))),
+    responses(
+        (status = 200, description = "The robot's answer", body = MultiPartyAnswer),
+        (status = 400, description = "`not_zlib`, `bad_json`", body = ErrorBody),
+        (status = 403, description = "`session_not_yours`: the session id's seal is another site's; or `scope_required`", body = ErrorBody),
+        (status = 413, description = "`body_too_large`, `turn_too_large`", body = ErrorBody),
+        (status = 422, description = "`invalid_request` (missing fields), `bad_turn_xml`, `unknown_speaker`, `size_mismatch`, `state_too_large`, `invalid_dialogue`", body = ErrorBody),
+        (status = 429, description = "`site_quota_exceeded`", body = ErrorBody),
+        (status = 500, description = "`internal_error`", body = ErrorBody),
+        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
+        (status = 401, description = "`token_required`, `bad_token` (with `--auth` only)", body = ErrorBody)))]
 async fn put_turn(
     State(state): State<AppState>,
     Caller(caller): Caller,

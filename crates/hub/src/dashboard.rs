@@ -18,18 +18,18 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::sync::Arc;
 
-use axum::Router;
 use axum::extract::{Path as UrlPath, State};
 use axum::http::{StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
 use futures_util::stream::{self, Stream};
 use serde::Serialize;
 use serde_json::Value;
 use tokio::sync::broadcast;
 
-use service_kit::auth::{Caller, Principal};
+use service_kit::ErrorBody;
+use service_kit::auth::{Caller, Principal, Refusals};
+use service_kit::openapi::{OpenApiRouter, routes};
 
 use crate::{AppState, HubError};
 
@@ -88,15 +88,15 @@ impl LiveFeed {
     }
 }
 
-pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/dashboard", get(page))
-        .route("/dashboard/app.js", get(script))
-        .route("/dashboard/style.css", get(style))
-        .route("/dashboard/api/sessions", get(list_sessions))
-        .route("/dashboard/api/sessions/{id}", get(session))
-        .route("/dashboard/api/sessions/{id}/log", get(session_log_file))
-        .route("/dashboard/api/sessions/{id}/live", get(live))
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(page))
+        .routes(routes!(script))
+        .routes(routes!(style))
+        .routes(routes!(list_sessions))
+        .routes(routes!(session))
+        .routes(routes!(session_log_file))
+        .routes(routes!(live))
 }
 
 fn asset(content_type: &'static str, body: &'static str) -> Response {
@@ -110,14 +110,23 @@ fn asset(content_type: &'static str, body: &'static str) -> Response {
         .into_response()
 }
 
+/// The dashboard page (its data needs an `admin` token, given in the page).
+#[utoipa::path(get, path = "/dashboard", tag = "dashboard",
+    responses((status = 200, description = "The page", content_type = "text/html")))]
 async fn page() -> Response {
     asset("text/html; charset=utf-8", PAGE)
 }
 
+/// The dashboard's script.
+#[utoipa::path(get, path = "/dashboard/app.js", tag = "dashboard",
+    responses((status = 200, description = "JavaScript", content_type = "text/javascript")))]
 async fn script() -> Response {
     asset("text/javascript; charset=utf-8", SCRIPT)
 }
 
+/// The dashboard's style sheet.
+#[utoipa::path(get, path = "/dashboard/style.css", tag = "dashboard",
+    responses((status = 200, description = "CSS", content_type = "text/css")))]
 async fn style() -> Response {
     asset("text/css; charset=utf-8", STYLE)
 }
@@ -136,7 +145,7 @@ fn checked_id(id: &str) -> Result<&str, HubError> {
     }
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 struct SessionSummary {
     session_id: String,
     policy: Option<String>,
@@ -181,6 +190,9 @@ fn summarise(path: &Path) -> Option<SessionSummary> {
     Some(summary)
 }
 
+/// The caller's site's sessions, newest first. Scope `admin`.
+#[utoipa::path(get, path = "/dashboard/api/sessions", tag = "dashboard",
+    responses((status = 200, description = "One summary a session (none when session logs are off)", body = Vec<SessionSummary>), Refusals))]
 async fn list_sessions(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -233,6 +245,13 @@ fn read_records(dir: &Path, id: &str) -> Result<Vec<Value>, HubError> {
         .collect())
 }
 
+/// One session: its log records and the site's speakers' names. Scope `admin`.
+#[utoipa::path(get, path = "/dashboard/api/sessions/{id}", tag = "dashboard", params(("id" = String, Path, description = "The session id (letters, digits, `-`)")),
+    responses(
+        (status = 200, description = "`{\"records\": [...], \"profiles\": {id: {\"name\", \"enrolled\"}}}`", content_type = "application/json"),
+        (status = 404, description = "`not_found`: no such session of the caller's site, or session logs are off", body = ErrorBody),
+        (status = 422, description = "`invalid_request`: the id is not letters, digits and `-`, or the log is too large", body = ErrorBody),
+        Refusals))]
 async fn session(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -287,6 +306,13 @@ async fn profiles(state: &AppState, caller: &Principal) -> serde_json::Map<Strin
     out
 }
 
+/// The session's log file as written (JSON Lines). Scope `admin`.
+#[utoipa::path(get, path = "/dashboard/api/sessions/{id}/log", tag = "dashboard", params(("id" = String, Path, description = "The session id (letters, digits, `-`)")),
+    responses(
+        (status = 200, description = "The log, one JSON record a line", content_type = "application/x-ndjson"),
+        (status = 404, description = "`not_found`: no such session of the caller's site, or session logs are off", body = ErrorBody),
+        (status = 422, description = "`invalid_request`: the id is not letters, digits and `-`, or the log is too large", body = ErrorBody),
+        Refusals))]
 async fn session_log_file(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -314,6 +340,11 @@ async fn session_log_file(
 
 /// Server-Sent Events: each turn of the session as it happens (`event: turn`, data: the
 /// [`LiveTurn`]); `event: lagged` when the page fell behind and should reload the log.
+#[utoipa::path(get, path = "/dashboard/api/sessions/{id}/live", tag = "dashboard", params(("id" = String, Path, description = "The session id (letters, digits, `-`)")),
+    responses(
+        (status = 200, description = "Server-Sent Events: `turn` (a live turn), `lagged`", content_type = "text/event-stream"),
+        (status = 422, description = "`invalid_request`: the id is not letters, digits and `-`", body = ErrorBody),
+        Refusals))]
 async fn live(
     State(state): State<AppState>,
     Caller(caller): Caller,

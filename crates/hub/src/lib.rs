@@ -33,7 +33,6 @@ pub mod dashboard;
 mod error;
 pub mod json_api;
 pub mod limits;
-mod openapi;
 pub mod session_log;
 mod site_args;
 pub mod turn;
@@ -216,6 +215,9 @@ pub async fn retention(state: AppState, shutdown: impl Future<Output = ()>) {
     }
 }
 
+/// The description of the Hub's OpenAPI document.
+const DESCRIPTION: &str = "The robot client's entry point. The compatible API (/CAIR_hub) takes zlib-compressed JSON exactly as the existing CAIR clients send it (plain JSON with Content-Type: application/json also works); the /api/v1 API takes plain JSON. With --auth, routes need `Authorization: Bearer TOKEN` or the /site/TOKEN path prefix (for robot clients, whose configuration holds only an address) with the scope their description names; /health, /ready, /openapi.json and the dashboard's page are public.";
+
 /// The Hub's routes.
 pub fn app(state: AppState) -> Router {
     let limit = state.config.max_body_bytes;
@@ -240,13 +242,13 @@ pub fn app(state: AppState) -> Router {
     if let Some(url) = &config.registration_url {
         checks.push(service_kit::ready::Check::http_health("registration", http, url).optional());
     }
-    let router = Router::new()
+    let routes = service_kit::openapi::router()
         .merge(compat::router())
         .merge(json_api::router())
-        .merge(openapi::router())
         .merge(dashboard::router())
         .merge(service_kit::health_router("hub"))
-        .merge(service_kit::ready::ready_router("hub", checks))
+        .merge(service_kit::ready::ready_router("hub", checks));
+    let router = service_kit::openapi::serve_document(routes, "CAIR-rs Hub", DESCRIPTION)
         .layer(DefaultBodyLimit::max(limit))
         .with_state(state);
     service_kit::auth::require(router, auth, access)

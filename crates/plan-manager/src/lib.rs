@@ -109,13 +109,18 @@ impl Default for AppState {
 
 /// The service's routes: `POST /plan`, `GET /health`.
 pub fn app(state: AppState) -> Router {
-    Router::new()
+    let routes = service_kit::openapi::router()
         .merge(plan::router())
         .merge(service_kit::health_router("plan-manager"))
         // Everything it needs is loaded before it serves: ready once it answers.
-        .merge(service_kit::ready::ready_router("plan-manager", Vec::new()))
-        .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
-        .with_state(state)
+        .merge(service_kit::ready::ready_router("plan-manager", Vec::new()));
+    service_kit::openapi::serve_document(
+        routes,
+        "CAIR-rs Plan Manager",
+        "Turns requests for actions in a turn's utterances (\"dance\", \"register me\") into the robot's plans.",
+    )
+    .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+    .with_state(state)
 }
 
 /// Serves the Plan Manager on an already-bound listener until `shutdown` resolves.

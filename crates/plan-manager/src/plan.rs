@@ -1,56 +1,37 @@
 //! `POST /plan`: the requests carried by one turn's utterances.
 
-use axum::Router;
 use axum::extract::State;
-use axum::routing::post;
-use serde::{Deserialize, Serialize};
-use serde_json::{Map, Value};
-use service_kit::Json;
+use serde_json::Value;
+use service_api::plan::{PlanRequest, PlanResponse};
+use service_kit::openapi::{OpenApiRouter, routes};
+use service_kit::{ErrorBody, Json};
 
 use crate::AppState;
 use crate::error::PlanError;
 use crate::intent::Language;
 
-/// What one speaker said.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Utterance {
-    pub profile_id: String,
-    pub text: String,
-}
-
-/// The body of `POST /plan`.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct PlanBody {
-    /// The client's language, in any spelling [`Language`] reads: `en-US`, `it-IT`, `en`,
-    /// `it_IT.UTF-8`, ...
-    pub language: String,
-    /// The turn's pieces in speaking order.
-    pub utterances: Vec<Utterance>,
-}
-
-/// The answer: `plan` and `plan_sentence` are `""`, `action` and `profile_id` null and
-/// `parameters` empty when no utterance asks for anything.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct PlanAnswer {
-    pub plan: String,
-    pub plan_sentence: String,
-    pub action: Option<String>,
-    pub parameters: Map<String, Value>,
-    /// The speaker of the utterance that carried the request.
-    pub profile_id: Option<String>,
-}
-
-pub(crate) fn router() -> Router<AppState> {
-    Router::new().route("/plan", post(plan))
+pub(crate) fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(plan))
 }
 
 /// Reads the utterances from the last to the first and answers the first request found:
 /// when several people ask for something in one turn, the latest request is the one the
 /// robot answers (the client runs one plan per turn, and the latest is the freshest).
+///
+/// `plan` and `plan_sentence` are `""`, `action` and `profile_id` null and `parameters`
+/// empty when no utterance asks for anything.
+#[utoipa::path(post, path = "/plan", tag = "plans",
+    request_body = PlanRequest,
+    responses(
+        (status = 200, description = "The plan of the latest request, or none", body = PlanResponse),
+        (status = 400, description = "`bad_json`: not JSON", body = ErrorBody),
+        (status = 413, description = "`body_too_large`", body = ErrorBody),
+        (status = 415, description = "`not_json`: no JSON content type", body = ErrorBody),
+        (status = 422, description = "`unknown_language`, `no_utterances`, `empty_profile_id`, `invalid_json_fields`", body = ErrorBody)))]
 async fn plan(
     State(state): State<AppState>,
-    Json(body): Json<PlanBody>,
-) -> Result<Json<PlanAnswer>, PlanError> {
+    Json(body): Json<PlanRequest>,
+) -> Result<Json<PlanResponse>, PlanError> {
     let language: Language = body.language.parse()?;
     if body.utterances.is_empty() {
         return Err(PlanError::NoUtterances);
@@ -69,7 +50,7 @@ async fn plan(
             .map(|request| (utterance, request))
     });
     let Some((utterance, request)) = found else {
-        return Ok(Json(PlanAnswer::default()));
+        return Ok(Json(PlanResponse::default()));
     };
     // Speaker ids (and words) only at DEBUG: INFO logs hold no personal data.
     tracing::info!(action = %request.action, "request recognised");
@@ -80,7 +61,7 @@ async fn plan(
         .into_iter()
         .map(|(key, value)| (key.to_owned(), Value::String(value)))
         .collect();
-    Ok(Json(PlanAnswer {
+    Ok(Json(PlanResponse {
         plan: request.plan,
         plan_sentence: request.plan_sentence,
         action: Some(request.action.name().to_owned()),
@@ -122,7 +103,7 @@ mod tests {
         post_raw(body.to_string(), Some("application/json")).await
     }
 
-    async fn answer(body: Value) -> PlanAnswer {
+    async fn answer(body: Value) -> PlanResponse {
         let (status, bytes) = post(body).await;
         assert_eq!(
             status,

@@ -1,8 +1,8 @@
 //! The real server on a loopback port, called over HTTP like the Hub calls it.
 
-use plan_manager::plan::PlanAnswer;
 use plan_manager::{AppState, run};
 use serde_json::json;
+use service_api::plan::PlanResponse as PlanAnswer;
 use tokio::net::TcpListener;
 use tokio::sync::oneshot;
 

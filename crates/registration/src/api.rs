@@ -1,21 +1,21 @@
 //! The HTTP handlers (see the crate docs for the table of calls).
 
-use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
 use axum::http::Method;
 use axum::http::StatusCode;
 use axum::response::IntoResponse;
-use axum::routing::{get, post};
 use serde::{Deserialize, Serialize};
-use service_kit::Json;
+use service_kit::auth::Refusals;
 use service_kit::auth::{Access, Caller, Principal, Scope};
+use service_kit::openapi::{Binary, OpenApiRouter, routes};
+use service_kit::{ErrorBody, Json, JsonBodyRejections};
 use speech::audio::{Audio, AudioError, load_wav};
 use speech::identify::{EnrollmentRefused, SpeakerProfile};
 use uuid::Uuid;
 
-use crate::store::{Gender, MetadataPatch, ProfileRecord, StoreOutcome, Who};
+use crate::store::{AuditEntry, Gender, MetadataPatch, ProfileRecord, StoreOutcome, Who};
 use crate::{AppState, GENERIC_SPEAKER, RegistrationError};
 
 /// Longest accepted name, in characters.
@@ -26,7 +26,7 @@ pub const MAX_AGE: u32 = 150;
 const ENROLL_ATTEMPTS: usize = 4;
 
 /// `POST /profiles` body.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NewProfile {
     /// The speaker's name (1-100 characters, no control characters).
@@ -39,7 +39,7 @@ pub struct NewProfile {
 }
 
 /// `PATCH /profiles/{id}` body; absent fields are kept.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ProfilePatch {
     /// New name.
@@ -54,7 +54,7 @@ pub struct ProfilePatch {
 }
 
 /// A profile as answered: metadata and enrollment status, never voice data.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ProfileView {
     /// UUID v4.
     pub profile_id: Uuid,
@@ -73,7 +73,7 @@ pub struct ProfileView {
 }
 
 /// Where an enrollment stands.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct EnrollmentView {
     /// Seconds of speech held.
     pub speech_seconds: f64,
@@ -86,7 +86,7 @@ pub struct EnrollmentView {
 }
 
 /// `POST /profiles/{id}/enrollment` answer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct EnrollmentAnswer {
     /// The profile.
     pub profile_id: Uuid,
@@ -107,7 +107,7 @@ pub struct EnrollmentAnswer {
 }
 
 /// One candidate of an identification.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct RankedProfile {
     /// The candidate.
     pub profile_id: String,
@@ -116,7 +116,7 @@ pub struct RankedProfile {
 }
 
 /// `POST /identify` answer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct IdentifyAnswer {
     /// The speaker, or the generic id below the threshold (or when nobody is enrolled).
     pub profile_id: String,
@@ -134,17 +134,35 @@ pub struct IdentifyAnswer {
     pub ranking: Vec<RankedProfile>,
 }
 
+/// `GET /profiles` answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct ProfileList {
+    /// The caller's site's profiles, oldest first.
+    pub profiles: Vec<ProfileView>,
+}
+
+/// `DELETE /profiles` and `DELETE /profiles/{id}` answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Deleted {
+    /// How many profiles were deleted (their voice data erased).
+    pub deleted: usize,
+}
+
+/// `GET /audit` answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct AuditLog {
+    /// Oldest first.
+    pub audit: Vec<AuditEntry>,
+}
+
 /// The routes of the API.
-pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/profiles", post(create).get(list).delete(delete_all))
-        .route(
-            "/profiles/{id}",
-            get(get_one).patch(patch).delete(delete_one),
-        )
-        .route("/profiles/{id}/enrollment", post(enroll))
-        .route("/identify", post(identify))
-        .route("/audit", get(audit_log))
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(create, list, delete_all))
+        .routes(routes!(get_one, patch, delete_one))
+        .routes(routes!(enroll))
+        .routes(routes!(identify))
+        .routes(routes!(audit_log))
 }
 
 /// Which scope each route needs (`service_kit::auth`): identification is the robot's;
@@ -153,7 +171,7 @@ pub fn router() -> Router<AppState> {
 pub fn access(method: &Method, path: &str) -> Access {
     let segments: Vec<&str> = path.trim_matches('/').split('/').collect();
     match (method, segments.as_slice()) {
-        (_, ["health" | "ready"]) => Access::Public,
+        (_, ["health" | "ready" | "openapi.json"]) => Access::Public,
         (&Method::POST, ["identify"]) => Access::Needs(Scope::Robot),
         (&Method::POST, ["profiles"]) => Access::Needs(Scope::Enrol),
         (&Method::GET | &Method::PATCH, ["profiles", _]) => Access::Needs(Scope::Enrol),
@@ -257,6 +275,13 @@ fn view(state: &AppState, r: ProfileRecord) -> ProfileView {
     }
 }
 
+/// Creates a profile (metadata only; the voice comes by enrollment). Scope `enrol`.
+#[utoipa::path(post, path = "/profiles", tag = "profiles",
+    request_body = NewProfile,
+    responses(
+        (status = 201, description = "The new profile", body = ProfileView),
+        (status = 422, description = "`invalid_request` (name, age), `invalid_json_fields`", body = ErrorBody),
+        JsonBodyRejections, Refusals))]
 async fn create(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -270,6 +295,9 @@ async fn create(
     Ok((StatusCode::CREATED, Json(view(&state, record))))
 }
 
+/// The caller's site's profiles. Scope `admin`.
+#[utoipa::path(get, path = "/profiles", tag = "profiles",
+    responses((status = 200, description = "Every profile of the site", body = ProfileList), Refusals))]
 async fn list(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -277,9 +305,16 @@ async fn list(
     let store = state.store.clone();
     let records = blocking(move || Ok(store.list(&caller.site)?)).await?;
     let profiles: Vec<ProfileView> = records.into_iter().map(|r| view(&state, r)).collect();
-    Ok(Json(serde_json::json!({ "profiles": profiles })))
+    Ok(Json(ProfileList { profiles }))
 }
 
+/// One profile and its enrollment progress. Scope `enrol`.
+#[utoipa::path(get, path = "/profiles/{id}", tag = "profiles", params(("id" = String, Path, description = "The profile id (a UUID)")),
+    responses(
+        (status = 200, description = "The profile", body = ProfileView),
+        (status = 404, description = "`unknown_profile`", body = ErrorBody),
+        (status = 422, description = "`bad_profile_id`: not a UUID", body = ErrorBody),
+        Refusals))]
 async fn get_one(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -293,6 +328,14 @@ async fn get_one(
     Ok(Json(view(&state, record)))
 }
 
+/// Changes a profile's name, gender or age; absent fields are kept. Scope `enrol`.
+#[utoipa::path(patch, path = "/profiles/{id}", tag = "profiles", params(("id" = String, Path, description = "The profile id (a UUID)")),
+    request_body = ProfilePatch,
+    responses(
+        (status = 200, description = "The changed profile", body = ProfileView),
+        (status = 404, description = "`unknown_profile`", body = ErrorBody),
+        (status = 422, description = "`bad_profile_id`, `invalid_request`, `invalid_json_fields`", body = ErrorBody),
+        JsonBodyRejections, Refusals))]
 async fn patch(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -312,6 +355,13 @@ async fn patch(
     Ok(Json(view(&state, record)))
 }
 
+/// Deletes a profile and erases its voice data. Scope `admin`.
+#[utoipa::path(delete, path = "/profiles/{id}", tag = "profiles", params(("id" = String, Path, description = "The profile id (a UUID)")),
+    responses(
+        (status = 200, description = "`{\"deleted\": 1}`", body = Deleted),
+        (status = 404, description = "`unknown_profile`", body = ErrorBody),
+        (status = 422, description = "`bad_profile_id`", body = ErrorBody),
+        Refusals))]
 async fn delete_one(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -323,9 +373,12 @@ async fn delete_one(
         return Err(RegistrationError::UnknownProfile(id));
     }
     tracing::debug!(profile_id = %uuid, "profile deleted");
-    Ok(Json(serde_json::json!({ "deleted": 1 })))
+    Ok(Json(Deleted { deleted: 1 }))
 }
 
+/// Deletes every profile of the caller's site and erases their voice data. Scope `admin`.
+#[utoipa::path(delete, path = "/profiles", tag = "profiles",
+    responses((status = 200, description = "How many were deleted", body = Deleted), Refusals))]
 async fn delete_all(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -333,9 +386,20 @@ async fn delete_all(
     let store = state.store.clone();
     let n = blocking(move || Ok(store.delete_all(who(&caller))?)).await?;
     tracing::info!(deleted = n, "all profiles deleted");
-    Ok(Json(serde_json::json!({ "deleted": n })))
+    Ok(Json(Deleted { deleted: n }))
 }
 
+/// Adds a recording to a profile's voice. Too little speech or too much noise is refused
+/// (nothing stored), with what to do. Scope `enrol`.
+#[utoipa::path(post, path = "/profiles/{id}/enrollment", tag = "profiles", params(("id" = String, Path, description = "The profile id (a UUID)")),
+    request_body(content = inline(Binary), content_type = "audio/wav", description = "A WAV recording (PCM or float, any rate, mono or stereo)"),
+    responses(
+        (status = 200, description = "Speech kept, estimated SNR, what is still needed", body = EnrollmentAnswer),
+        (status = 404, description = "`unknown_profile`", body = ErrorBody),
+        (status = 409, description = "`busy`: other enrollments of the profile kept winning; retry", body = ErrorBody),
+        (status = 413, description = "`body_too_large`", body = ErrorBody),
+        (status = 422, description = "`bad_profile_id`, `not_wav` and the other WAV errors, `no_speech`, `too_little_speech`, `too_noisy`", body = ErrorBody),
+        Refusals))]
 async fn enroll(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -406,7 +470,8 @@ async fn enroll(
 }
 
 /// `GET /audit?profile_id=&limit=` query.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct AuditQuery {
     /// Only this profile's rows.
@@ -418,6 +483,11 @@ pub struct AuditQuery {
 }
 
 /// `GET /audit`: the caller's site's audit log (who changed which profile, when; no values).
+#[utoipa::path(get, path = "/audit", tag = "profiles", params(AuditQuery),
+    responses(
+        (status = 200, description = "The site's audit rows, oldest first", body = AuditLog),
+        (status = 422, description = "`invalid_request` (query), `bad_profile_id`", body = ErrorBody),
+        Refusals))]
 async fn audit_log(
     State(state): State<AppState>,
     Caller(caller): Caller,
@@ -429,7 +499,7 @@ async fn audit_log(
     let limit = query.limit.unwrap_or(1000).clamp(1, 1000);
     let store = state.store.clone();
     let entries = blocking(move || Ok(store.audit_log(&caller.site, profile, limit)?)).await?;
-    Ok(Json(serde_json::json!({ "audit": entries })))
+    Ok(Json(AuditLog { audit: entries }))
 }
 
 /// Adds the sums of `extra` to `profile` (profiles hold unnormalised sums, so this is exact).
@@ -452,6 +522,14 @@ fn add_profile(profile: &mut SpeakerProfile, extra: &SpeakerProfile) {
     profile.speech_seconds += extra.speech_seconds;
 }
 
+/// Who is speaking in a recording, among the caller's site's profiles. Scope `robot`.
+#[utoipa::path(post, path = "/identify", tag = "identification",
+    request_body(content = inline(Binary), content_type = "audio/wav", description = "A WAV recording of one speaker"),
+    responses(
+        (status = 200, description = "The speaker (the generic id below the threshold), the score and the ranking", body = IdentifyAnswer),
+        (status = 413, description = "`body_too_large`", body = ErrorBody),
+        (status = 422, description = "`not_wav` and the other WAV errors", body = ErrorBody),
+        Refusals))]
 async fn identify(
     State(state): State<AppState>,
     Caller(caller): Caller,

@@ -135,15 +135,20 @@ pub fn app(state: AppState) -> Router {
                 .map_err(|e| e.to_string())
         }
     });
-    let router = Router::new()
+    let routes = service_kit::openapi::router()
         .merge(api::router())
         .merge(service_kit::health_router("registration"))
         .merge(service_kit::ready::ready_router(
             "registration",
             vec![database],
-        ))
-        .layer(DefaultBodyLimit::max(limit))
-        .with_state(state);
+        ));
+    let router = service_kit::openapi::serve_document(
+        routes,
+        "CAIR-rs Registration",
+        "Voice profiles of a site's speakers: creation, enrollment, identification, deletion (biometric data), the audit log. With --auth, every route but /health, /ready and /openapi.json needs `Authorization: Bearer TOKEN` (or the /site/TOKEN path prefix) with the scope its description names.",
+    )
+    .layer(DefaultBodyLimit::max(limit))
+    .with_state(state);
     service_kit::auth::require(router, auth, api::access)
 }
 

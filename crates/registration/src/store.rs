@@ -41,7 +41,7 @@ pub const DB_FILE: &str = "registration.sqlite3";
 const SCHEMA_VERSION: i64 = 2;
 
 /// The gender pronoun a speaker asked for, as the robot client spells it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub enum Gender {
     /// Female (`"f"`).
     #[serde(rename = "f")]
@@ -118,7 +118,7 @@ pub struct Who<'a> {
 }
 
 /// One row of the audit log.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct AuditEntry {
     /// Unix seconds.
     pub at: i64,

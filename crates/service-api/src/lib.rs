@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 ///
 /// `text` may contain `$<profile_id>`, which the client replaces by that speaker's name;
 /// `profile_id` is the speaker the piece is for (the generic id when nobody in particular).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SentencePiece(pub String, pub String, pub String);
 
 impl SentencePiece {
@@ -69,7 +69,7 @@ pub mod state_keys {
 }
 
 /// What a 2024 client tells about a registered speaker (`speakers_info`, names left out).
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SpeakerTraits {
     /// `f`, `m` or `nb`, as the client's registration wrote it.
     #[serde(default)]
@@ -99,7 +99,7 @@ pub mod dialogue {
     use crate::{SentencePiece, SpeakerTraits};
 
     /// `POST /start`: a new session.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct StartRequest {
         /// The client's language code (`en-US`, `it-IT`, `en`, `it`).
         pub language: String,
@@ -117,18 +117,21 @@ pub mod dialogue {
         /// Policy parameters over the preset's (a JSON object of `PolicyConfig` fields,
         /// e.g. `{"max_asks": 5}`).
         #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[schema(value_type = Option<Object>)]
         pub policy_params: Option<serde_json::Value>,
     }
 
     /// The answer to `POST /start`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct StartResponse {
         pub first_sentence: String,
+        /// The dialogue state (see the protocol): send back what the last answer returned.
+        #[schema(value_type = Object)]
         pub dialogue_state: DialogueState,
     }
 
     /// One piece of the user's turn, as the Dialogue Manager needs it.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct UserPiece {
         pub profile_id: String,
         pub text: String,
@@ -137,12 +140,15 @@ pub mod dialogue {
     }
 
     /// `POST /turn`: the user's turn, to be answered.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct TurnRequest {
         pub pieces: Vec<UserPiece>,
+        /// The dialogue state (see the protocol): send back what the last answer returned.
+        #[schema(value_type = Object)]
         pub dialogue_state: DialogueState,
         /// Absent for single-user clients, which keep no statistics.
         #[serde(default)]
+        #[schema(value_type = Option<Object>)]
         pub dialogue_statistics: Option<DialogueStatistics>,
         /// The topic of the previous turn, for the topic distance (`prev_speaker_info.topic`).
         #[serde(default)]
@@ -157,8 +163,10 @@ pub mod dialogue {
     }
 
     /// `POST /continue`: the rest of a turn a 2024 client asked in two requests.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct ContinueRequest {
+        /// The dialogue state (see the protocol): send back what the last answer returned.
+        #[schema(value_type = Object)]
         pub dialogue_state: DialogueState,
         #[serde(default)]
         pub speakers: BTreeMap<String, SpeakerTraits>,
@@ -166,16 +174,20 @@ pub mod dialogue {
 
     /// The answer to `POST /continue`: `dialogue_sentence[1..]` is what the robot says
     /// after the reply (`dialogue_sentence[0]` repeats the reply, as the client skips it).
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct ContinueResponse {
         pub dialogue_sentence: Vec<SentencePiece>,
+        /// The dialogue state (see the protocol): send back what the last answer returned.
+        #[schema(value_type = Object)]
         pub dialogue_state: DialogueState,
     }
 
     /// The answer to `POST /turn`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct TurnResponse {
         pub dialogue_sentence: Vec<SentencePiece>,
+        /// The dialogue state (see the protocol): send back what the last answer returned.
+        #[schema(value_type = Object)]
         pub dialogue_state: DialogueState,
         /// The topic of this turn (ontology id), `""` when none.
         pub topic: String,
@@ -191,14 +203,14 @@ pub mod plan {
     use serde_json::{Map, Value};
 
     /// What one speaker said, as the Plan Manager reads it.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct Utterance {
         pub profile_id: String,
         pub text: String,
     }
 
     /// `POST /plan`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct PlanRequest {
         pub language: String,
         pub utterances: Vec<Utterance>,
@@ -206,13 +218,14 @@ pub mod plan {
 
     /// The answer to `POST /plan`: `plan` and `plan_sentence` are `""` when nothing was
     /// requested.
-    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
     pub struct PlanResponse {
         pub plan: String,
         pub plan_sentence: String,
         #[serde(default)]
         pub action: Option<String>,
         #[serde(default)]
+        #[schema(value_type = Object)]
         pub parameters: Map<String, Value>,
         #[serde(default)]
         pub profile_id: Option<String>,

@@ -372,6 +372,24 @@ impl Principal {
     }
 }
 
+/// The answers of a route that needs a token, for its OpenAPI responses
+/// (`responses(..., Refusals)`): only when the service runs with `--auth`.
+#[derive(utoipa::IntoResponses)]
+pub enum Refusals {
+    /// No token, or one no site has.
+    #[response(
+        status = 401,
+        description = "`token_required`, `bad_token` (with `--auth` only)"
+    )]
+    Unauthorized(crate::ErrorBody),
+    /// A known token without the route's scope.
+    #[response(
+        status = 403,
+        description = "`scope_required`: the token lacks this route's scope"
+    )]
+    Forbidden(crate::ErrorBody),
+}
+
 /// Every way a request can fail authentication or authorisation.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum AuthError {

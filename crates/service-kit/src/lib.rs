@@ -19,6 +19,7 @@
 use std::future::Future;
 
 pub mod auth;
+pub mod openapi;
 pub mod protect;
 pub mod ready;
 pub mod tls;
@@ -30,11 +31,13 @@ use axum::extract::rejection::JsonRejection;
 use axum::extract::{FromRequest, Request};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use std::sync::Arc;
+
+use openapi::OpenApiRouter;
 use serde::{Deserialize, Serialize};
 
 /// The body of every error answer of every service.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ErrorBody {
     /// A short, stable, machine-readable name of the problem (`"bad_json"`, ...).
     pub error: String,
@@ -113,6 +116,28 @@ impl<T: Serialize> IntoResponse for Json<T> {
     }
 }
 
+/// The answers of a [`Json`] body that cannot be read, for a handler's OpenAPI responses
+/// (`responses(..., JsonBodyRejections)`); a body with missing or mistyped fields is the
+/// handler's own 422 (`invalid_json_fields`), listed with its other 422s.
+#[derive(utoipa::IntoResponses)]
+pub enum JsonBodyRejections {
+    /// Not JSON.
+    #[response(status = 400, description = "`bad_json`: the body is not JSON")]
+    BadJson(ErrorBody),
+    /// Over the service's body limit.
+    #[response(
+        status = 413,
+        description = "`body_too_large`: over the body size limit"
+    )]
+    TooLarge(ErrorBody),
+    /// No JSON content type.
+    #[response(
+        status = 415,
+        description = "`not_json`: the content type is not application/json"
+    )]
+    NotJson(ErrorBody),
+}
+
 /// Maps axum's JSON rejection to the shared shape, keeping its status and explanation.
 pub fn json_rejection_response(rejection: &JsonRejection) -> Response {
     let error = match rejection {
@@ -125,7 +150,7 @@ pub fn json_rejection_response(rejection: &JsonRejection) -> Response {
 }
 
 /// `GET /health`: `{"status": "ok", "service": NAME, "version": ...}`.
-pub fn health_router<S: Clone + Send + Sync + 'static>(service: &'static str) -> Router<S> {
+pub fn health_router<S: Clone + Send + Sync + 'static>(service: &'static str) -> OpenApiRouter<S> {
     health_router_with(service, serde_json::Map::new())
 }
 
@@ -134,20 +159,28 @@ pub fn health_router<S: Clone + Send + Sync + 'static>(service: &'static str) ->
 pub fn health_router_with<S: Clone + Send + Sync + 'static>(
     service: &'static str,
     details: serde_json::Map<String, serde_json::Value>,
-) -> Router<S> {
+) -> OpenApiRouter<S> {
     let mut body = serde_json::Map::new();
     body.insert("status".into(), "ok".into());
     body.insert("service".into(), service.into());
     body.insert("version".into(), env!("CARGO_PKG_VERSION").into());
     body.extend(details);
-    let body = serde_json::Value::Object(body);
-    Router::new().route(
-        "/health",
-        get(move || {
-            let body = body.clone();
-            async move { axum::Json(body) }
-        }),
-    )
+    let body = HealthBody(Arc::new(serde_json::Value::Object(body)));
+    use utoipa_axum::router::UtoipaMethodRouterExt;
+    OpenApiRouter::new().routes(openapi::routes!(health).layer(axum::Extension(body)))
+}
+
+/// The fixed answer of `/health`, built once.
+#[derive(Clone)]
+struct HealthBody(Arc<serde_json::Value>);
+
+/// Liveness: the process answers, with its service name, version and engine details.
+#[utoipa::path(get, path = "/health", tag = "operations",
+    responses((status = 200, description = "`{\"status\": \"ok\", \"service\", \"version\", ...details}`", content_type = "application/json")))]
+async fn health(
+    axum::Extension(body): axum::Extension<HealthBody>,
+) -> axum::Json<serde_json::Value> {
+    axum::Json(serde_json::Value::clone(&body.0))
 }
 
 /// How log events are written on stderr.
@@ -257,7 +290,7 @@ mod tests {
 
     #[tokio::test]
     async fn health_answers_ok() {
-        let app: Router = health_router("test-service");
+        let app: Router = health_router("test-service").into();
         let response = app
             .oneshot(Request::get("/health").body(Body::empty()).unwrap())
             .await

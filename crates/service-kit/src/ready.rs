@@ -11,10 +11,12 @@ use std::pin::Pin;
 use std::sync::Arc;
 use std::time::Duration;
 
-use axum::Router;
+use axum::Extension;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use utoipa_axum::router::UtoipaMethodRouterExt;
+
+use crate::openapi::{OpenApiRouter, routes};
 use serde_json::{Map, Value, json};
 
 /// The longest one check may take before it counts as failed.
@@ -84,15 +86,28 @@ impl Check {
 pub fn ready_router<S: Clone + Send + Sync + 'static>(
     service: &'static str,
     checks: Vec<Check>,
-) -> Router<S> {
-    let checks = Arc::new(checks);
-    Router::new().route(
-        "/ready",
-        get(move || {
-            let checks = checks.clone();
-            async move { readiness(service, &checks).await }
-        }),
-    )
+) -> OpenApiRouter<S> {
+    let checks = ServiceChecks {
+        service,
+        checks: Arc::new(checks),
+    };
+    OpenApiRouter::new().routes(routes!(ready).layer(Extension(checks)))
+}
+
+/// The checks `/ready` runs, and whose they are.
+#[derive(Clone)]
+struct ServiceChecks {
+    service: &'static str,
+    checks: Arc<Vec<Check>>,
+}
+
+/// Readiness: every check of this service, named `ok` or `failing`.
+#[utoipa::path(get, path = "/ready", tag = "operations",
+    responses(
+        (status = 200, description = "`{\"status\": \"ready\", \"checks\": {name: \"ok\" | \"failing\"}}` (a failing check is optional)", content_type = "application/json"),
+        (status = 503, description = "`not_ready`: a required check fails (named in `checks`; the reasons are in the log)", body = crate::ErrorBody)))]
+async fn ready(Extension(checks): Extension<ServiceChecks>) -> Response {
+    readiness(checks.service, &checks.checks).await
 }
 
 async fn readiness(service: &'static str, checks: &[Check]) -> Response {
@@ -141,7 +156,7 @@ mod tests {
     use tower::ServiceExt;
 
     async fn call(checks: Vec<Check>) -> (StatusCode, Value) {
-        let app: Router = ready_router("test", checks);
+        let app: axum::Router = ready_router("test", checks).into();
         let response = app
             .oneshot(Request::get("/ready").body(Body::empty()).unwrap())
             .await

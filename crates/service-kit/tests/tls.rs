@@ -45,7 +45,7 @@ async fn serve_tls(args: &TlsArgs, protection: Protection) -> std::net::SocketAd
     assert!(listener.is_tls());
     tokio::spawn(serve_protected(
         listener,
-        health_router("tls-test"),
+        health_router("tls-test").into(),
         protection,
         std::future::pending(),
     ));

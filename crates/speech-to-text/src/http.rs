@@ -8,7 +8,7 @@ use reqwest::{Client, multipart};
 use serde::Deserialize;
 use speech::audio::{Audio, write_wav_16bit};
 
-use crate::{HttpConfig, Language, SpeechToText, SttError, Transcript, audio};
+use crate::{HttpConfig, Language, LanguageChoice, SpeechToText, SttError, Transcript, audio};
 
 /// Most bytes of an answer read: a transcript of 300 s of speech is a few kB, so anything near
 /// this is not a transcription answer and must not be buffered without bound.
@@ -36,6 +36,10 @@ pub struct HttpEngine {
 #[derive(Deserialize)]
 struct Answer {
     text: String,
+    /// What the server heard, in `verbose_json` answers (OpenAI: `"english"`; some servers a
+    /// code such as `"en"`).
+    #[serde(default)]
+    language: Option<String>,
 }
 
 impl HttpEngine {
@@ -107,8 +111,10 @@ impl HttpEngine {
     }
 }
 
-impl SpeechToText for HttpEngine {
-    fn transcribe(&self, audio: &Audio, language: Language) -> Result<Transcript, SttError> {
+impl HttpEngine {
+    /// One request: `language` given, or absent for the server to detect it (then asked as
+    /// `verbose_json`, whose answer names the language heard).
+    fn request(&self, audio: &Audio, language: Option<Language>) -> Result<Answer, SttError> {
         // 16 kHz is what the servers' models use; sending it instead of 44.1 kHz cuts the upload
         // by almost three.
         let wav = write_wav_16bit(&audio::to_engine_rate(audio)?);
@@ -116,11 +122,15 @@ impl SpeechToText for HttpEngine {
             .file_name("segment.wav")
             .mime_str("audio/wav")
             .map_err(|e| SttError::Config(e.to_string()))?;
-        let form = multipart::Form::new()
+        let mut form = multipart::Form::new()
             .part("file", file)
-            .text("model", self.model.clone())
-            .text("language", language.code())
-            .text("response_format", "json");
+            .text("model", self.model.clone());
+        form = match language {
+            Some(language) => form
+                .text("language", language.code())
+                .text("response_format", "json"),
+            None => form.text("response_format", "verbose_json"),
+        };
         let mut request = self.client.post(&self.url).multipart(form);
         if let Some(key) = &self.api_key {
             request = request.bearer_auth(key);
@@ -153,11 +163,32 @@ impl SpeechToText for HttpEngine {
                 body: text.chars().take(BODY_EXCERPT_CHARS).collect(),
             });
         }
-        let answer: Answer = serde_json::from_slice(&body).map_err(|e| {
+        serde_json::from_slice(&body).map_err(|e| {
             let excerpt: String = String::from_utf8_lossy(&body).chars().take(80).collect();
             SttError::BadResponse(format!("expected {{\"text\": ...}}: {e} in {excerpt:?}"))
-        })?;
+        })
+    }
+}
+
+impl SpeechToText for HttpEngine {
+    fn transcribe(&self, audio: &Audio, language: Language) -> Result<Transcript, SttError> {
+        let answer = self.request(audio, Some(language))?;
         Ok(Transcript::from_raw(&answer.text, language))
+    }
+
+    /// Under [`LanguageChoice::Detect`] the server detects the language; one it names that
+    /// is neither Italian nor English (or none) is reported as the fallback.
+    fn transcribe_in(&self, audio: &Audio, choice: LanguageChoice) -> Result<Transcript, SttError> {
+        let LanguageChoice::Detect { fallback } = choice else {
+            return self.transcribe(audio, choice.fallback());
+        };
+        let answer = self.request(audio, None)?;
+        let heard = answer
+            .language
+            .as_deref()
+            .and_then(Language::from_tag)
+            .unwrap_or(fallback);
+        Ok(Transcript::from_raw(&answer.text, heard))
     }
 
     fn name(&self) -> &'static str {

@@ -64,6 +64,7 @@
 //! The trait is synchronous (decoding is CPU-bound, the HTTP engine blocks): async services call
 //! it inside `tokio::task::spawn_blocking`.
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 mod audio;
@@ -158,6 +159,25 @@ pub trait SpeechToText: Send + Sync {
     /// The numeric precision of an in-process model (`int8`, `float32`), for `/health`.
     fn compute_type(&self) -> Option<&'static str> {
         None
+    }
+}
+
+/// A stop flag set when this guard is dropped. A request handler holds it: axum drops the
+/// handler's future when the client disconnects, and the work given [`StopOnDrop::flag`]
+/// (through [`SpeechToText::transcribe_until`]) then stops at its next step.
+#[derive(Debug, Default)]
+pub struct StopOnDrop(Arc<AtomicBool>);
+
+impl StopOnDrop {
+    /// The flag the work checks.
+    pub fn flag(&self) -> Arc<AtomicBool> {
+        self.0.clone()
+    }
+}
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
     }
 }
 

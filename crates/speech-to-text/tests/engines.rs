@@ -1,25 +1,15 @@
-//! Engine tests on the committed espeak-ng fixtures: pocketsphinx directly, the HTTP engine
-//! against a real loopback server (`openai_compatible_router` serving pocketsphinx, or small
-//! misbehaving servers for the error paths), and the router's request validation.
+//! Engine tests on the committed espeak-ng fixtures: pocketsphinx directly, and the engine
+//! configuration. The HTTP engine is tested against real servers in the `stt-server` crate.
 
 #![cfg(feature = "pocketsphinx")]
 
-use std::net::SocketAddr;
 use std::sync::{Arc, OnceLock};
-use std::time::Duration;
 
-use axum::Router;
-use axum::body::Body;
-use axum::extract::Multipart;
-use axum::http::{HeaderMap, Request, StatusCode};
-use axum::routing::post;
-use speech::audio::{Audio, load_wav, write_wav_16bit};
+use speech::audio::{Audio, load_wav};
 use speech_to_text::{
-    HttpConfig, HttpEngine, Language, PocketsphinxConfig, PocketsphinxEngine, SpeechToText,
-    SttConfig, SttError, build_engine,
+    Language, PocketsphinxConfig, PocketsphinxEngine, SpeechToText, SttConfig, SttError,
+    build_engine,
 };
-use stt_server::{TRANSCRIPTIONS_PATH, openai_compatible_router};
-use tower::ServiceExt;
 
 fn fixture(name: &str) -> Audio {
     let path = format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -39,35 +29,6 @@ fn assert_words(text: &str, words: &[&str]) {
     for w in words {
         assert!(heard.contains(w), "{w:?} not in transcript {text:?}");
     }
-}
-
-/// Serves `router` on a free loopback port from its own thread and runtime, so that the
-/// blocking HTTP engine can be called from the test thread; returns the base URL with `/v1`.
-fn serve(router: Router) -> String {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    listener.set_nonblocking(true).unwrap();
-    let addr: SocketAddr = listener.local_addr().unwrap();
-    std::thread::spawn(move || {
-        let rt = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-            .unwrap();
-        rt.block_on(async move {
-            let listener = tokio::net::TcpListener::from_std(listener).unwrap();
-            axum::serve(listener, router).await.unwrap();
-        });
-    });
-    format!("http://{addr}/v1")
-}
-
-fn http_engine(base_url: String, timeout_secs: f64, api_key: Option<&str>) -> HttpEngine {
-    HttpEngine::new(&HttpConfig {
-        base_url,
-        timeout_secs,
-        api_key: api_key.map(str::to_owned),
-        ..HttpConfig::default()
-    })
-    .unwrap()
 }
 
 // ---- pocketsphinx ----
@@ -185,160 +146,6 @@ fn build_engine_follows_the_configuration() {
     assert!(matches!(build_engine(&config), Err(SttError::Config(_))));
 }
 
-// ---- HTTP engine against real servers ----
-
-#[test]
-fn http_engine_matches_pocketsphinx_through_the_router() {
-    let url = serve(openai_compatible_router(pocketsphinx()));
-    let engine = http_engine(url, 60.0, None);
-    let audio = fixture("en-05.wav");
-    let remote = engine.transcribe(&audio, Language::En).unwrap();
-    assert_words(&remote.text, &["brothers", "sisters"]);
-    // The engine uploads 16 kHz 16-bit audio; pocketsphinx works at that rate, so the remote and
-    // the local transcripts agree exactly.
-    let local = pocketsphinx().transcribe(&audio, Language::En).unwrap();
-    assert_eq!(remote, local);
-}
-
-#[test]
-fn http_engine_reports_the_servers_refusal() {
-    let url = serve(openai_compatible_router(pocketsphinx()));
-    let err = http_engine(url, 60.0, None)
-        .transcribe(&fixture("it-01.wav"), Language::It)
-        .unwrap_err();
-    match err {
-        SttError::Status { status, body } => {
-            assert_eq!(status, 400);
-            assert!(body.contains("it-IT"), "{body}");
-            assert!(body.contains("invalid_request_error"), "{body}");
-        }
-        other => panic!("expected Status, got {other:?}"),
-    }
-}
-
-#[test]
-fn http_engine_reports_an_unreachable_server() {
-    // A port that was free a moment ago and has no listener now.
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let err = http_engine(format!("http://127.0.0.1:{port}/v1"), 5.0, None)
-        .transcribe(&fixture("en-08.wav"), Language::En)
-        .unwrap_err();
-    assert!(matches!(err, SttError::Unreachable { .. }), "{err:?}");
-}
-
-/// Reads every field of an upload.
-async fn drain(mut form: Multipart) {
-    while let Some(field) = form.next_field().await.unwrap() {
-        field.bytes().await.unwrap();
-    }
-}
-
-#[test]
-fn http_engine_reports_bad_answers() {
-    // Each reads the whole upload first, as real servers do: answering before it is read
-    // makes the client see a broken pipe instead of the answer.
-    let router = Router::new()
-        .route(
-            "/bad/v1/audio/transcriptions",
-            post(|form: Multipart| async {
-                drain(form).await;
-                "this is not json"
-            }),
-        )
-        .route(
-            "/notext/v1/audio/transcriptions",
-            post(|form: Multipart| async {
-                drain(form).await;
-                axum::Json(serde_json::json!({"transcript": "hi"}))
-            }),
-        )
-        .route(
-            "/fail/v1/audio/transcriptions",
-            post(|form: Multipart| async {
-                drain(form).await;
-                (StatusCode::SERVICE_UNAVAILABLE, "overloaded ".repeat(100))
-            }),
-        );
-    let base = serve(router);
-    let base = base.trim_end_matches("/v1");
-    let audio = fixture("en-08.wav");
-    for path in ["bad", "notext"] {
-        let err = http_engine(format!("{base}/{path}/v1"), 5.0, None)
-            .transcribe(&audio, Language::En)
-            .unwrap_err();
-        assert!(matches!(err, SttError::BadResponse(_)), "{path}: {err:?}");
-    }
-    match http_engine(format!("{base}/fail/v1"), 5.0, None).transcribe(&audio, Language::En) {
-        Err(SttError::Status { status, body }) => {
-            assert_eq!(status, 503);
-            assert!(body.starts_with("overloaded overloaded"));
-            assert!(body.chars().count() <= 300, "{} characters", body.len());
-        }
-        other => panic!("expected Status, got {other:?}"),
-    }
-}
-
-#[test]
-fn http_engine_times_out() {
-    let router = Router::new().route(
-        TRANSCRIPTIONS_PATH,
-        post(|form: Multipart| async {
-            drain(form).await;
-            tokio::time::sleep(Duration::from_secs(5)).await;
-            axum::Json(serde_json::json!({"text": "too late"}))
-        }),
-    );
-    let err = http_engine(serve(router), 0.3, None)
-        .transcribe(&fixture("en-08.wav"), Language::En)
-        .unwrap_err();
-    assert!(matches!(err, SttError::Timeout { .. }), "{err:?}");
-}
-
-#[test]
-fn http_engine_sends_the_key_model_and_language() {
-    // Echoes what it received, so the normalised transcript shows the request's fields.
-    let router = Router::new().route(
-        TRANSCRIPTIONS_PATH,
-        post(
-            |headers: HeaderMap, mut form: axum::extract::Multipart| async move {
-                let mut seen = vec![
-                    headers
-                        .get("authorization")
-                        .and_then(|v| v.to_str().ok())
-                        .unwrap_or("no key")
-                        .to_owned(),
-                ];
-                while let Some(field) = form.next_field().await.unwrap() {
-                    let name = field.name().unwrap().to_owned();
-                    if name == "file" {
-                        let audio = load_wav(&field.bytes().await.unwrap()).unwrap();
-                        seen.push(format!("file at {}", audio.sample_rate));
-                    } else {
-                        seen.push(format!("{name} {}", field.text().await.unwrap()));
-                    }
-                }
-                axum::Json(serde_json::json!({"text": seen.join(", ")}))
-            },
-        ),
-    );
-    let url = serve(router);
-    let t = http_engine(url.clone(), 5.0, Some("sk-test"))
-        .transcribe(&fixture("it-01.wav"), Language::It)
-        .unwrap();
-    assert_eq!(
-        t.text,
-        "bearer sk test file at 16000 model whisper 1 language it response format json"
-    );
-    let t = http_engine(url, 5.0, None)
-        .transcribe(&fixture("en-08.wav"), Language::En)
-        .unwrap();
-    assert!(t.text.starts_with("no key file at 16000"), "{}", t.text);
-}
-
 #[tokio::test]
 async fn http_engine_can_be_built_and_dropped_in_async_code() {
     // Services build engines in their async main; the engine's runtime must not panic there.
@@ -348,111 +155,4 @@ async fn http_engine_can_be_built_and_dropped_in_async_code() {
     })
     .unwrap();
     drop(engine);
-}
-
-// ---- the router's validation ----
-
-const BOUNDARY: &str = "cair-test-boundary";
-
-fn multipart(parts: &[(&str, &[u8])]) -> Request<Body> {
-    let mut body = Vec::new();
-    for (name, value) in parts {
-        let filename = if *name == "file" {
-            "; filename=\"a.wav\""
-        } else {
-            ""
-        };
-        body.extend_from_slice(
-            format!(
-                "--{BOUNDARY}\r\nContent-Disposition: form-data; name=\"{name}\"{filename}\r\n\r\n"
-            )
-            .as_bytes(),
-        );
-        body.extend_from_slice(value);
-        body.extend_from_slice(b"\r\n");
-    }
-    body.extend_from_slice(format!("--{BOUNDARY}--\r\n").as_bytes());
-    Request::post(TRANSCRIPTIONS_PATH)
-        .header(
-            "content-type",
-            format!("multipart/form-data; boundary={BOUNDARY}"),
-        )
-        .body(Body::from(body))
-        .unwrap()
-}
-
-async fn call(request: Request<Body>) -> (StatusCode, String) {
-    let response = openai_compatible_router(pocketsphinx())
-        .oneshot(request)
-        .await
-        .unwrap();
-    let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .unwrap();
-    (status, String::from_utf8(bytes.to_vec()).unwrap())
-}
-
-fn error_message(body: &str) -> String {
-    let v: serde_json::Value = serde_json::from_str(body).unwrap();
-    assert_eq!(v["error"]["type"], "invalid_request_error", "{body}");
-    v["error"]["message"].as_str().unwrap().to_owned()
-}
-
-#[tokio::test]
-async fn router_answers_json_and_text() {
-    let wav = write_wav_16bit(&fixture("en-05.wav"));
-    let (status, body) = call(multipart(&[
-        ("model", b"any"),
-        ("file", &wav),
-        ("language", b"en-US"),
-    ]))
-    .await;
-    assert_eq!(status, StatusCode::OK, "{body}");
-    let v: serde_json::Value = serde_json::from_str(&body).unwrap();
-    assert_words(v["text"].as_str().unwrap(), &["brothers", "sisters"]);
-
-    let (status, body) = call(multipart(&[("file", &wav), ("response_format", b"text")])).await;
-    assert_eq!(status, StatusCode::OK);
-    assert_words(&body, &["brothers", "sisters"]);
-}
-
-#[tokio::test]
-async fn router_health_names_the_engine() {
-    let (status, body) = call(Request::get("/health").body(Body::empty()).unwrap()).await;
-    assert_eq!(status, StatusCode::OK, "{body}");
-    let v: serde_json::Value = serde_json::from_str(&body).unwrap();
-    assert_eq!(v["service"], "stt-server", "{body}");
-    assert_eq!(v["engine"], "pocketsphinx", "{body}");
-}
-
-#[tokio::test]
-async fn router_refuses_bad_requests() {
-    let wav = write_wav_16bit(&fixture("en-08.wav"));
-    let cases: Vec<(Request<Body>, &str)> = vec![
-        (multipart(&[("model", b"whisper-1")]), "`file` is missing"),
-        (multipart(&[("file", b"RIFF....WAVEnope")]), "invalid WAV"),
-        (multipart(&[("file", b"")]), "invalid WAV"),
-        (multipart(&[("file", &wav), ("language", b"fr")]), "\"fr\""),
-        (
-            multipart(&[("file", &wav), ("response_format", b"srt")]),
-            "srt",
-        ),
-        (
-            Request::post(TRANSCRIPTIONS_PATH)
-                .header("content-type", "application/json")
-                .body(Body::from("{}"))
-                .unwrap(),
-            "multipart",
-        ),
-    ];
-    for (request, expected) in cases {
-        let (status, body) = call(request).await;
-        assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
-        let message = error_message(&body);
-        assert!(
-            message.contains(expected),
-            "{expected:?} not in {message:?}"
-        );
-    }
 }

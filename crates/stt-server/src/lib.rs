@@ -13,10 +13,10 @@ use axum::extract::multipart::MultipartRejection;
 use axum::extract::{DefaultBodyLimit, Multipart, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use axum::routing::post;
 use serde_json::json;
+use service_kit::openapi::routes;
 
-use speech_to_text::{Language, LanguageChoice, SpeechToText, SttError};
+use speech_to_text::{Language, LanguageChoice, SpeechToText, StopOnDrop, SttError};
 
 /// The route, as OpenAI names it.
 pub const TRANSCRIPTIONS_PATH: &str = "/v1/audio/transcriptions";
@@ -24,21 +24,31 @@ pub const TRANSCRIPTIONS_PATH: &str = "/v1/audio/transcriptions";
 /// OpenAI's own upload limit: 25 MB, about 4.5 minutes of 44.1 kHz 16-bit mono.
 const MAX_UPLOAD_BYTES: usize = 25 * 1024 * 1024;
 
-/// A router serving [`TRANSCRIPTIONS_PATH`] with `engine`.
+/// A router serving [`TRANSCRIPTIONS_PATH`] with `engine`, and `/health`, `/ready` and
+/// `/openapi.json`.
 ///
-/// Multipart fields: `file` (a WAV, required), `language` (`en`, `it`, `en-US`, ...; English when
-/// absent, since the engines here do not detect the language), `response_format` (`json`, the
-/// default, or `text`); `model`, `prompt`, `temperature` and any other field are accepted and
-/// ignored. The answer is `{"text": "..."}` with the normalised transcript.
+/// Multipart fields: `file` (a WAV, required), `language` (`en`, `it`, `en-US`, ..., or `auto`;
+/// when absent or `auto` the engine detects Italian or English, English when it cannot tell),
+/// `response_format` (`json`, the default, `text`, or `verbose_json`, which adds the language
+/// heard as OpenAI names it: `"italian"`, `"english"`); `model`, `prompt`, `temperature` and
+/// any other field are accepted and ignored. The answer is `{"text": "..."}` with the
+/// normalised transcript.
 pub fn openai_compatible_router(engine: Arc<dyn SpeechToText>) -> Router {
     let mut details = serde_json::Map::new();
     details.insert("engine".into(), engine.name().into());
     details.insert("compute_type".into(), engine.compute_type().into());
-    Router::new()
-        .route(TRANSCRIPTIONS_PATH, post(transcribe))
+    let routes = service_kit::openapi::router()
+        .routes(routes!(transcribe))
         .merge(service_kit::health_router_with("stt-server", details))
-        .layer(DefaultBodyLimit::max(MAX_UPLOAD_BYTES))
-        .with_state(engine)
+        // The engine is loaded before the router exists: ready once it answers.
+        .merge(service_kit::ready::ready_router("stt-server", Vec::new()));
+    service_kit::openapi::serve_document(
+        routes,
+        "CAIR-rs speech-to-text server",
+        "OpenAI's POST /v1/audio/transcriptions on an offline engine (Whisper, pocketsphinx). Errors answer in OpenAI's shape, {\"error\": {\"message\", \"type\", \"param\", \"code\"}}.",
+    )
+    .layer(DefaultBodyLimit::max(MAX_UPLOAD_BYTES))
+    .with_state(engine)
 }
 
 /// An error answer.
@@ -59,6 +69,14 @@ impl ApiError {
 impl From<SttError> for ApiError {
     fn from(e: SttError) -> Self {
         match e {
+            SttError::Stopped => {
+                // Nobody reads this answer: the client has gone.
+                tracing::info!("transcription stopped: the client went away");
+                Self {
+                    status: StatusCode::from_u16(499).unwrap_or(StatusCode::BAD_REQUEST),
+                    message: "the client closed the request".into(),
+                }
+            }
             SttError::UnsupportedLanguage(_)
             | SttError::ModelMissing { .. }
             | SttError::InvalidAudio(_)
@@ -88,12 +106,64 @@ impl IntoResponse for ApiError {
     }
 }
 
+/// OpenAI's error shape.
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)] // described, built with `json!`
+struct OpenAiError {
+    error: OpenAiErrorDetail,
+}
+
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)]
+struct OpenAiErrorDetail {
+    message: String,
+    /// `invalid_request_error` or `server_error`.
+    r#type: String,
+    param: Option<String>,
+    code: Option<String>,
+}
+
+/// The multipart form of a transcription request.
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)]
+struct TranscriptionForm {
+    /// A WAV recording.
+    #[schema(value_type = String, format = Binary)]
+    file: Vec<u8>,
+    /// `it`, `en`, `it-IT`, ..., or `auto` (the default: the engine detects it).
+    language: Option<String>,
+    /// `json` (default), `text` or `verbose_json`.
+    response_format: Option<String>,
+    /// Accepted and ignored (the server has one model).
+    model: Option<String>,
+}
+
+/// A `json` or `verbose_json` answer.
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)]
+struct TranscriptionAnswer {
+    /// The normalised transcript (lower case, no punctuation).
+    text: String,
+    /// `verbose_json` only: the language transcribed, as OpenAI names it (`italian`, `english`).
+    language: Option<String>,
+}
+
 #[derive(Clone, Copy, PartialEq)]
 enum Format {
     Json,
     Text,
+    VerboseJson,
 }
 
+/// Transcribes a WAV recording, as OpenAI's endpoint does.
+#[utoipa::path(post, path = "/v1/audio/transcriptions", tag = "transcription",
+    request_body(content = TranscriptionForm, content_type = "multipart/form-data"),
+    responses(
+        (status = 200, description = "The transcript (`text/plain` under `response_format=text`)", body = TranscriptionAnswer),
+        (status = 400, description = "Not multipart, no `file`, not a WAV, an unsupported language or format", body = OpenAiError),
+        (status = 413, description = "Over 25 MB", body = OpenAiError),
+        (status = 499, description = "The client closed the request (logged only)", body = OpenAiError),
+        (status = 500, description = "The engine failed", body = OpenAiError)))]
 async fn transcribe(
     State(engine): State<Arc<dyn SpeechToText>>,
     multipart: Result<Multipart, MultipartRejection>,
@@ -117,22 +187,17 @@ async fn transcribe(
         match name.as_str() {
             "file" => file = Some(field.bytes().await.map_err(read_error)?),
             "language" => {
-                language = LanguageChoice::Given(
-                    field
-                        .text()
-                        .await
-                        .map_err(read_error)?
-                        .parse::<Language>()
-                        .map_err(SttError::from)?,
-                )
+                let text = field.text().await.map_err(read_error)?;
+                language = LanguageChoice::parse(&text, Language::En).map_err(SttError::from)?;
             }
             "response_format" => {
                 format = match field.text().await.map_err(read_error)?.trim() {
                     "json" | "" => Format::Json,
                     "text" => Format::Text,
+                    "verbose_json" => Format::VerboseJson,
                     other => {
                         return Err(ApiError::bad_request(format!(
-                            "response_format {other:?} is not supported (json or text)"
+                            "response_format {other:?} is not supported (json, text or verbose_json)"
                         )));
                     }
                 }
@@ -144,17 +209,26 @@ async fn transcribe(
     let file =
         file.ok_or_else(|| ApiError::bad_request("the multipart field `file` is missing"))?;
     let audio = speech::audio::load_wav(&file).map_err(SttError::from)?;
-    let transcript = tokio::task::spawn_blocking(move || engine.transcribe_in(&audio, language))
-        .await
-        .map_err(|e| {
-            tracing::error!(error = %e, "transcription task failed");
-            ApiError {
-                status: StatusCode::INTERNAL_SERVER_ERROR,
-                message: "transcription failed".into(),
-            }
-        })??;
+    // Dropped with this future when the client disconnects: the engine then stops.
+    let client_gone = StopOnDrop::default();
+    let stop = client_gone.flag();
+    let transcript =
+        tokio::task::spawn_blocking(move || engine.transcribe_until(&audio, language, &stop))
+            .await
+            .map_err(|e| {
+                tracing::error!(error = %e, "transcription task failed");
+                ApiError {
+                    status: StatusCode::INTERNAL_SERVER_ERROR,
+                    message: "transcription failed".into(),
+                }
+            })??;
     Ok(match format {
         Format::Json => axum::Json(json!({"text": transcript.text})).into_response(),
         Format::Text => transcript.text.into_response(),
+        Format::VerboseJson => axum::Json(json!({
+            "text": transcript.text,
+            "language": transcript.language.english_name().to_lowercase(),
+        }))
+        .into_response(),
     })
 }

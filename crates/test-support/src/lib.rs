@@ -7,6 +7,7 @@
 //! - [`service`]: a service's `run(listener, state, shutdown)` on a free loopback port, stopped on
 //!   request; free ports; waiting until a service answers `/health`.
 //! - [`http`]: JSON and WAV requests answered with `(status, JSON)`.
+//! - [`openapi`]: a running service's `/openapi.json` checked against its routes.
 //! - [`signal`]: deterministic background noise.
 //! - `voice` (feature `voice`): the Registration and Audio Recorder services with the real models,
 //!   and enrolment of an FSDD speaker.
@@ -15,6 +16,7 @@
 
 pub mod fsdd;
 pub mod http;
+pub mod openapi;
 pub mod reference;
 pub mod service;
 pub mod signal;

@@ -574,6 +574,8 @@ async fn ready_names_the_service_that_is_down() {
     assert_eq!(body["checks"]["plan_manager"], "ok", "{body}");
 
     split.stop_dialogue_manager().await;
+    // A check's outcome is reused for a moment (a flood of `/ready` costs one check a second).
+    tokio::time::sleep(service_kit::ready::CHECK_REUSE).await;
     let (status, body) = get(&client, &ready).await;
     assert_eq!(status, 503, "{body}");
     assert_eq!(body["error"], "not_ready", "{body}");

@@ -5,8 +5,19 @@ use std::process::Command;
 
 use cair::system::{SystemConfig, VoiceServices};
 
-fn cair() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cair"))
+/// Runs `cair serve --config FILE ARGS...`, which must fail; its exit code and stderr.
+fn serve_refused(file: &std::path::Path, args: &[&str]) -> (Option<i32>, String) {
+    let output = Command::new(env!("CARGO_BIN_EXE_cair"))
+        .args(["serve", "--config"])
+        .arg(file)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(!output.status.success(), "cair serve started");
+    (
+        output.status.code(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -15,24 +26,11 @@ fn a_config_file_sets_flags_and_the_command_line_wins() {
     let file = dir.path().join("cair.toml");
     // A public host without --auth: refused before anything binds, which shows the file was read.
     std::fs::write(&file, "host = \"0.0.0.0\"\nno-session-logs = true\n").unwrap();
-    let output = cair()
-        .args(["serve", "--config"])
-        .arg(&file)
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let (_, stderr) = serve_refused(&file, &[]);
     assert!(stderr.contains("refusing to listen on 0.0.0.0"), "{stderr}");
     // The command line's --policy overrides the file's, and a bad value names the flag.
     std::fs::write(&file, "policy = \"BS\"\n").unwrap();
-    let output = cair()
-        .args(["serve", "--config"])
-        .arg(&file)
-        .args(["--policy", "XX"])
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let (_, stderr) = serve_refused(&file, &["--policy", "XX"]);
     assert!(
         stderr.contains("--policy") && stderr.contains("XX"),
         "{stderr}"
@@ -44,25 +42,14 @@ fn a_bad_config_file_is_named_with_its_line() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("cair.toml");
     std::fs::write(&file, "hub-port = 5000\nhub-prot = 5001\n").unwrap();
-    let output = cair()
-        .args(["serve", "--config"])
-        .arg(&file)
-        .output()
-        .unwrap();
-    assert_eq!(output.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let (code, stderr) = serve_refused(&file, &[]);
+    assert_eq!(code, Some(2));
     assert!(
         stderr.contains("cair.toml") && stderr.contains("line 2") && stderr.contains("hub-prot"),
         "{stderr}"
     );
     std::fs::write(&file, "hub-port = \"many\"\n").unwrap();
-    let output = cair()
-        .args(["serve", "--config"])
-        .arg(&file)
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let (_, stderr) = serve_refused(&file, &[]);
     assert!(
         stderr.contains("--hub-port") && stderr.contains("many"),
         "{stderr}"

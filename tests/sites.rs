@@ -50,6 +50,17 @@ fn auth_file(t: &Tokens, extra_b: &str) -> String {
     )
 }
 
+/// The system with the two sites of [`auth_file`], default caps, no retention.
+async fn start_with_sites(data_dir: &Path, t: &Tokens) -> cair::system::System {
+    start(
+        data_dir,
+        &auth_file(t, ""),
+        hub::session_log::SiteLimits::default(),
+        None,
+    )
+    .await
+}
+
 async fn start(
     data_dir: &Path,
     auth: &str,
@@ -153,13 +164,7 @@ fn wav(speaker: &str, indices: std::ops::Range<usize>) -> Vec<u8> {
 async fn a_token_sees_and_changes_only_its_own_site() {
     let data = tempfile::tempdir().unwrap();
     let t = tokens();
-    let system = start(
-        data.path(),
-        &auth_file(&t, ""),
-        hub::session_log::SiteLimits::default(),
-        None,
-    )
-    .await;
+    let system = start_with_sites(data.path(), &t).await;
     let hub = system.hub_url();
     let reg = format!("http://{}", system.registration.expect("registration runs"));
 
@@ -533,13 +538,7 @@ async fn retention_deletes_old_logs_and_keeps_recent_ones() {
 async fn a_data_subject_is_exported_and_erased_with_the_cli() {
     let data = tempfile::tempdir().unwrap();
     let t = tokens();
-    let system = start(
-        data.path(),
-        &auth_file(&t, ""),
-        hub::session_log::SiteLimits::default(),
-        None,
-    )
-    .await;
+    let system = start_with_sites(data.path(), &t).await;
     let hub = system.hub_url();
     let reg = format!("http://{}", system.registration.expect("registration runs"));
     let (status, created) = call(
@@ -640,13 +639,7 @@ async fn a_data_subject_is_exported_and_erased_with_the_cli() {
         .collect();
     assert_eq!(names, ["Carlo"]);
     // The deletion is in the audit log (read through the service, as the site's admin).
-    let system = start(
-        data.path(),
-        &auth_file(&t, ""),
-        hub::session_log::SiteLimits::default(),
-        None,
-    )
-    .await;
+    let system = start_with_sites(data.path(), &t).await;
     let reg = format!("http://{}", system.registration.unwrap());
     let (_, audit) = get(
         &format!("{reg}/audit?profile_id={bianca}"),

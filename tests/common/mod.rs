@@ -13,15 +13,40 @@ use dialogue_state::{DialogueStatistics, Piece, Turn};
 use pepper_client::{ClientConfig, Gender, PepperClient, RobotAnswer};
 use test_support::service::{Service, closed_url, free_port, wait_for_port};
 
-/// The whole system in this process, every port chosen by the OS.
-pub async fn start_system() -> System {
-    let data_dir = std::env::temp_dir().join(format!("cair-test-{}", std::process::id()));
-    cair::system::start(SystemConfig {
+/// The whole system in this process, every port chosen by the OS, its data in a temporary
+/// folder removed when it is dropped.
+pub async fn start_system() -> TestSystem {
+    let data = tempfile::tempdir().expect("a temporary folder");
+    let system = cair::system::start(SystemConfig {
         session_logs: false,
-        ..SystemConfig::on_free_ports(data_dir)
+        ..SystemConfig::on_free_ports(data.path().to_owned())
     })
     .await
-    .expect("the system starts")
+    .expect("the system starts");
+    TestSystem {
+        system,
+        _data: data,
+    }
+}
+
+/// A [`System`] and its data folder.
+pub struct TestSystem {
+    system: System,
+    _data: tempfile::TempDir,
+}
+
+impl std::ops::Deref for TestSystem {
+    type Target = System;
+    fn deref(&self) -> &System {
+        &self.system
+    }
+}
+
+impl TestSystem {
+    /// Stops every service, then removes the data.
+    pub async fn shutdown(self) -> anyhow::Result<()> {
+        self.system.shutdown().await
+    }
 }
 
 /// A turn from `(speaker, text, seconds)` pieces.

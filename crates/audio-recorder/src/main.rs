@@ -13,15 +13,6 @@ use clap::Parser;
     about = "CAIR-rs Audio Recorder: turn segmentation, speech-to-text and speaker identification"
 )]
 struct Args {
-    /// Address to listen on.
-    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
-    host: String,
-    /// Listen on a non-loopback address although no authentication protects the service.
-    #[arg(long, env = "CAIR_INSECURE")]
-    insecure: bool,
-    /// The sites and their tokens (TOML, see `cair auth token`); every call then needs a token.
-    #[arg(long, env = "CAIR_AUTH_FILE")]
-    auth: Option<std::path::PathBuf>,
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_AUDIO_RECORDER_PORT", default_value_t = 5004)]
     port: u16,
@@ -47,25 +38,20 @@ struct Args {
     /// Speech-to-text engine settings.
     #[command(flatten)]
     stt: speech_to_text::SttConfig,
-    /// Optional TLS on this service's port.
     #[command(flatten)]
-    tls: service_kit::tls::TlsArgs,
+    auth: service_kit::auth::AuthArgs,
     #[command(flatten)]
-    log: service_kit::LogArgs,
+    listen: service_kit::ListenArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
     let args = Args::parse();
-    service_kit::init_tracing(args.log.log_format);
+    service_kit::init_tracing(args.listen.log.log_format);
     let result = async {
         let engine = speech_to_text::build_engine(&args.stt)?;
-        let auth = match &args.auth {
-            Some(path) => Some(Arc::new(service_kit::auth::Auth::load(path)?)),
-            None => None,
-        };
-        service_kit::protect::check_bind(&args.host, auth.is_some(), args.insecure)
-            .map_err(anyhow::Error::msg)?;
+        let auth = args.auth.load()?;
+        let authenticated = auth.is_some();
         let config = audio_recorder::RecorderConfig {
             registration_url: args.registration_url,
             default_language: args.language,
@@ -73,7 +59,7 @@ async fn main() -> ExitCode {
             ..audio_recorder::RecorderConfig::default()
         };
         let state = audio_recorder::AppState::new(config, Arc::from(engine))?;
-        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
+        let listener = args.listen.bind(args.port, authenticated).await?;
         audio_recorder::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }

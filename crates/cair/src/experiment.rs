@@ -140,13 +140,8 @@ fn prepare_sessions_dir(dir: &Path, overwrite: bool) -> anyhow::Result<()> {
     if !dir.exists() {
         return Ok(());
     }
-    let mut old = Vec::new();
-    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
-        let path = entry?.path();
-        if path.extension().is_some_and(|e| e == "jsonl") {
-            old.push(path);
-        }
-    }
+    let old =
+        hub::session_log::log_files(dir).with_context(|| format!("reading {}", dir.display()))?;
     if old.is_empty() {
         return Ok(());
     }

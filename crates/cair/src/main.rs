@@ -212,15 +212,8 @@ struct ServeArgs {
     voice_encoder: Option<PathBuf>,
     /// The speaker identification threshold on the cosine score, -1 to 1 (default: the
     /// calibrated one).
-    #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD", value_parser = cosine_threshold)]
+    #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD", value_parser = registration::cosine_threshold)]
     identify_threshold: Option<f32>,
-}
-
-fn cosine_threshold(text: &str) -> Result<f32, String> {
-    match text.parse::<f32>() {
-        Ok(t) if (-1.0..=1.0).contains(&t) => Ok(t),
-        _ => Err(format!("{text:?} is not a cosine score between -1 and 1")),
-    }
 }
 
 #[derive(Debug, Args)]
@@ -368,7 +361,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<ExitCode> {
     // Read into the command line before parsing (`expand_config_file`); declared for --help.
     let _ = args.config;
     service_kit::init_tracing(args.log.log_format);
-    let auth = args.sites.load_auth()?;
+    let auth = args.sites.auth.load()?;
     service_kit::protect::check_bind(&args.host, auth.is_some(), args.insecure)
         .map_err(anyhow::Error::msg)?;
     let config = cair::system::SystemConfig {

@@ -39,15 +39,7 @@ fn open(data_dir: &Path) -> anyhow::Result<Store> {
 /// The session logs of a site (`DATA_DIR/sessions[/SITE]/*.jsonl`).
 fn session_logs(data_dir: &Path, site: &str) -> Vec<PathBuf> {
     let dir = hub::session_log::site_dir(&data_dir.join("sessions"), site);
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "jsonl"))
-        .collect();
-    files.sort();
-    files
+    hub::session_log::log_files(&dir).unwrap_or_default()
 }
 
 /// The data a site holds about its profiles (or `profile` only), as JSON.

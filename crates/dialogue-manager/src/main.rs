@@ -13,9 +13,6 @@ use policies::{PolicyConfig, PolicyKind};
 #[derive(Debug, Parser)]
 #[command(version, about = "CAIR-rs Dialogue Manager")]
 struct Args {
-    /// Address to listen on.
-    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
-    host: String,
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_DIALOGUE_MANAGER_PORT", default_value_t = 5001)]
     port: u16,
@@ -31,17 +28,14 @@ struct Args {
     ontology: Option<PathBuf>,
     #[command(flatten)]
     llm: dialogue_manager::llm::LlmArgs,
-    /// Optional TLS on this service's port.
     #[command(flatten)]
-    tls: service_kit::tls::TlsArgs,
-    #[command(flatten)]
-    log: service_kit::LogArgs,
+    listen: service_kit::ListenArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
     let args = Args::parse();
-    service_kit::init_tracing(args.log.log_format);
+    service_kit::init_tracing(args.listen.log.log_format);
     let result = async {
         let ontology = match &args.ontology {
             Some(path) => Ontology::from_path(path)
@@ -61,7 +55,8 @@ async fn main() -> ExitCode {
             engine: Arc::new(engine),
             llm,
         };
-        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
+        // No tokens here: beyond loopback only with --insecure (the Hub is its one client).
+        let listener = args.listen.bind(args.port, false).await?;
         dialogue_manager::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }

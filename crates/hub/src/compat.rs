@@ -16,10 +16,10 @@ use service_api::dialogue::StartRequest;
 use service_api::state_keys;
 
 use service_api::dialogue::StartResponse;
-use service_kit::ErrorBody;
 use service_kit::auth::{Caller, Principal, Refusals};
 use service_kit::openapi::{Binary, OpenApiRouter, routes};
 
+use crate::error::{StartErrors, TurnErrors};
 use crate::session_log::SessionInfo;
 use crate::turn::{Counting, TurnInput, hub_counts};
 use crate::{AppState, HubError, codec, turn, upstream};
@@ -144,14 +144,7 @@ pub(crate) async fn start_session(
 ) -> Result<service_api::dialogue::StartResponse, HubError> {
     // A site at its cap of session logs gets no new session (it would have no log).
     if let Some(dir) = state.log_dir(&caller.site) {
-        let site = caller.site.to_string();
-        let usage = {
-            let (usage, dir, s) = (state.usage.clone(), dir.clone(), site.clone());
-            tokio::task::spawn_blocking(move || usage.get(&dir, &s))
-                .await
-                .map_err(|e| HubError::Internal(e.to_string()))?
-        };
-        crate::session_log::check_quota(usage, state.config.limits_of(&site), &site, true)?;
+        turn::check_site_quota(state, &dir, &caller.site, true).await?;
     }
     // A client that names no language gets the server's: the operator's `--language` as set,
     // or the default until the first turns' words say otherwise.
@@ -192,10 +185,7 @@ pub(crate) async fn start_session(
 #[utoipa::path(get, path = "/CAIR_hub", tag = "compatible", params(StartOptions),
     responses(
         (status = 200, description = "The first sentence and the initial dialogue state", body = StartResponse),
-        (status = 400, description = "`unknown_language`, `unknown_policy`, `not_zlib`, `bad_json`", body = ErrorBody),
-        (status = 422, description = "`invalid_policy_params`, `invalid_request`", body = ErrorBody),
-        (status = 429, description = "`site_quota_exceeded`: the site is at its cap of session logs", body = ErrorBody),
-        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
+        StartErrors,
         Refusals))]
 async fn start_default(
     State(state): State<AppState>,
@@ -209,10 +199,7 @@ async fn start_default(
     request_body(content = StartOptions, description = "Optional: the options as JSON (plain or zlib)", content_type = "application/json"),
     responses(
         (status = 200, description = "The first sentence and the initial dialogue state", body = StartResponse),
-        (status = 400, description = "`unknown_language`, `unknown_policy`, `not_zlib`, `bad_json`", body = ErrorBody),
-        (status = 422, description = "`invalid_policy_params`, `invalid_request`", body = ErrorBody),
-        (status = 429, description = "`site_quota_exceeded`: the site is at its cap of session logs", body = ErrorBody),
-        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
+        StartErrors,
         Refusals))]
 /// `GET /CAIR_hub/start`: the language (and our optional `policy`, `seed`, `preset`,
 /// `policy_params`) in a JSON body
@@ -249,14 +236,7 @@ async fn start_with_language(
         (PutRequest = "application/json"))),
     responses(
         (status = 200, description = "The robot's answer", body = MultiPartyAnswer),
-        (status = 400, description = "`not_zlib`, `bad_json`", body = ErrorBody),
-        (status = 403, description = "`session_not_yours`: the session id's seal is another site's; or `scope_required`", body = ErrorBody),
-        (status = 413, description = "`body_too_large`, `turn_too_large`", body = ErrorBody),
-        (status = 422, description = "`invalid_request` (missing fields), `bad_turn_xml`, `unknown_speaker`, `size_mismatch`, `state_too_large`, `invalid_dialogue`", body = ErrorBody),
-        (status = 429, description = "`site_quota_exceeded`", body = ErrorBody),
-        (status = 500, description = "`internal_error`", body = ErrorBody),
-        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
-        (status = 401, description = "`token_required`, `bad_token` (with `--auth` only)", body = ErrorBody)))]
+        TurnErrors))]
 async fn put_turn(
     State(state): State<AppState>,
     Caller(caller): Caller,

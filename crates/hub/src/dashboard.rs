@@ -201,16 +201,11 @@ async fn list_sessions(
         return Ok(axum::Json(Vec::<SessionSummary>::new()).into_response());
     };
     let sessions = tokio::task::spawn_blocking(move || {
-        let mut sessions: Vec<SessionSummary> = std::fs::read_dir(&dir)
-            .map(|entries| {
-                entries
-                    .filter_map(Result::ok)
-                    .map(|e| e.path())
-                    .filter(|p| p.extension().is_some_and(|e| e == "jsonl"))
-                    .filter_map(|p| summarise(&p))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let mut sessions: Vec<SessionSummary> = crate::session_log::log_files(&dir)
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|p| summarise(p))
+            .collect();
         sessions.sort_by(|a, b| b.modified_unix_s.total_cmp(&a.modified_unix_s));
         sessions.truncate(MAX_LISTED_SESSIONS);
         sessions

@@ -1,6 +1,7 @@
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use dialogue_state::DialogueError;
+use service_kit::ErrorBody;
 
 /// Everything a Hub request can fail with, each mapped to one status and JSON error.
 #[derive(Debug, thiserror::Error)]
@@ -114,4 +115,58 @@ impl IntoResponse for HubError {
         };
         service_kit::error_response(status, self.name(), detail)
     }
+}
+
+/// The error answers of starting a session, for the OpenAPI document.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // a description: the answers are built by `HubError`
+pub(crate) enum StartErrors {
+    #[response(
+        status = 400,
+        description = "`unknown_language`, `unknown_policy`, `not_zlib`, `bad_json`"
+    )]
+    BadRequest(ErrorBody),
+    #[response(
+        status = 422,
+        description = "`invalid_policy_params`, `invalid_request`"
+    )]
+    Invalid(ErrorBody),
+    #[response(
+        status = 429,
+        description = "`site_quota_exceeded`: the site is at its cap of session logs"
+    )]
+    Quota(ErrorBody),
+    #[response(status = 503, description = "`dialogue_manager_unavailable`")]
+    Unavailable(ErrorBody),
+}
+
+/// The error answers of a turn (compatible or JSON), for the OpenAPI document.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // a description: the answers are built by `HubError`
+pub(crate) enum TurnErrors {
+    #[response(status = 400, description = "`not_zlib`, `bad_json`")]
+    BadRequest(ErrorBody),
+    #[response(
+        status = 401,
+        description = "`token_required`, `bad_token` (with `--auth` only)"
+    )]
+    Unauthorized(ErrorBody),
+    #[response(
+        status = 403,
+        description = "`session_not_yours`: the session id's seal is another site's; `scope_required`"
+    )]
+    Forbidden(ErrorBody),
+    #[response(status = 413, description = "`body_too_large`, `turn_too_large`")]
+    TooLarge(ErrorBody),
+    #[response(
+        status = 422,
+        description = "`invalid_request` or `invalid_json_fields` (missing fields), `bad_turn_xml`, `unknown_speaker`, `size_mismatch`, `state_too_large`, `invalid_dialogue`"
+    )]
+    Invalid(ErrorBody),
+    #[response(status = 429, description = "`site_quota_exceeded`")]
+    Quota(ErrorBody),
+    #[response(status = 500, description = "`internal_error`")]
+    Internal(ErrorBody),
+    #[response(status = 503, description = "`dialogue_manager_unavailable`")]
+    Unavailable(ErrorBody),
 }

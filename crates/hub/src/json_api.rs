@@ -11,6 +11,7 @@ use service_kit::openapi::{OpenApiRouter, routes};
 use service_kit::{ErrorBody, Json};
 
 use crate::compat::{StartOptions, start_session};
+use crate::error::{StartErrors, TurnErrors};
 use crate::turn::{Counting, TurnInput};
 use crate::{AppState, HubError, turn};
 
@@ -72,10 +73,7 @@ pub struct ApiTurnResponse {
 #[utoipa::path(post, path = "/api/v1/sessions", tag = "json", request_body = StartOptions,
     responses(
         (status = 200, description = "The first sentence and the initial dialogue state", body = StartResponse),
-        (status = 400, description = "`unknown_language`, `unknown_policy`, `not_zlib`, `bad_json`", body = ErrorBody),
-        (status = 422, description = "`invalid_policy_params`, `invalid_request`", body = ErrorBody),
-        (status = 429, description = "`site_quota_exceeded`: the site is at its cap of session logs", body = ErrorBody),
-        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
+        StartErrors,
         (status = 413, description = "`body_too_large`", body = ErrorBody),
         (status = 415, description = "`not_json`", body = ErrorBody),
         Refusals))]
@@ -93,14 +91,7 @@ async fn create_session(
     responses(
         (status = 200, description = "The robot's answer", body = ApiTurnResponse),
         (status = 415, description = "`not_json`", body = ErrorBody),
-        (status = 400, description = "`not_zlib`, `bad_json`", body = ErrorBody),
-        (status = 403, description = "`session_not_yours`: the session id's seal is another site's; or `scope_required`", body = ErrorBody),
-        (status = 413, description = "`body_too_large`, `turn_too_large`", body = ErrorBody),
-        (status = 422, description = "`invalid_request` or `invalid_json_fields` (missing fields), `bad_turn_xml`, `unknown_speaker`, `size_mismatch`, `state_too_large`, `invalid_dialogue`", body = ErrorBody),
-        (status = 429, description = "`site_quota_exceeded`", body = ErrorBody),
-        (status = 500, description = "`internal_error`", body = ErrorBody),
-        (status = 503, description = "`dialogue_manager_unavailable`", body = ErrorBody),
-        (status = 401, description = "`token_required`, `bad_token` (with `--auth` only)", body = ErrorBody)))]
+        TurnErrors))]
 async fn take_turn(
     State(state): State<AppState>,
     Caller(caller): Caller,

@@ -9,12 +9,8 @@ use clap::Parser;
 #[derive(Debug, Parser)]
 #[command(version, about = "CAIR-rs Hub: the robot client's entry point")]
 struct Args {
-    /// Address to listen on.
-    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
-    host: String,
-    /// Listen on a non-loopback address although no authentication protects the service.
-    #[arg(long, env = "CAIR_INSECURE")]
-    insecure: bool,
+    #[command(flatten)]
+    listen: service_kit::ListenArgs,
     #[command(flatten)]
     sites: hub::SiteArgs,
     /// Port to listen on (0: any free port).
@@ -43,21 +39,15 @@ struct Args {
     /// Timeout of one call to a service behind the Hub, in milliseconds.
     #[arg(long, env = "CAIR_UPSTREAM_TIMEOUT_MS", default_value_t = 10_000)]
     upstream_timeout_ms: u64,
-    /// Optional TLS on this service's port.
-    #[command(flatten)]
-    tls: service_kit::tls::TlsArgs,
-    #[command(flatten)]
-    log: service_kit::LogArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
     let args = Args::parse();
-    service_kit::init_tracing(args.log.log_format);
+    service_kit::init_tracing(args.listen.log.log_format);
     let result = async {
-        let auth = args.sites.load_auth()?;
-        service_kit::protect::check_bind(&args.host, auth.is_some(), args.insecure)
-            .map_err(anyhow::Error::msg)?;
+        let auth = args.sites.auth.load()?;
+        let authenticated = auth.is_some();
         let config = hub::HubConfig {
             dialogue_manager_url: args.dialogue_manager_url,
             plan_manager_url: args.plan_manager_url,
@@ -71,7 +61,7 @@ async fn main() -> ExitCode {
         };
         let state = hub::AppState::new(config)?;
         tokio::spawn(hub::retention(state.clone(), std::future::pending()));
-        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
+        let listener = args.listen.bind(args.port, authenticated).await?;
         hub::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }

@@ -102,10 +102,7 @@ pub const KEY_FILE: &str = ".session-key";
 impl SessionKey {
     /// A new random key (kept in memory only).
     pub fn random() -> Self {
-        use rand::RngCore;
-        let mut key = [0u8; 32];
-        rand::rng().fill_bytes(&mut key);
-        Self(key)
+        Self(service_kit::auth::random_key())
     }
 
     /// The key stored in `dir/.session-key`, created (mode 0600) when absent.
@@ -161,12 +158,7 @@ impl SessionKey {
 
     /// The seal of session `id` of `site`, in hex.
     pub fn seal(&self, site: &str, id: &str) -> String {
-        self.mac(site, id)
-            .finalize()
-            .into_bytes()
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect()
+        hex::encode(self.mac(site, id).finalize().into_bytes())
     }
 
     /// Whether `info` carries the seal of its id for `site` (compared in constant time).
@@ -198,6 +190,19 @@ pub fn site_dir(base: &Path, site: &str) -> PathBuf {
     } else {
         base.join(site)
     }
+}
+
+/// The session log files (`*.jsonl`) directly in `dir`, sorted by name.
+pub fn log_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e == "jsonl") && path.is_file() {
+            files.push(path);
+        }
+    }
+    files.sort();
+    Ok(files)
 }
 
 /// How much session log a site may keep.
@@ -234,12 +239,8 @@ pub struct SiteUsage {
 
 fn scan(dir: &Path) -> SiteUsage {
     let mut usage = SiteUsage::default();
-    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
-        let path = entry.path();
-        if path.extension().is_some_and(|e| e == "jsonl")
-            && let Ok(metadata) = entry.metadata()
-            && metadata.is_file()
-        {
+    for path in log_files(dir).unwrap_or_default() {
+        if let Ok(metadata) = std::fs::metadata(&path) {
             usage.sessions += 1;
             usage.bytes += metadata.len();
         }

@@ -1,7 +1,5 @@
 //! The command-line flags of sites and session logs, shared by the `hub` binary and `cair serve`.
 
-use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Duration;
 
 use crate::session_log::SiteLimits;
@@ -9,10 +7,8 @@ use crate::session_log::SiteLimits;
 /// Sites, tokens and the session logs' retention and caps.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SiteArgs {
-    /// The sites and their tokens (TOML; `cair auth token` makes the lines): every call then
-    /// needs a token, and sees only its site.
-    #[arg(long, env = "CAIR_AUTH_FILE")]
-    pub auth: Option<PathBuf>,
+    #[command(flatten)]
+    pub auth: service_kit::auth::AuthArgs,
     /// Session logs (and robot client logs) older than this many days are deleted (checked
     /// hourly); kept when absent.
     #[arg(long, env = "CAIR_RETENTION_DAYS", value_parser = clap::value_parser!(u32).range(1..))]
@@ -26,16 +22,6 @@ pub struct SiteArgs {
 }
 
 impl SiteArgs {
-    /// The auth file, read and checked; `None` without `--auth`.
-    pub fn load_auth(
-        &self,
-    ) -> Result<Option<Arc<service_kit::auth::Auth>>, service_kit::auth::AuthFileError> {
-        self.auth
-            .as_deref()
-            .map(|path| service_kit::auth::Auth::load(path).map(Arc::new))
-            .transpose()
-    }
-
     /// How long logs are kept; `None`: for ever.
     pub fn retention(&self) -> Option<Duration> {
         self.retention_days

@@ -294,16 +294,26 @@ async fn own_session(
         _ => SessionInfo::sealed(false, None, &state.session_key, site),
     };
     if let Some(dir) = log_dir {
-        let usage = {
-            let (usage, dir, s) = (state.usage.clone(), dir.to_owned(), site.to_owned());
-            tokio::task::spawn_blocking(move || usage.get(&dir, &s))
-                .await
-                .map_err(|e| HubError::Internal(e.to_string()))?
-        };
-        let new_session = info.turns == 0;
-        session_log::check_quota(usage, state.config.limits_of(site), site, new_session)?;
+        check_site_quota(state, dir, site, info.turns == 0).await?;
     }
     Ok(info)
+}
+
+/// Refuses a turn (or, `new_session`, a session) of a site at its caps of session logs. The
+/// site's usage is counted once (a directory scan, off the async threads) and then kept.
+pub(crate) async fn check_site_quota(
+    state: &AppState,
+    dir: &std::path::Path,
+    site: &str,
+    new_session: bool,
+) -> Result<(), HubError> {
+    let usage = {
+        let (usage, dir, s) = (state.usage.clone(), dir.to_owned(), site.to_owned());
+        tokio::task::spawn_blocking(move || usage.get(&dir, &s))
+            .await
+            .map_err(|e| HubError::Internal(e.to_string()))?
+    };
+    session_log::check_quota(usage, state.config.limits_of(site), site, new_session)
 }
 
 /// Runs one turn end to end.

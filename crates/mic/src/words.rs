@@ -367,23 +367,9 @@ mod tests {
 
     #[test]
     fn the_answered_gender_word_maps_back_in_the_client() {
-        // The client: female_list checked first, then male_list, by substring.
-        let client = |answer: &str| {
-            let a = answer.to_lowercase();
-            if ["female", "femmina", "femminile", "donna"]
-                .iter()
-                .any(|w| a.contains(w))
-            {
-                "f"
-            } else if ["male", "maschio", "maschile", "uomo"]
-                .iter()
-                .any(|w| a.contains(w))
-            {
-                "m"
-            } else {
-                "nb"
-            }
-        };
+        // The client's own rule (female_list checked first, then male_list, by substring),
+        // as the simulated client implements it.
+        let client = pepper_client::sockets::client_gender;
         for g in [Gender::Female, Gender::Male, Gender::Neutral] {
             for l in [Language::En, Language::It] {
                 assert_eq!(client(g.answer(l)), g.code(), "{g:?} {l:?}");

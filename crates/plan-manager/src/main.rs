@@ -16,24 +16,19 @@ struct Config {
     /// Port to listen on; 0 picks a free one.
     #[arg(long, env = "CAIR_PLAN_MANAGER_PORT", default_value_t = 5002)]
     port: u16,
-    /// Address to listen on; loopback by default, because only the Hub calls this service.
-    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
-    host: String,
-    /// Optional TLS on this service's port.
     #[command(flatten)]
-    tls: service_kit::tls::TlsArgs,
-    #[command(flatten)]
-    log: service_kit::LogArgs,
+    listen: service_kit::ListenArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
     let config = Config::parse();
-    service_kit::init_tracing(config.log.log_format);
+    service_kit::init_tracing(config.listen.log.log_format);
     let result = async {
         // The request files are checked before serving: a broken one names its file and line.
         plan_manager::Recognizer::shipped()?;
-        let listener = service_kit::bind(&config.host, config.port, &config.tls).await?;
+        // No tokens here: beyond loopback only with --insecure (the Hub is its one client).
+        let listener = config.listen.bind(config.port, false).await?;
         tracing::info!(addr = %listener.local_addr()?, "plan-manager listening");
         plan_manager::run(
             listener,

@@ -121,6 +121,14 @@ impl AppState {
     }
 }
 
+/// Reads an identification threshold flag: a cosine score, -1 to 1.
+pub fn cosine_threshold(text: &str) -> Result<f32, String> {
+    match text.trim().parse::<f32>() {
+        Ok(t) if (-1.0..=1.0).contains(&t) => Ok(t),
+        _ => Err(format!("{text:?} is not a cosine score between -1 and 1")),
+    }
+}
+
 /// The service's routes.
 pub fn app(state: AppState) -> Router {
     let limit = state.config.max_body_bytes;
@@ -161,4 +169,19 @@ pub async fn run(
     let listener = listener.into();
     tracing::info!(address = ?listener.local_addr().ok(), tls = listener.is_tls(), "registration listening");
     service_kit::serve(listener, app(state), shutdown).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cosine_threshold;
+
+    #[test]
+    fn a_threshold_is_a_cosine_score() {
+        assert_eq!(cosine_threshold(" 0.8 "), Ok(0.8));
+        assert_eq!(cosine_threshold("-1"), Ok(-1.0));
+        for bad in ["1.5", "-2", "NaN", "inf", "high", ""] {
+            let err = cosine_threshold(bad).unwrap_err();
+            assert!(err.contains("between -1 and 1"), "{bad}: {err}");
+        }
+    }
 }

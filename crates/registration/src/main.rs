@@ -13,15 +13,6 @@ use clap::Parser;
     about = "CAIR-rs Registration: voice profiles, enrollment and identification"
 )]
 struct Args {
-    /// Address to listen on.
-    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
-    host: String,
-    /// Listen on a non-loopback address although no authentication protects the service.
-    #[arg(long, env = "CAIR_INSECURE")]
-    insecure: bool,
-    /// The sites and their tokens (TOML, see `cair auth token`); every call then needs a token.
-    #[arg(long, env = "CAIR_AUTH_FILE")]
-    auth: Option<PathBuf>,
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_REGISTRATION_PORT", default_value_t = 5003)]
     port: u16,
@@ -31,33 +22,29 @@ struct Args {
     /// Voice encoder weights (default: models/voice-encoder/pretrained.pt).
     #[arg(long, env = "CAIR_VOICE_ENCODER")]
     voice_encoder: Option<PathBuf>,
-    /// Identification threshold on the cosine score (default: the calibrated one).
-    #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD")]
+    /// Identification threshold on the cosine score, -1 to 1 (default: the calibrated one).
+    #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD", value_parser = registration::cosine_threshold)]
     threshold: Option<f32>,
-    /// Optional TLS on this service's port.
     #[command(flatten)]
-    tls: service_kit::tls::TlsArgs,
+    auth: service_kit::auth::AuthArgs,
     #[command(flatten)]
-    log: service_kit::LogArgs,
+    listen: service_kit::ListenArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
     let args = Args::parse();
-    service_kit::init_tracing(args.log.log_format);
+    service_kit::init_tracing(args.listen.log.log_format);
     let mut config = registration::RegistrationConfig::new(args.data_dir);
     config.model_path = args.voice_encoder;
     if let Some(t) = args.threshold {
         config.identifier.threshold = t;
     }
     let result = async {
-        if let Some(path) = &args.auth {
-            config.auth = Some(std::sync::Arc::new(service_kit::auth::Auth::load(path)?));
-        }
-        service_kit::protect::check_bind(&args.host, config.auth.is_some(), args.insecure)
-            .map_err(anyhow::Error::msg)?;
+        config.auth = args.auth.load()?;
+        let authenticated = config.auth.is_some();
         let state = registration::AppState::new(config)?;
-        let listener = service_kit::bind(&args.host, args.port, &args.tls).await?;
+        let listener = args.listen.bind(args.port, authenticated).await?;
         registration::run(listener, state, service_kit::shutdown_signal()).await?;
         anyhow::Ok(())
     }

@@ -179,33 +179,28 @@ struct TokenShape {
     scopes: Vec<Scope>,
 }
 
-fn parse_digest(hex: &str) -> Option<[u8; 32]> {
-    let hex = hex.trim();
-    if hex.len() != 64 {
-        return None;
-    }
+fn parse_digest(digest: &str) -> Option<[u8; 32]> {
     let mut out = [0u8; 32];
-    for (i, byte) in out.iter_mut().enumerate() {
-        *byte = u8::from_str_radix(hex.get(2 * i..2 * i + 2)?, 16).ok()?;
-    }
+    hex::decode_to_slice(digest.trim(), &mut out).ok()?;
     Some(out)
-}
-
-fn to_hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// The SHA-256 of a token, in hex: what the auth file stores.
 pub fn hash_token(token: &str) -> String {
-    to_hex(&Sha256::digest(token.as_bytes()))
+    hex::encode(Sha256::digest(token.as_bytes()))
 }
 
-/// A new random token: `cair_` and 64 hex digits (256 bits from the OS-seeded CSPRNG).
-pub fn new_token() -> String {
+/// 256 random bits from the OS-seeded CSPRNG: a token's, a session key's.
+pub fn random_key() -> [u8; 32] {
     use rand::RngCore;
     let mut bytes = [0u8; 32];
     rand::rng().fill_bytes(&mut bytes);
-    format!("cair_{}", to_hex(&bytes))
+    bytes
+}
+
+/// A new random token: `cair_` and 64 hex digits ([`random_key`]).
+pub fn new_token() -> String {
+    format!("cair_{}", hex::encode(random_key()))
 }
 
 /// Whether a presented token may be a token at all (bounded, URL- and header-safe).
@@ -369,6 +364,30 @@ impl Principal {
     /// The `Authorization` value to pass on to another service, if the caller had a token.
     pub fn bearer(&self) -> Option<String> {
         self.token.as_ref().map(|t| format!("Bearer {t}"))
+    }
+}
+
+/// The `--auth FILE` flag of the services that check tokens.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct AuthArgs {
+    /// The sites and their tokens (TOML; `cair auth token` makes the lines): every call then
+    /// needs a token, and sees only its site.
+    #[arg(
+        long = "auth",
+        id = "auth",
+        env = "CAIR_AUTH_FILE",
+        value_name = "FILE"
+    )]
+    pub file: Option<std::path::PathBuf>,
+}
+
+impl AuthArgs {
+    /// The auth file, read and checked; `None` without `--auth`.
+    pub fn load(&self) -> Result<Option<Arc<Auth>>, AuthFileError> {
+        self.file
+            .as_deref()
+            .map(|path| Auth::load(path).map(Arc::new))
+            .transpose()
     }
 }
 

@@ -240,6 +240,33 @@ pub async fn shutdown_signal() {
     tracing::info!("shutdown signal received");
 }
 
+/// Where a service binary listens, beside its own `--port`: the flags every service flattens.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ListenArgs {
+    /// Address to listen on. Beyond loopback needs an `--auth` file (where the service has
+    /// one) or `--insecure`.
+    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
+    pub host: String,
+    /// Listen on a non-loopback address although no authentication protects the service.
+    #[arg(long, env = "CAIR_INSECURE")]
+    pub insecure: bool,
+    /// Optional TLS on this service's port.
+    #[command(flatten)]
+    pub tls: tls::TlsArgs,
+    #[command(flatten)]
+    pub log: LogArgs,
+}
+
+impl ListenArgs {
+    /// Binds `port` on `--host`, refusing an address beyond loopback unless the service is
+    /// `authenticated` (it was given an auth file) or `--insecure` was passed.
+    pub async fn bind(&self, port: u16, authenticated: bool) -> std::io::Result<Listener> {
+        protect::check_bind(&self.host, authenticated, self.insecure)
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+        bind(&self.host, port, &self.tls).await
+    }
+}
+
 /// A service binary's listener: `host:port` bound, with TLS when `tls` names a certificate
 /// (checked first, so a bad certificate fails before the port is taken).
 pub async fn bind(host: &str, port: u16, tls: &tls::TlsArgs) -> std::io::Result<Listener> {

@@ -8,8 +8,8 @@
 
 use std::future::Future;
 use std::pin::Pin;
-use std::sync::Arc;
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use axum::Extension;
 use axum::http::StatusCode;
@@ -21,6 +21,10 @@ use serde_json::{Map, Value, json};
 
 /// The longest one check may take before it counts as failed.
 pub const CHECK_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// How long a check's outcome is reused: `/ready` needs no token, so a flood of calls must not
+/// become a flood of database transactions or calls to other services.
+pub const CHECK_REUSE: Duration = Duration::from_secs(1);
 
 type CheckFuture = Pin<Box<dyn Future<Output = Result<(), String>> + Send>>;
 
@@ -60,6 +64,30 @@ impl Check {
         }
     }
 
+    /// The same check, its outcome reused for `ttl` after each run.
+    pub fn reused_for(self, ttl: Duration) -> Self {
+        type Last = Option<(Instant, Result<(), String>)>;
+        let last: Arc<Mutex<Last>> = Arc::default();
+        let run = self.run.clone();
+        Self {
+            run: Arc::new(move || {
+                let (last, run) = (last.clone(), run.clone());
+                Box::pin(async move {
+                    let lock = || last.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+                    if let Some((at, outcome)) = lock().as_ref()
+                        && at.elapsed() < ttl
+                    {
+                        return outcome.clone();
+                    }
+                    let outcome = run().await;
+                    *lock() = Some((Instant::now(), outcome.clone()));
+                    outcome
+                })
+            }),
+            ..self
+        }
+    }
+
     /// `GET {base_url}/health` answers 2xx.
     pub fn http_health(name: &'static str, client: reqwest::Client, base_url: &str) -> Self {
         let url = format!("{}/health", base_url.trim_end_matches('/'));
@@ -89,7 +117,12 @@ pub fn ready_router<S: Clone + Send + Sync + 'static>(
 ) -> OpenApiRouter<S> {
     let checks = ServiceChecks {
         service,
-        checks: Arc::new(checks),
+        checks: Arc::new(
+            checks
+                .into_iter()
+                .map(|c| c.reused_for(CHECK_REUSE))
+                .collect(),
+        ),
     };
     OpenApiRouter::new().routes(routes!(ready).layer(Extension(checks)))
 }
@@ -213,5 +246,32 @@ mod tests {
         assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
         assert_eq!(body["checks"]["slow"], "failing");
         assert!(started.elapsed() < CHECK_TIMEOUT * 2);
+    }
+
+    #[tokio::test]
+    async fn an_outcome_is_reused_for_a_second() {
+        let runs = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let counted = runs.clone();
+        let check = Check::new("database", move || {
+            counted.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            async { Ok(()) }
+        });
+        let app: axum::Router = ready_router("test", vec![check]).into();
+        for _ in 0..20 {
+            let response = app
+                .clone()
+                .oneshot(Request::get("/ready").body(Body::empty()).unwrap())
+                .await
+                .unwrap();
+            assert_eq!(response.status(), StatusCode::OK);
+        }
+        assert_eq!(runs.load(std::sync::atomic::Ordering::SeqCst), 1);
+        tokio::time::sleep(CHECK_REUSE + Duration::from_millis(50)).await;
+        let response = app
+            .oneshot(Request::get("/ready").body(Body::empty()).unwrap())
+            .await
+            .unwrap();
+        assert_eq!(response.status(), StatusCode::OK);
+        assert_eq!(runs.load(std::sync::atomic::Ordering::SeqCst), 2);
     }
 }

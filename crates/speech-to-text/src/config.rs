@@ -69,26 +69,27 @@ impl Default for SttConfig {
 /// Italian model, so Italian works only when all three Italian paths are given.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default)]
+// Each flag's default is `Default`'s value: one place for both.
 pub struct PocketsphinxConfig {
     /// Directory of the English acoustic model (pocketsphinx `-hmm`).
     #[arg(
         long = "stt-pocketsphinx-en-hmm",
         env = "CAIR_STT_POCKETSPHINX_EN_HMM",
-        default_value = "/usr/share/pocketsphinx/model/en-us/en-us"
+        default_value_os_t = PocketsphinxConfig::default().en_hmm
     )]
     pub en_hmm: PathBuf,
     /// English language model (pocketsphinx `-lm`, ARPA or binary).
     #[arg(
         long = "stt-pocketsphinx-en-lm",
         env = "CAIR_STT_POCKETSPHINX_EN_LM",
-        default_value = "/usr/share/pocketsphinx/model/en-us/en-us.lm.bin"
+        default_value_os_t = PocketsphinxConfig::default().en_lm
     )]
     pub en_lm: PathBuf,
     /// English pronunciation dictionary (pocketsphinx `-dict`).
     #[arg(
         long = "stt-pocketsphinx-en-dict",
         env = "CAIR_STT_POCKETSPHINX_EN_DICT",
-        default_value = "/usr/share/pocketsphinx/model/en-us/cmudict-en-us.dict"
+        default_value_os_t = PocketsphinxConfig::default().en_dict
     )]
     pub en_dict: PathBuf,
     /// Directory of an Italian acoustic model; with `it_lm` and `it_dict` enables Italian.
@@ -108,7 +109,7 @@ pub struct PocketsphinxConfig {
     #[arg(
         long = "stt-pocketsphinx-decoders",
         env = "CAIR_STT_POCKETSPHINX_DECODERS",
-        default_value_t = 2
+        default_value_t = PocketsphinxConfig::default().max_decoders
     )]
     pub max_decoders: usize,
 }
@@ -131,20 +132,21 @@ impl Default for PocketsphinxConfig {
 /// The OpenAI-compatible HTTP engine.
 #[derive(Clone, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default)]
+// Each flag's default is `Default`'s value: one place for both.
 pub struct HttpConfig {
     /// Base URL of the server's API, including `/v1` (the engine appends `/audio/transcriptions`),
     /// e.g. `https://api.openai.com/v1` or `http://127.0.0.1:9000/v1`.
     #[arg(
         long = "stt-http-url",
         env = "CAIR_STT_HTTP_URL",
-        default_value = "http://127.0.0.1:8000/v1"
+        default_value_t = HttpConfig::default().base_url
     )]
     pub base_url: String,
     /// Model name sent in the `model` field (`whisper-1` for OpenAI).
     #[arg(
         long = "stt-http-model",
         env = "CAIR_STT_HTTP_MODEL",
-        default_value = "whisper-1"
+        default_value_t = HttpConfig::default().model
     )]
     pub model: String,
     /// Bearer token; none is sent when unset. Read from the environment rather than a file, and
@@ -160,7 +162,7 @@ pub struct HttpConfig {
     #[arg(
         long = "stt-http-timeout-secs",
         env = "CAIR_STT_HTTP_TIMEOUT_SECS",
-        default_value_t = 30.0
+        default_value_t = HttpConfig::default().timeout_secs
     )]
     pub timeout_secs: f64,
 }

@@ -128,13 +128,31 @@ pub trait SpeechToText: Send + Sync {
     ) -> Result<Transcript, SttError>;
 
     /// Transcribes in the language `choice` gives or, for [`LanguageChoice::Detect`], in the one
-    /// the engine hears (Italian or English); an engine that cannot tell uses the fallback.
+    /// the engine hears (Italian or English). An engine that cannot tell uses the fallback when
+    /// it has a model for it, else its first language: an English-only engine answers English
+    /// under `auto` whatever the fallback.
     fn transcribe_in(
         &self,
         audio: &speech::audio::Audio,
         choice: LanguageChoice,
     ) -> Result<Transcript, SttError> {
-        self.transcribe(audio, choice.fallback())
+        let language = match choice {
+            LanguageChoice::Given(language) => language,
+            LanguageChoice::Detect { fallback } => {
+                let known = self.languages();
+                if known.contains(&fallback) {
+                    fallback
+                } else {
+                    known.first().copied().unwrap_or(fallback)
+                }
+            }
+        };
+        self.transcribe(audio, language)
+    }
+
+    /// The languages this engine has models for.
+    fn languages(&self) -> Vec<Language> {
+        vec![Language::En, Language::It]
     }
 
     /// As [`transcribe_in`](Self::transcribe_in), giving up with [`SttError::Stopped`] once

@@ -7,8 +7,8 @@ use std::sync::{Arc, OnceLock};
 
 use speech::audio::{Audio, load_wav};
 use speech_to_text::{
-    Language, PocketsphinxConfig, PocketsphinxEngine, SpeechToText, SttConfig, SttError,
-    build_engine,
+    Language, LanguageChoice, PocketsphinxConfig, PocketsphinxEngine, SpeechToText, SttConfig,
+    SttError, build_engine,
 };
 
 fn fixture(name: &str) -> Audio {
@@ -72,6 +72,23 @@ fn pocketsphinx_refuses_italian_naming_the_missing_model() {
         message.contains("it-IT") && message.contains("Italian"),
         "{message}"
     );
+}
+
+#[test]
+fn an_english_only_engine_answers_english_under_auto() {
+    // Without an Italian model, `auto` with an Italian fallback must not refuse every turn.
+    let engine = pocketsphinx();
+    assert_eq!(engine.languages(), vec![Language::En]);
+    let t = engine
+        .transcribe_in(
+            &fixture("en-05.wav"),
+            LanguageChoice::Detect {
+                fallback: Language::It,
+            },
+        )
+        .unwrap();
+    assert_eq!(t.language, Language::En);
+    assert_words(&t.text, &["brothers", "sisters"]);
 }
 
 #[test]

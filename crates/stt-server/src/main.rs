@@ -18,34 +18,22 @@ struct Config {
     /// Port to listen on; 0 picks a free one.
     #[arg(long, env = "CAIR_STT_SERVER_PORT", default_value_t = 5010)]
     port: u16,
-    /// Address to listen on; loopback by default (it has no authentication: a non-loopback
-    /// address needs `--insecure`).
-    #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
-    host: String,
-    /// Listen beyond loopback although nothing authenticates the callers.
-    #[arg(long, env = "CAIR_INSECURE")]
-    insecure: bool,
     /// The engine and its settings.
     #[command(flatten)]
     stt: speech_to_text::SttConfig,
-    /// Optional TLS on this service's port.
     #[command(flatten)]
-    tls: service_kit::tls::TlsArgs,
-    #[command(flatten)]
-    log: service_kit::LogArgs,
+    listen: service_kit::ListenArgs,
 }
 
 #[tokio::main]
 async fn main() -> ExitCode {
     let config = Config::parse();
-    service_kit::init_tracing(config.log.log_format);
+    service_kit::init_tracing(config.listen.log.log_format);
     let result = async {
-        service_kit::protect::check_bind(&config.host, false, config.insecure)
-            .map_err(anyhow::Error::msg)?;
         // The model is loaded before the port opens: a missing one fails here, naming its file.
         let engine: Arc<dyn speech_to_text::SpeechToText> =
             Arc::from(speech_to_text::build_engine(&config.stt)?);
-        let listener = service_kit::bind(&config.host, config.port, &config.tls).await?;
+        let listener = config.listen.bind(config.port, false).await?;
         let addr = listener.local_addr()?;
         tracing::info!(%addr, engine = engine.name(), "stt-server listening");
         let router = stt_server::openai_compatible_router(engine);

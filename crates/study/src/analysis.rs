@@ -372,6 +372,21 @@ fn collect_log_files(path: &Path, out: &mut Vec<PathBuf>) -> Result<(), StudyErr
 }
 
 impl Analysis {
+    /// One Markdown bullet per test that could not be run, and why.
+    pub(crate) fn write_skipped_tests(&self, md: &mut String) {
+        for s in &self.skipped_tests {
+            let who: Vec<&str> = s.policies.iter().map(|p| p.code()).collect();
+            let _ = writeln!(
+                md,
+                "- {} {} on {}: {}",
+                s.test,
+                who.join(" vs "),
+                s.metric.key(),
+                s.reason
+            );
+        }
+    }
+
     /// Analyse sessions already read.
     ///
     /// # Errors
@@ -605,17 +620,7 @@ impl Analysis {
 
         if !self.skipped_tests.is_empty() {
             md.push_str("\n# Skipped tests\n\n");
-            for s in &self.skipped_tests {
-                let who: Vec<&str> = s.policies.iter().map(|p| p.code()).collect();
-                let _ = writeln!(
-                    md,
-                    "- {} {} on {}: {}",
-                    s.test,
-                    who.join(" vs "),
-                    s.metric.key(),
-                    s.reason
-                );
-            }
+            self.write_skipped_tests(&mut md);
         }
         if !self.excluded_sessions.is_empty() {
             md.push_str("\n# Excluded sessions\n\n");

@@ -195,17 +195,7 @@ impl Analysis {
         }
         if !self.skipped_tests.is_empty() {
             md.push_str("\nSkipped tests:\n\n");
-            for s in &self.skipped_tests {
-                let who: Vec<&str> = s.policies.iter().map(|p| p.code()).collect();
-                let _ = writeln!(
-                    md,
-                    "- {} {} on {}: {}",
-                    s.test,
-                    who.join(" vs "),
-                    s.metric.key(),
-                    s.reason
-                );
-            }
+            self.write_skipped_tests(&mut md);
         }
 
         md.push_str("\n## Parameters\n\n");

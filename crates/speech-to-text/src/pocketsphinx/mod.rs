@@ -192,6 +192,14 @@ impl SpeechToText for PocketsphinxEngine {
         Ok(Transcript::from_raw(&raw, language))
     }
 
+    fn languages(&self) -> Vec<Language> {
+        let mut languages = vec![Language::En];
+        if self.italian.is_some() {
+            languages.push(Language::It);
+        }
+        languages
+    }
+
     fn name(&self) -> &'static str {
         ENGINE
     }

@@ -93,35 +93,36 @@ pub enum EncoderWindow {
 /// Settings of the Whisper engine.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default)]
+// Each flag's default is `Default`'s value: one place for both.
 pub struct WhisperConfig {
     /// Directory of the CTranslate2 model (model.bin, config.json, vocabulary.json).
-    #[arg(long = "stt-whisper-model", env = "CAIR_WHISPER_MODEL", default_value_os_t = default_model_dir())]
+    #[arg(long = "stt-whisper-model", env = "CAIR_WHISPER_MODEL", default_value_os_t = WhisperConfig::default().model_dir)]
     pub model_dir: PathBuf,
     /// Precision of the model's products.
-    #[arg(long = "stt-whisper-compute-type", env = "CAIR_STT_WHISPER_COMPUTE_TYPE", value_enum, default_value_t = WhisperCompute::Int8)]
+    #[arg(long = "stt-whisper-compute-type", env = "CAIR_STT_WHISPER_COMPUTE_TYPE", value_enum, default_value_t = WhisperConfig::default().compute_type)]
     pub compute_type: WhisperCompute,
     /// CPU threads of one transcription.
     #[arg(
         long = "stt-whisper-threads",
         env = "CAIR_STT_WHISPER_THREADS",
-        default_value_t = 2
+        default_value_t = WhisperConfig::default().threads
     )]
     pub threads: usize,
     /// Beam search width (1: greedy).
     #[arg(
         long = "stt-whisper-beam-size",
         env = "CAIR_STT_WHISPER_BEAM_SIZE",
-        default_value_t = 5
+        default_value_t = WhisperConfig::default().beam_size
     )]
     pub beam_size: usize,
     /// How much audio the encoder sees per window.
-    #[arg(long = "stt-whisper-window", env = "CAIR_STT_WHISPER_WINDOW", value_enum, default_value_t = EncoderWindow::Speech)]
+    #[arg(long = "stt-whisper-window", env = "CAIR_STT_WHISPER_WINDOW", value_enum, default_value_t = WhisperConfig::default().window)]
     pub window: EncoderWindow,
     /// Seconds of silence after the speech in the `speech` window.
     #[arg(
         long = "stt-whisper-window-pad-secs",
         env = "CAIR_STT_WHISPER_WINDOW_PAD_SECS",
-        default_value_t = 12.0
+        default_value_t = WhisperConfig::default().window_pad_secs
     )]
     pub window_pad_secs: f64,
 }

@@ -6,20 +6,34 @@
 //! back to its byte and reads the bytes as UTF-8; that is all the tokenizer's decoder does for
 //! these tokens, so no tokenizer library is needed.
 
-/// GPT-2's `bytes_to_unicode`: the character each byte is written as, inverted (character ->
-/// byte). Printable Latin-1 bytes stand for themselves; the others are shifted to U+0100 upwards.
+/// Whether GPT-2's `bytes_to_unicode` writes byte `b` as itself (printable Latin-1).
+#[allow(clippy::manual_range_contains)] // `contains` is not a const fn
+const fn printable(b: u32) -> bool {
+    (b >= 0x21 && b <= 0x7e) || (b >= 0xa1 && b <= 0xac) || b >= 0xae
+}
+
+/// The bytes written shifted, in byte order: byte `SHIFTED[n]` is written as U+0100 + n.
+const SHIFTED: [u8; 68] = {
+    let mut out = [0u8; 68];
+    let (mut b, mut n) = (0u32, 0usize);
+    while b < 0x100 {
+        if !printable(b) {
+            out[n] = b as u8;
+            n += 1;
+        }
+        b += 1;
+    }
+    assert!(n == 68, "GPT-2 shifts 68 bytes");
+    out
+};
+
+/// GPT-2's `bytes_to_unicode`, inverted (character -> byte).
 fn byte_of(c: char) -> Option<u8> {
     let code = c as u32;
-    let printable = |b: u32| (0x21..=0x7e).contains(&b) || (0xa1..=0xac).contains(&b) || b >= 0xae;
     if code < 0x100 {
         return printable(code).then_some(code as u8);
     }
-    // The n-th non-printable byte (in byte order) is written as U+0100 + n.
-    let n = code - 0x100;
-    (0u32..0x100)
-        .filter(|&b| !printable(b))
-        .nth(n as usize)
-        .map(|b| b as u8)
+    SHIFTED.get((code - 0x100) as usize).copied()
 }
 
 /// True for Whisper's control tokens (`<|endoftext|>`, `<|it|>`, `<|0.00|>`, ...).

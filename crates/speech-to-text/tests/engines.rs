@@ -5,16 +5,13 @@
 
 use std::sync::{Arc, OnceLock};
 
-use speech::audio::{Audio, load_wav};
+use speech::audio::Audio;
 use speech_to_text::{
     Language, LanguageChoice, PocketsphinxConfig, PocketsphinxEngine, SpeechToText, SttConfig,
     SttError, build_engine,
 };
 
-fn fixture(name: &str) -> Audio {
-    let path = format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"));
-    load_wav(&std::fs::read(&path).unwrap()).unwrap()
-}
+use test_support::espeak::audio as fixture;
 
 /// One engine for the whole binary: loading the model takes a while.
 fn pocketsphinx() -> Arc<PocketsphinxEngine> {

@@ -5,16 +5,13 @@
 
 use std::sync::{Arc, OnceLock};
 
-use speech::audio::{Audio, load_wav};
+use speech::audio::Audio;
 use speech_to_text::{
     EncoderWindow, Language, LanguageChoice, SpeechToText, SttError, WhisperCompute, WhisperConfig,
     WhisperEngine, normalise, word_error_rate,
 };
 
-fn fixture(name: &str) -> Audio {
-    let path = format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"));
-    load_wav(&std::fs::read(&path).unwrap()).unwrap()
-}
+use test_support::espeak::audio as fixture;
 
 /// One engine for the whole binary: loading the model takes a while.
 fn whisper() -> Arc<WhisperEngine> {
@@ -32,11 +29,7 @@ fn whisper() -> Arc<WhisperEngine> {
 
 /// `(file, language, reference)` of every fixture.
 fn sentences() -> Vec<(String, Language, String)> {
-    let tsv = std::fs::read_to_string(format!(
-        "{}/tests/fixtures/sentences.tsv",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap();
+    let tsv = std::fs::read_to_string(test_support::espeak::dir().join("sentences.tsv")).unwrap();
     tsv.lines()
         .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
         .map(|l| {

@@ -50,7 +50,7 @@ async fn the_binary_serves_transcriptions_and_refuses_a_public_address() {
     };
     let wav = std::fs::read(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../speech-to-text/tests/fixtures/en-05.wav"
+        "/../test-support/fixtures/espeak/en-05.wav"
     ))
     .unwrap();
     let client = reqwest::Client::builder()

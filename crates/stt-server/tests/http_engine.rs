@@ -11,7 +11,7 @@ use axum::body::Body;
 use axum::extract::Multipart;
 use axum::http::{HeaderMap, Request, StatusCode};
 use axum::routing::post;
-use speech::audio::{Audio, load_wav, write_wav_16bit};
+use speech::audio::{load_wav, write_wav_16bit};
 use speech_to_text::{
     HttpConfig, HttpEngine, Language, LanguageChoice, PocketsphinxConfig, PocketsphinxEngine,
     SpeechToText, SttError,
@@ -19,13 +19,7 @@ use speech_to_text::{
 use stt_server::{TRANSCRIPTIONS_PATH, openai_compatible_router};
 use tower::ServiceExt;
 
-fn fixture(name: &str) -> Audio {
-    let path = format!(
-        "{}/../speech-to-text/tests/fixtures/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    load_wav(&std::fs::read(&path).unwrap()).unwrap()
-}
+use test_support::espeak::audio as fixture;
 
 /// One engine for the whole binary: loading the model takes a while.
 fn pocketsphinx() -> Arc<PocketsphinxEngine> {

@@ -1,6 +1,7 @@
 //! What the workspace's tests and benchmarks share: the fixtures they read and the harness that
 //! runs the real services. A dev-dependency only; nothing here is part of a service.
 //!
+//! - [`espeak`]: synthetic Italian and English sentences with their transcripts.
 //! - [`fsdd`]: recordings of the Free Spoken Digit Dataset (a subset in `fixtures/fsdd`, or the
 //!   whole set from `CAIR_FSDD_DIR`), decoded and resampled.
 //! - [`reference`](mod@reference): results of established implementations in `fixtures/reference`.
@@ -14,6 +15,7 @@
 //!
 //! Every helper panics with the path or URL at fault: a test that cannot read its fixture fails.
 
+pub mod espeak;
 pub mod fsdd;
 pub mod http;
 pub mod openapi;

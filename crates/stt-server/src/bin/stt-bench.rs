@@ -1,7 +1,7 @@
 //! Speech-to-text benchmark: word error rate (WER) and real-time factor (RTF: processing time over
 //! audio duration, lower is faster; `RTF` is wall-clock, `CPU-RTF` the process's CPU time, which
 //! the other jobs on a shared machine do not inflate) of each engine on the project's espeak-ng fixtures
-//! (`tests/fixtures/sentences.tsv`) and on real speech, the Free Spoken Digit Dataset in
+//! (`crates/test-support/fixtures/espeak/sentences.tsv`) and on real speech, the Free Spoken Digit Dataset in
 //! the repository's subset in `crates/test-support/fixtures/fsdd` (one digit word per recording;
 //! `--fsdd` for the whole dataset).
 //!
@@ -47,7 +47,7 @@ struct Args {
     #[arg(long)]
     faster_whisper: Option<PathBuf>,
     /// The fixtures' directory (holding sentences.tsv).
-    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../speech-to-text/tests/fixtures"))]
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../test-support/fixtures/espeak"))]
     fixtures: PathBuf,
     /// The FSDD recordings' directory (the repository's subset holds indices 0-12).
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../test-support/fixtures/fsdd/recordings"))]

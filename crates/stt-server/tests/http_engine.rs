@@ -11,10 +11,10 @@ use axum::body::Body;
 use axum::extract::Multipart;
 use axum::http::{HeaderMap, Request, StatusCode};
 use axum::routing::post;
-use speech::audio::{load_wav, write_wav_16bit};
+use speech::audio::{Audio, load_wav, write_wav_16bit};
 use speech_to_text::{
     HttpConfig, HttpEngine, Language, LanguageChoice, PocketsphinxConfig, PocketsphinxEngine,
-    SpeechToText, SttError,
+    SpeechToText, SttError, Transcript,
 };
 use stt_server::{TRANSCRIPTIONS_PATH, openai_compatible_router};
 use tower::ServiceExt;
@@ -406,4 +406,84 @@ async fn router_refuses_bad_requests() {
             "{expected:?} not in {message:?}"
         );
     }
+}
+
+/// An engine that works in 20 ms steps for up to 20 s and notes when it was told to stop.
+struct SlowEngine {
+    stopped: std::sync::Mutex<Option<std::time::Instant>>,
+}
+
+impl SpeechToText for SlowEngine {
+    fn transcribe(&self, _: &Audio, language: Language) -> Result<Transcript, SttError> {
+        Ok(Transcript::from_raw("finished", language))
+    }
+
+    fn transcribe_until(
+        &self,
+        audio: &Audio,
+        choice: LanguageChoice,
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> Result<Transcript, SttError> {
+        for _ in 0..1000 {
+            if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                *self.stopped.lock().unwrap() = Some(std::time::Instant::now());
+                return Err(SttError::Stopped);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        self.transcribe(audio, choice.fallback())
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_transcription_stops_when_its_client_goes() {
+    let engine = Arc::new(SlowEngine {
+        stopped: std::sync::Mutex::new(None),
+    });
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (stop_server, stopped_server) = tokio::sync::oneshot::channel::<()>();
+    let server = tokio::spawn(service_kit::serve(
+        listener,
+        openai_compatible_router(engine.clone()),
+        async {
+            let _ = stopped_server.await;
+        },
+    ));
+    let wav = write_wav_16bit(&fixture("en-05.wav"));
+    let form = reqwest::multipart::Form::new().part(
+        "file",
+        reqwest::multipart::Part::bytes(wav).file_name("a.wav"),
+    );
+    // The client gives up after 300 ms, closing its connection.
+    let sent = reqwest::Client::new()
+        .post(format!("http://{addr}{TRANSCRIPTIONS_PATH}"))
+        .multipart(form)
+        .timeout(Duration::from_millis(300))
+        .send()
+        .await;
+    assert!(sent.is_err_and(|e| e.is_timeout()), "the engine answered");
+    let gone = std::time::Instant::now();
+    let deadline = gone + Duration::from_secs(5);
+    let stopped = loop {
+        if let Some(at) = *engine.stopped.lock().unwrap() {
+            break at;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "still transcribing 5 s after the client went"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    };
+    let after = stopped.saturating_duration_since(gone);
+    println!(
+        "stopped {:.0} ms after the client went",
+        after.as_secs_f64() * 1e3
+    );
+    assert!(
+        after < Duration::from_secs(1),
+        "stopped {after:?} after the client went"
+    );
+    let _ = stop_server.send(());
+    server.await.unwrap().unwrap();
 }

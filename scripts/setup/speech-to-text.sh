@@ -3,7 +3,7 @@
 # - pocketsphinx 0.8+5prealpha (library, headers and the US English model), linked by the default
 #   `pocketsphinx` feature and used by the offline engine;
 # - pkg-config, to find those libraries' flags;
-# - espeak-ng and sox, which make the test fixtures (tests/fixtures/make-fixtures.sh) and are handy
+# - espeak-ng and sox, which make the test fixtures (crates/test-support/fixtures/espeak/make-fixtures.sh) and are handy
 #   to check the engines by ear.
 # Usage: bash scripts/setup/speech-to-text.sh
 set -euo pipefail

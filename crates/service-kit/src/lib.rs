@@ -13,6 +13,9 @@
 //!   shutdown on SIGTERM or Ctrl-C, and serving an already-bound listener (tests bind
 //!   `127.0.0.1:0` and call the same function as `main`).
 //! - [`tls`]: optional TLS (`--tls-cert`, `--tls-key`) on any service's [`Listener`].
+//! - [`ListenArgs`]: `--host`, `--insecure`, TLS and `--log-format`, flattened by every service
+//!   binary, whose `bind` refuses a non-loopback address without authentication or `--insecure`.
+//! - [`openapi`]: the OpenAPI document of a service, from its handlers, at `GET /openapi.json`.
 //!
 //! It owns no service logic.
 

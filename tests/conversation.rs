@@ -508,14 +508,9 @@ async fn a_session_chooses_its_policy_parameters_at_the_start_and_its_log_keeps_
 
     // The 2024 client's first request names a preset in the query string.
     let http = reqwest::Client::new();
-    let answer: serde_json::Value = http
-        .get(format!("{hub}/CAIR_hub?preset=paper"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let (status, answer) =
+        test_support::http::get(&http, &format!("{hub}/CAIR_hub?preset=paper")).await;
+    assert_eq!(status, 200, "{answer}");
     assert!(answer["dialogue_state"]["policy_params"]["max_asks"].is_null());
 
     // Wrong parameters: a 422 naming what is wrong, and the Hub stays up.

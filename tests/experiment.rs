@@ -47,13 +47,7 @@ fn assert_close(a: &Value, b: &Value) {
 }
 
 fn jsonl_files(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "jsonl"))
-        .collect();
-    files.sort();
-    files
+    hub::session_log::log_files(dir).unwrap()
 }
 
 #[test]

@@ -86,6 +86,16 @@ fn http() -> reqwest::Client {
         .unwrap()
 }
 
+/// Status and JSON body of `request` to `url`.
+async fn answer(url: &str, request: reqwest::RequestBuilder) -> (u16, Value) {
+    let response = request.send().await.unwrap();
+    let status = response.status().as_u16();
+    let text = response.text().await.unwrap();
+    let value = serde_json::from_str(&text)
+        .unwrap_or_else(|_| panic!("{url}: not JSON ({status}): {text}"));
+    (status, value)
+}
+
 /// Status and JSON body of a request with an optional bearer token.
 async fn call(
     method: reqwest::Method,
@@ -100,12 +110,19 @@ async fn call(
     if let Some(body) = body {
         request = request.json(&body);
     }
-    let response = request.send().await.unwrap();
-    let status = response.status().as_u16();
-    let text = response.text().await.unwrap();
-    let value = serde_json::from_str(&text)
-        .unwrap_or_else(|_| panic!("{url}: not JSON ({status}): {text}"));
-    (status, value)
+    answer(url, request).await
+}
+
+/// Status and JSON body of `POST url` with a WAV body and an optional bearer token.
+async fn post_wav(url: &str, token: Option<&str>, wav: Vec<u8>) -> (u16, Value) {
+    let mut request = http()
+        .post(url)
+        .header("content-type", "audio/wav")
+        .body(wav);
+    if let Some(token) = token {
+        request = request.bearer_auth(token);
+    }
+    answer(url, request).await
 }
 
 async fn get(url: &str, token: Option<&str>) -> (u16, Value) {
@@ -134,23 +151,11 @@ async fn put_turn(base: &str, token: Option<&str>, state: &Value, text: &str) ->
     if let Some(token) = token {
         put = put.bearer_auth(token);
     }
-    let response = put.send().await.unwrap();
-    let status = response.status().as_u16();
-    (status, response.json().await.unwrap())
+    answer(base, put).await
 }
 
 fn logs(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|entries| {
-            entries
-                .flatten()
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|e| e == "jsonl"))
-                .collect()
-        })
-        .unwrap_or_default();
-    files.sort();
-    files
+    hub::session_log::log_files(dir).unwrap_or_default()
 }
 
 fn wav(speaker: &str, indices: std::ops::Range<usize>) -> Vec<u8> {
@@ -219,19 +224,13 @@ async fn a_token_sees_and_changes_only_its_own_site() {
     )
     .await;
     assert_eq!(status, 404);
-    let attacker = http()
-        .post(format!("{reg}/profiles/{ada}/enrollment"))
-        .bearer_auth(&t.b_staff)
-        .header("content-type", "audio/wav")
-        .body(wav("nicolas", 5..13))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(
-        attacker.status(),
-        404,
-        "enrolling into another site's profile"
-    );
+    let (status, _) = post_wav(
+        &format!("{reg}/profiles/{ada}/enrollment"),
+        Some(&t.b_staff),
+        wav("nicolas", 5..13),
+    )
+    .await;
+    assert_eq!(status, 404, "enrolling into another site's profile");
     let (status, _) = call(
         reqwest::Method::DELETE,
         &format!("{reg}/profiles/{ada}"),
@@ -250,75 +249,38 @@ async fn a_token_sees_and_changes_only_its_own_site() {
 
     // Identification compares only against the caller's site's voices.
     let probe = wav("jackson", 0..4);
-    let identify = |token: String, probe: Vec<u8>| {
-        let reg = reg.clone();
-        async move {
-            let response = http()
-                .post(format!("{reg}/identify"))
-                .bearer_auth(token)
-                .header("content-type", "audio/wav")
-                .body(probe)
-                .send()
-                .await
-                .unwrap();
-            assert_eq!(response.status(), 200);
-            response.json::<Value>().await.unwrap()
-        }
-    };
-    let as_a = identify(t.a_robot.clone(), probe.clone()).await;
+    let identify = format!("{reg}/identify");
+    let (status, as_a) = post_wav(&identify, Some(&t.a_robot), probe.clone()).await;
+    assert_eq!(status, 200, "{as_a}");
     assert_eq!(as_a["profile_id"], ada.as_str(), "{as_a}");
-    let as_b = identify(t.b_robot.clone(), probe.clone()).await;
+    let (status, as_b) = post_wav(&identify, Some(&t.b_robot), probe.clone()).await;
+    assert_eq!(status, 200, "{as_b}");
     assert_eq!(as_b["profile_id"], GENERIC, "{as_b}");
     assert!(as_b["ranking"].as_array().unwrap().is_empty(), "{as_b}");
 
     // The same through the Audio Recorder, which passes the robot's token on.
-    if let Some(recorder) = system.audio_recorder {
-        let turn = |token: String| {
-            let probe = probe.clone();
-            async move {
-                let response = http()
-                    .post(format!("http://{recorder}/turn"))
-                    .bearer_auth(token)
-                    .header("content-type", "audio/wav")
-                    .body(probe)
-                    .send()
-                    .await
-                    .unwrap();
-                assert_eq!(response.status(), 200);
-                response.json::<Value>().await.unwrap()
-            }
-        };
-        let ids = |answer: &Value| -> Vec<String> {
-            answer["pieces"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|p| p["profile_id"].as_str().map(str::to_owned))
-                .collect()
-        };
-        let a_turn = turn(t.a_robot.clone()).await;
-        let b_turn = turn(t.b_robot.clone()).await;
-        println!(
-            "recorder, site A: {:?}; site B: {:?}",
-            ids(&a_turn),
-            ids(&b_turn)
-        );
-        assert!(ids(&a_turn).contains(&ada), "{a_turn}");
-        assert!(!ids(&b_turn).contains(&ada), "{b_turn}");
-        assert_eq!(
-            http()
-                .post(format!("http://{recorder}/turn"))
-                .header("content-type", "audio/wav")
-                .body(probe.clone())
-                .send()
-                .await
-                .unwrap()
-                .status(),
-            401
-        );
-    } else {
-        println!("SKIPPED the recorder part: no speech-to-text engine");
-    }
+    let recorder = system.audio_recorder.expect("the audio recorder runs");
+    let turn_url = format!("http://{recorder}/turn");
+    let ids = |answer: &Value| -> Vec<String> {
+        answer["pieces"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|p| p["profile_id"].as_str().map(str::to_owned))
+            .collect()
+    };
+    let (status, a_turn) = post_wav(&turn_url, Some(&t.a_robot), probe.clone()).await;
+    assert_eq!(status, 200, "{a_turn}");
+    let (status, b_turn) = post_wav(&turn_url, Some(&t.b_robot), probe.clone()).await;
+    assert_eq!(status, 200, "{b_turn}");
+    println!(
+        "recorder, site A: {:?}; site B: {:?}",
+        ids(&a_turn),
+        ids(&b_turn)
+    );
+    assert!(ids(&a_turn).contains(&ada), "{a_turn}");
+    assert!(!ids(&b_turn).contains(&ada), "{b_turn}");
+    assert_eq!(post_wav(&turn_url, None, probe.clone()).await.0, 401);
 
     // Sessions: site A's robot, through the path prefix; its log is in A's folder.
     let a_base = format!("{hub}/site/{}", t.a_robot);

@@ -136,14 +136,10 @@ pub fn app(state: AppState) -> Router {
     service_kit::auth::require(router, auth, access)
 }
 
-/// Every route but `/health`, `/ready` and `/openapi.json` is the robot's (`service_kit::auth`).
-pub fn access(_: &axum::http::Method, path: &str) -> service_kit::auth::Access {
-    use service_kit::auth::{Access, Scope};
-    if path == "/health" || path == "/ready" || path == "/openapi.json" {
-        Access::Public
-    } else {
-        Access::Needs(Scope::Robot)
-    }
+/// Every route of the recorder is the robot's (`service_kit::auth`; `/health`, `/ready` and
+/// `/openapi.json` are public in every service, `auth::KIT_ROUTES`).
+pub fn access(_: &axum::http::Method, _: &str) -> service_kit::auth::Access {
+    service_kit::auth::Access::Needs(service_kit::auth::Scope::Robot)
 }
 
 /// Serves the service on an already-bound listener until `shutdown` resolves.

@@ -49,9 +49,10 @@ async fn main() -> ExitCode {
     let args = Args::parse();
     service_kit::init_tracing(args.listen.log.log_format);
     let result = async {
-        let engine = speech_to_text::build_engine(&args.stt)?;
         let auth = args.auth.load()?;
         let authenticated = auth.is_some();
+        args.listen.check(authenticated)?;
+        let engine = speech_to_text::build_engine(&args.stt)?;
         let config = audio_recorder::RecorderConfig {
             registration_url: args.registration_url,
             default_language: args.language,

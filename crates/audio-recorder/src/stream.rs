@@ -229,13 +229,9 @@ async fn session(
                     "detail": "text frames must be {\"event\": \"end\"}; audio goes in binary frames"
                 }));
             }
-            Ok(Message::Close(_)) => {
-                // Nothing can be sent after a close: work still running is for nobody.
-                client_gone.store(true, Ordering::Relaxed);
-                break;
-            }
-            Err(_) => {
-                // The connection broke: nobody is left to read the answers.
+            Ok(Message::Close(_)) | Err(_) => {
+                // Closed or broken: nobody is left to read the answers, so work still running
+                // is for nobody.
                 client_gone.store(true, Ordering::Relaxed);
                 break;
             }

@@ -245,10 +245,7 @@ async fn identify(
         state.config.registration_url.trim_end_matches('/')
     );
     let wav = write_wav_16bit(audio);
-    let mut request = state.http.post(&url);
-    if let Some(bearer) = caller.bearer() {
-        request = request.header("authorization", bearer);
-    }
+    let request = caller.on_behalf(state.http.post(&url));
     let response = request
         .header("content-type", "audio/wav")
         .timeout(Duration::from_secs(30))

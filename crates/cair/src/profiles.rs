@@ -36,10 +36,15 @@ fn open(data_dir: &Path) -> anyhow::Result<Store> {
     Store::open(&path).with_context(|| format!("opening {}", path.display()))
 }
 
-/// The session logs of a site (`DATA_DIR/sessions[/SITE]/*.jsonl`).
-fn session_logs(data_dir: &Path, site: &str) -> Vec<PathBuf> {
+/// The session logs of a site (`DATA_DIR/sessions[/SITE]/*.jsonl`); none when the folder does
+/// not exist, an error when it cannot be read (an erasure must not report success then).
+fn session_logs(data_dir: &Path, site: &str) -> anyhow::Result<Vec<PathBuf>> {
     let dir = hub::session_log::site_dir(&data_dir.join("sessions"), site);
-    hub::session_log::log_files(&dir).unwrap_or_default()
+    match hub::session_log::log_files(&dir) {
+        Ok(files) => Ok(files),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(anyhow::Error::new(e).context(format!("reading {}", dir.display()))),
+    }
 }
 
 /// The data a site holds about its profiles (or `profile` only), as JSON.
@@ -64,7 +69,7 @@ pub fn export(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
         audit.extend(store.audit_log(site, Some(*id), i64::MAX as usize)?);
     }
     let mut records = Vec::new();
-    for path in session_logs(data_dir, site) {
+    for path in session_logs(data_dir, site)? {
         let file = std::fs::File::open(&path)?;
         for line in BufReader::new(file).lines() {
             let line = line?;
@@ -158,7 +163,7 @@ pub fn delete(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
         })
         .collect();
     let mut logs_rewritten = 0;
-    for path in session_logs(data_dir, site) {
+    for path in session_logs(data_dir, site)? {
         if rewrite_log(&path, &pseudonyms)? {
             logs_rewritten += 1;
         }

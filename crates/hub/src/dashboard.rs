@@ -270,10 +270,7 @@ async fn profiles(state: &AppState, caller: &Principal) -> serde_json::Map<Strin
         return out;
     };
     // On the caller's behalf: the Registration service answers its site's profiles only.
-    let mut request = state.http.get(format!("{url}/profiles"));
-    if let Some(bearer) = caller.bearer() {
-        request = request.header(header::AUTHORIZATION, bearer);
-    }
+    let request = caller.on_behalf(state.http.get(format!("{url}/profiles")));
     let answer = request
         .timeout(std::time::Duration::from_secs(2))
         .send()

@@ -174,12 +174,9 @@ impl AppState {
 pub fn access(_: &axum::http::Method, path: &str) -> service_kit::auth::Access {
     use service_kit::auth::{Access, Scope};
     match path {
-        "/health"
-        | "/ready"
-        | "/openapi.json"
-        | "/dashboard"
-        | "/dashboard/app.js"
-        | "/dashboard/style.css" => Access::Public,
+        // `/health`, `/ready` and `/openapi.json` are public in every service
+        // (`service_kit::auth::KIT_ROUTES`).
+        "/dashboard" | "/dashboard/app.js" | "/dashboard/style.css" => Access::Public,
         "/CAIR_hub" | "/CAIR_hub/start" => Access::Needs(Scope::Robot),
         p if p.starts_with("/api/v1/") => Access::Needs(Scope::Robot),
         _ => Access::Needs(Scope::Admin),

@@ -166,21 +166,12 @@ impl SessionKey {
         let Some(seal) = info.seal.as_deref() else {
             return false;
         };
-        let Some(bytes) = from_hex(seal) else {
+        let mut bytes = [0u8; 32];
+        if hex::decode_to_slice(seal, &mut bytes).is_err() {
             return false;
-        };
+        }
         self.mac(site, &info.id).verify_slice(&bytes).is_ok()
     }
-}
-
-fn from_hex(hex: &str) -> Option<Vec<u8>> {
-    if !hex.len().is_multiple_of(2) || hex.len() > 128 {
-        return None;
-    }
-    (0..hex.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(hex.get(i..i + 2)?, 16).ok())
-        .collect()
 }
 
 /// The folder of a site's session logs.
@@ -253,10 +244,15 @@ impl Usage {
         self.sites.lock().unwrap_or_else(|e| e.into_inner())
     }
 
+    /// The site's usage when it has been counted already (no file is read).
+    pub fn cached(&self, site: &str) -> Option<SiteUsage> {
+        self.lock().get(site).copied()
+    }
+
     /// The site's usage (scanning its folder the first time).
     pub fn get(&self, dir: &Path, site: &str) -> SiteUsage {
-        if let Some(usage) = self.lock().get(site) {
-            return *usage;
+        if let Some(usage) = self.cached(site) {
+            return usage;
         }
         let usage = scan(dir);
         *self.lock().entry(site.to_owned()).or_insert(usage)

@@ -307,11 +307,15 @@ pub(crate) async fn check_site_quota(
     site: &str,
     new_session: bool,
 ) -> Result<(), HubError> {
-    let usage = {
-        let (usage, dir, s) = (state.usage.clone(), dir.to_owned(), site.to_owned());
-        tokio::task::spawn_blocking(move || usage.get(&dir, &s))
-            .await
-            .map_err(|e| HubError::Internal(e.to_string()))?
+    // Counted once per site: only the first count scans the folder, off the async threads.
+    let usage = match state.usage.cached(site) {
+        Some(usage) => usage,
+        None => {
+            let (usage, dir, s) = (state.usage.clone(), dir.to_owned(), site.to_owned());
+            tokio::task::spawn_blocking(move || usage.get(&dir, &s))
+                .await
+                .map_err(|e| HubError::Internal(e.to_string()))?
+        }
     };
     session_log::check_quota(usage, state.config.limits_of(site), site, new_session)
 }

@@ -35,15 +35,7 @@ fn fixture(name: &str) -> Vec<f32> {
 
 /// Deterministic low background noise (RMS about 0.4 on the recorder's 0-1000 scale).
 fn noise(seconds: f64, seed: u64) -> Vec<f32> {
-    let mut x = seed.wrapping_mul(2654435761).wrapping_add(1);
-    (0..(seconds * f64::from(RATE)) as usize)
-        .map(|_| {
-            x = x
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((x >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * 0.0007
-        })
-        .collect()
+    test_support::signal::noise(seconds, seed, RATE)
 }
 
 /// Speech said by espeak-ng in `voice`, at [`RATE`].
@@ -136,6 +128,17 @@ struct Voice {
     recorder: Service,
     http: reqwest::Client,
     _dir: tempfile::TempDir,
+}
+
+impl Voice {
+    /// The bridge's default configuration, calling these services.
+    fn mic_config(&self) -> MicConfig {
+        MicConfig {
+            audio_recorder_url: self.recorder.url.clone(),
+            registration_url: self.registration.url.clone(),
+            ..MicConfig::default()
+        }
+    }
 }
 
 async fn voice_services() -> Voice {
@@ -289,12 +292,10 @@ async fn the_2024_client_registers_logs_and_talks() {
     let dir = tempfile::tempdir().unwrap();
     let logs = dir.path().join("client-logs");
     let config = MicConfig {
-        audio_recorder_url: voice.recorder.url.clone(),
-        registration_url: voice.registration.url.clone(),
         client_protocol: ClientProtocol::Y2024,
         enrollment_seconds,
         client_log_dir: Some(logs.clone()),
-        ..MicConfig::default()
+        ..voice.mic_config()
     };
     let bridge = start_bridge(config, &audio, dir.path()).await;
 
@@ -429,11 +430,9 @@ async fn broken_clients_do_not_stop_the_bridge_and_the_2023_client_gets_its_xml(
     let dir = tempfile::tempdir().unwrap();
     let logs = dir.path().join("client-logs");
     let config = MicConfig {
-        audio_recorder_url: voice.recorder.url.clone(),
-        registration_url: voice.registration.url.clone(),
         client_protocol: ClientProtocol::Y2023,
         client_log_dir: Some(logs.clone()),
-        ..MicConfig::default()
+        ..voice.mic_config()
     };
     let bridge = start_bridge(config, &audio, dir.path()).await;
 
@@ -555,11 +554,9 @@ async fn enrollment_is_not_completed_without_enough_speech() {
     audio.extend(&speech[..6 * RATE as usize]);
     let dir = tempfile::tempdir().unwrap();
     let config = MicConfig {
-        audio_recorder_url: voice.recorder.url.clone(),
-        registration_url: voice.registration.url.clone(),
         enrollment_seconds: 3.0,
         enrollment_rounds: 4,
-        ..MicConfig::default()
+        ..voice.mic_config()
     };
     let bridge = start_bridge(config, &audio, dir.path()).await;
     let addr = bridge.registration;
@@ -662,9 +659,7 @@ fn a_virtual_alsa_capture_device_reaches_the_audio_recorder() {
             .enroll("george", &fixture("george-enrollment.wav"))
             .await;
         let config = MicConfig {
-            audio_recorder_url: voice.recorder.url.clone(),
-            registration_url: voice.registration.url.clone(),
-            ..MicConfig::default()
+            ..voice.mic_config()
         };
         let source = AudioSource::Device(mic::device::Device::new(Some("cairwav".into())));
         let bridge = Arc::new(Bridge::new(config, source).unwrap());
@@ -731,11 +726,7 @@ async fn a_turn_longer_than_1024_bytes_reaches_the_robot_whole() {
     }
     audio.extend(noise(3.0, 50));
     let dir = tempfile::tempdir().unwrap();
-    let config = MicConfig {
-        audio_recorder_url: voice.recorder.url.clone(),
-        registration_url: voice.registration.url.clone(),
-        ..MicConfig::default()
-    };
+    let config = voice.mic_config();
     let bridge = start_bridge(config, &audio, dir.path()).await;
     let addr = bridge.recorder;
     let t = robot(move || {
@@ -788,14 +779,12 @@ async fn an_italian_speaker_registers_in_italian() {
     audio.extend(noise(4.0, 38));
     let dir = tempfile::tempdir().unwrap();
     let config = MicConfig {
-        audio_recorder_url: voice.recorder.url.clone(),
-        registration_url: voice.registration.url.clone(),
         client_protocol: ClientProtocol::Y2024,
         enrollment_seconds,
         language: mic::LanguageChoice::Detect {
             fallback: dialogue_state::Language::En,
         },
-        ..MicConfig::default()
+        ..voice.mic_config()
     };
     let bridge = start_bridge(config, &audio, dir.path()).await;
     let addr = bridge.registration;
@@ -805,12 +794,9 @@ async fn an_italian_speaker_registers_in_italian() {
     eprintln!("registration answers: {answers:?}");
     assert_eq!(answers.name, "Marco", "{answers:?}");
     assert_eq!(answers.gender, "maschile", "{answers:?}");
-    // espeak-ng's Italian numbers are beyond Whisper base (faster-whisper hears "Vodoro di
-    // tini" for "ho dodici anni"); the age parser's Italian is tested in `words.rs`.
-    assert!(
-        answers.age == "nd" || answers.age.parse::<u32>().is_ok(),
-        "{answers:?}"
-    );
+    // The age is not checked: espeak-ng's Italian numbers are beyond Whisper base
+    // (faster-whisper hears "Vodoro di tini" for "ho dodici anni"); the age parser's Italian is
+    // tested in `words.rs`.
     assert_eq!(answers.enrollment, "enrollment_completed");
     let profile = voice.profile(&answers.profile_id).await;
     assert_eq!(

@@ -171,7 +171,6 @@ pub fn router() -> OpenApiRouter<AppState> {
 pub fn access(method: &Method, path: &str) -> Access {
     let segments: Vec<&str> = path.trim_matches('/').split('/').collect();
     match (method, segments.as_slice()) {
-        (_, ["health" | "ready" | "openapi.json"]) => Access::Public,
         (&Method::POST, ["identify"]) => Access::Needs(Scope::Robot),
         (&Method::POST, ["profiles"]) => Access::Needs(Scope::Enrol),
         (&Method::GET | &Method::PATCH, ["profiles", _]) => Access::Needs(Scope::Enrol),

@@ -43,6 +43,7 @@ async fn main() -> ExitCode {
     let result = async {
         config.auth = args.auth.load()?;
         let authenticated = config.auth.is_some();
+        args.listen.check(authenticated)?;
         let state = registration::AppState::new(config)?;
         let listener = args.listen.bind(args.port, authenticated).await?;
         registration::run(listener, state, service_kit::shutdown_signal()).await?;

@@ -361,9 +361,12 @@ impl Principal {
         self.scopes.contains(&scope)
     }
 
-    /// The `Authorization` value to pass on to another service, if the caller had a token.
-    pub fn bearer(&self) -> Option<String> {
-        self.token.as_ref().map(|t| format!("Bearer {t}"))
+    /// `request` on this caller's behalf: its token passed on, if it had one.
+    pub fn on_behalf(&self, request: reqwest::RequestBuilder) -> reqwest::RequestBuilder {
+        match &self.token {
+            Some(token) => request.bearer_auth(token),
+            None => request,
+        }
     }
 }
 
@@ -390,6 +393,9 @@ impl AuthArgs {
             .transpose()
     }
 }
+
+/// The routes every service gets from this crate, public on each: they hold no data.
+pub const KIT_ROUTES: [&str; 3] = ["/health", "/ready", "/openapi.json"];
 
 /// The answers of a route that needs a token, for its OpenAPI responses
 /// (`responses(..., Refusals)`): only when the service runs with `--auth`.
@@ -539,7 +545,11 @@ async fn check(
             Err(_) => return AuthError::UnknownToken.into_response(),
         }
     }
-    let access = (state.table)(request.method(), request.uri().path());
+    let access = if KIT_ROUTES.contains(&request.uri().path()) {
+        Access::Public
+    } else {
+        (state.table)(request.method(), request.uri().path())
+    };
     let principal = match (&state.auth, access) {
         (None, _) => Some(Principal::local()),
         (Some(auth), Access::Public) => token.as_deref().and_then(|t| auth.authenticate(t)),

@@ -34,7 +34,6 @@ use axum::extract::rejection::JsonRejection;
 use axum::extract::{FromRequest, Request};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use std::sync::Arc;
 
 use openapi::OpenApiRouter;
 use serde::{Deserialize, Serialize};
@@ -168,22 +167,27 @@ pub fn health_router_with<S: Clone + Send + Sync + 'static>(
     body.insert("service".into(), service.into());
     body.insert("version".into(), env!("CARGO_PKG_VERSION").into());
     body.extend(details);
-    let body = HealthBody(Arc::new(serde_json::Value::Object(body)));
+    // Serialised once: the answer never changes (a map of JSON values always serialises).
+    let body = HealthBody(axum::body::Bytes::from(
+        serde_json::to_vec(&body).unwrap_or_else(|_| b"{}".to_vec()),
+    ));
     use utoipa_axum::router::UtoipaMethodRouterExt;
     OpenApiRouter::new().routes(openapi::routes!(health).layer(axum::Extension(body)))
 }
 
 /// The fixed answer of `/health`, built once.
 #[derive(Clone)]
-struct HealthBody(Arc<serde_json::Value>);
+struct HealthBody(axum::body::Bytes);
 
 /// Liveness: the process answers, with its service name, version and engine details.
 #[utoipa::path(get, path = "/health", tag = "operations",
     responses((status = 200, description = "`{\"status\": \"ok\", \"service\", \"version\", ...details}`", content_type = "application/json")))]
-async fn health(
-    axum::Extension(body): axum::Extension<HealthBody>,
-) -> axum::Json<serde_json::Value> {
-    axum::Json(serde_json::Value::clone(&body.0))
+async fn health(axum::Extension(HealthBody(body)): axum::Extension<HealthBody>) -> Response {
+    (
+        [(axum::http::header::CONTENT_TYPE, "application/json")],
+        body,
+    )
+        .into_response()
 }
 
 /// How log events are written on stderr.
@@ -264,9 +268,15 @@ impl ListenArgs {
     /// Binds `port` on `--host`, refusing an address beyond loopback unless the service is
     /// `authenticated` (it was given an auth file) or `--insecure` was passed.
     pub async fn bind(&self, port: u16, authenticated: bool) -> std::io::Result<Listener> {
-        protect::check_bind(&self.host, authenticated, self.insecure)
-            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+        self.check(authenticated)?;
         bind(&self.host, port, &self.tls).await
+    }
+
+    /// The address rule of [`bind`](Self::bind) alone, for a service that loads models first:
+    /// a refused address then fails before the seconds of loading.
+    pub fn check(&self, authenticated: bool) -> std::io::Result<()> {
+        protect::check_bind(&self.host, authenticated, self.insecure)
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))
     }
 }
 

@@ -6,8 +6,9 @@
 //! Handlers carry `#[utoipa::path(...)]` (method, path, body, every status they answer) and
 //! the JSON types derive `utoipa::ToSchema`.
 
-use std::sync::Arc;
-
+use axum::body::Bytes;
+use axum::http::header;
+use axum::response::{IntoResponse, Response};
 use axum::{Extension, Router};
 use utoipa::openapi::{InfoBuilder, LicenseBuilder, OpenApi};
 pub use utoipa_axum::router::OpenApiRouter;
@@ -48,12 +49,24 @@ pub fn serve_document<S: Clone + Send + Sync + 'static>(
             LicenseBuilder::new().name("MIT OR Apache-2.0").build(),
         ))
         .build();
-    router.layer(Extension(Arc::new(api)))
+    // Serialised once: the document does not change while the service runs.
+    let body = match serde_json::to_vec(&api) {
+        Ok(bytes) => Document(Bytes::from(bytes)),
+        Err(error) => {
+            tracing::error!(%error, "the OpenAPI document cannot be serialised");
+            Document(Bytes::from_static(b"{}"))
+        }
+    };
+    router.layer(Extension(body))
 }
+
+/// The serialised document.
+#[derive(Clone)]
+struct Document(Bytes);
 
 /// This document.
 #[utoipa::path(get, path = "/openapi.json", tag = "operations",
     responses((status = 200, description = "The OpenAPI 3.1 document of this service", content_type = "application/json")))]
-async fn document(Extension(api): Extension<Arc<OpenApi>>) -> axum::Json<OpenApi> {
-    axum::Json(OpenApi::clone(&api))
+async fn document(Extension(Document(body)): Extension<Document>) -> Response {
+    ([(header::CONTENT_TYPE, "application/json")], body).into_response()
 }

@@ -1,6 +1,7 @@
 //! `GET /ready`: whether a service can do its work now, as opposed to `/health` (the process
 //! answers). Each service names its checks (database writable, a service it calls
-//! reachable); every check runs on each call, at once, each bounded by [`CHECK_TIMEOUT`].
+//! reachable); the checks run at once, each bounded by [`CHECK_TIMEOUT`], and each outcome
+//! (a timeout too) is reused for [`CHECK_REUSE`], one run of a check at a time.
 //! 200 `{"status": "ready", "checks": {name: "ok"}}`, or 503 `not_ready` naming the failing
 //! checks. A check marked [`Check::optional`] (a service the work can go on without) is
 //! reported, `"failing"`, but does not make the service unready. The reasons (addresses,
@@ -8,8 +9,10 @@
 
 use std::future::Future;
 use std::pin::Pin;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+use tokio::sync::Mutex;
 
 use axum::Extension;
 use axum::http::StatusCode;
@@ -64,7 +67,8 @@ impl Check {
         }
     }
 
-    /// The same check, its outcome reused for `ttl` after each run.
+    /// The same check bounded by [`CHECK_TIMEOUT`], its outcome (a timeout too) reused for
+    /// `ttl` after each run, and run by one caller at a time (the others wait for its outcome).
     pub fn reused_for(self, ttl: Duration) -> Self {
         type Last = Option<(Instant, Result<(), String>)>;
         let last: Arc<Mutex<Last>> = Arc::default();
@@ -73,14 +77,17 @@ impl Check {
             run: Arc::new(move || {
                 let (last, run) = (last.clone(), run.clone());
                 Box::pin(async move {
-                    let lock = || last.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-                    if let Some((at, outcome)) = lock().as_ref()
+                    let mut last = last.lock().await;
+                    if let Some((at, outcome)) = last.as_ref()
                         && at.elapsed() < ttl
                     {
                         return outcome.clone();
                     }
-                    let outcome = run().await;
-                    *lock() = Some((Instant::now(), outcome.clone()));
+                    let outcome = match tokio::time::timeout(CHECK_TIMEOUT, run()).await {
+                        Ok(outcome) => outcome,
+                        Err(_) => Err(format!("no answer within {CHECK_TIMEOUT:?}")),
+                    };
+                    *last = Some((Instant::now(), outcome.clone()));
                     outcome
                 })
             }),
@@ -144,13 +151,12 @@ async fn ready(Extension(checks): Extension<ServiceChecks>) -> Response {
 }
 
 async fn readiness(service: &'static str, checks: &[Check]) -> Response {
-    let outcomes = futures_util::future::join_all(checks.iter().map(|check| async move {
-        let outcome = match tokio::time::timeout(CHECK_TIMEOUT, (check.run)()).await {
-            Ok(outcome) => outcome,
-            Err(_) => Err(format!("no answer within {CHECK_TIMEOUT:?}")),
-        };
-        (check, outcome)
-    }))
+    // Each check is bounded by `reused_for` (`ready_router` wraps every one).
+    let outcomes = futures_util::future::join_all(
+        checks
+            .iter()
+            .map(|check| async move { (check, (check.run)().await) }),
+    )
     .await;
     let mut states = Map::new();
     let mut failures = Vec::new();

@@ -12,11 +12,13 @@ pub const DEBIAN_EN_US_MODEL: &str = "/usr/share/pocketsphinx/model/en-us";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum EngineKind {
-    /// Offline multilingual Whisper base through CTranslate2 (feature `whisper`, default).
-    #[default]
+    /// Offline multilingual Whisper base through CTranslate2 (feature `whisper`, the default
+    /// when compiled in).
+    #[cfg_attr(feature = "whisper", default)]
     Whisper,
     /// Offline CMU pocketsphinx with Debian's US English model (feature `pocketsphinx`): the
-    /// small English fallback.
+    /// small English fallback, and the default without the `whisper` feature.
+    #[cfg_attr(not(feature = "whisper"), default)]
     Pocketsphinx,
     /// A server implementing OpenAI's `POST /v1/audio/transcriptions`.
     Http,
@@ -34,12 +36,13 @@ impl EngineKind {
 }
 
 /// Speech-to-text configuration. Every field has a default, so `SttConfig::default()` (or no
-/// flags at all) gives the offline Whisper engine (Italian and English).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
+/// flags at all) gives the offline Whisper engine (Italian and English), pocketsphinx when built
+/// without the `whisper` feature.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default)]
 pub struct SttConfig {
     /// Which speech-to-text engine transcribes the segments.
-    #[arg(long = "stt-engine", env = "CAIR_STT_ENGINE", value_enum, default_value_t = EngineKind::Whisper)]
+    #[arg(long = "stt-engine", env = "CAIR_STT_ENGINE", value_enum, default_value_t = EngineKind::default())]
     pub engine: EngineKind,
     /// Settings of the offline Whisper engine.
     #[cfg(feature = "whisper")]
@@ -51,18 +54,6 @@ pub struct SttConfig {
     /// Settings of the OpenAI-compatible HTTP engine.
     #[command(flatten)]
     pub http: HttpConfig,
-}
-
-impl Default for SttConfig {
-    fn default() -> Self {
-        Self {
-            engine: EngineKind::Whisper,
-            #[cfg(feature = "whisper")]
-            whisper: crate::WhisperConfig::default(),
-            pocketsphinx: PocketsphinxConfig::default(),
-            http: HttpConfig::default(),
-        }
-    }
 }
 
 /// Model files of pocketsphinx. English defaults to Debian's `pocketsphinx-en-us`; Debian has no

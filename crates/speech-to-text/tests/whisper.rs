@@ -29,16 +29,11 @@ fn whisper() -> Arc<WhisperEngine> {
 
 /// `(file, language, reference)` of every fixture.
 fn sentences() -> Vec<(String, Language, String)> {
-    let tsv = std::fs::read_to_string(test_support::espeak::dir().join("sentences.tsv")).unwrap();
-    tsv.lines()
-        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
-        .map(|l| {
-            let cols: Vec<&str> = l.split('\t').collect();
-            (
-                cols[0].to_owned(),
-                cols[1].parse().unwrap(),
-                normalise(cols[3]),
-            )
+    test_support::espeak::sentences()
+        .into_iter()
+        .map(|s| {
+            let language = s.language.parse().unwrap();
+            (s.file, language, normalise(&s.text))
         })
         .collect()
 }

@@ -13,7 +13,6 @@ use axum::extract::multipart::MultipartRejection;
 use axum::extract::{DefaultBodyLimit, Multipart, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use serde_json::json;
 use service_kit::openapi::routes;
 
 use speech_to_text::{Language, LanguageChoice, SpeechToText, StopOnDrop, SttError};
@@ -100,25 +99,29 @@ impl IntoResponse for ApiError {
         } else {
             "server_error"
         };
-        let body =
-            json!({"error": {"message": self.message, "type": kind, "param": null, "code": null}});
+        let body = OpenAiError {
+            error: OpenAiErrorDetail {
+                message: self.message,
+                r#type: kind,
+                param: None,
+                code: None,
+            },
+        };
         (self.status, axum::Json(body)).into_response()
     }
 }
 
 /// OpenAI's error shape.
-#[derive(utoipa::ToSchema)]
-#[allow(dead_code)] // described, built with `json!`
+#[derive(serde::Serialize, utoipa::ToSchema)]
 struct OpenAiError {
     error: OpenAiErrorDetail,
 }
 
-#[derive(utoipa::ToSchema)]
-#[allow(dead_code)]
+#[derive(serde::Serialize, utoipa::ToSchema)]
 struct OpenAiErrorDetail {
     message: String,
     /// `invalid_request_error` or `server_error`.
-    r#type: String,
+    r#type: &'static str,
     param: Option<String>,
     code: Option<String>,
 }
@@ -139,12 +142,12 @@ struct TranscriptionForm {
 }
 
 /// A `json` or `verbose_json` answer.
-#[derive(utoipa::ToSchema)]
-#[allow(dead_code)]
+#[derive(serde::Serialize, utoipa::ToSchema)]
 struct TranscriptionAnswer {
     /// The normalised transcript (lower case, no punctuation).
     text: String,
     /// `verbose_json` only: the language transcribed, as OpenAI names it (`italian`, `english`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     language: Option<String>,
 }
 
@@ -223,12 +226,12 @@ async fn transcribe(
                 }
             })??;
     Ok(match format {
-        Format::Json => axum::Json(json!({"text": transcript.text})).into_response(),
         Format::Text => transcript.text.into_response(),
-        Format::VerboseJson => axum::Json(json!({
-            "text": transcript.text,
-            "language": transcript.language.english_name().to_lowercase(),
-        }))
+        Format::Json | Format::VerboseJson => axum::Json(TranscriptionAnswer {
+            language: (format == Format::VerboseJson)
+                .then(|| transcript.language.english_name().to_lowercase()),
+            text: transcript.text,
+        })
         .into_response(),
     })
 }

@@ -30,6 +30,7 @@ async fn main() -> ExitCode {
     let config = Config::parse();
     service_kit::init_tracing(config.listen.log.log_format);
     let result = async {
+        config.listen.check(false)?;
         // The model is loaded before the port opens: a missing one fails here, naming its file.
         let engine: Arc<dyn speech_to_text::SpeechToText> =
             Arc::from(speech_to_text::build_engine(&config.stt)?);

@@ -48,11 +48,7 @@ async fn the_binary_serves_transcriptions_and_refuses_a_public_address() {
             break addr.to_owned();
         }
     };
-    let wav = std::fs::read(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../test-support/fixtures/espeak/en-05.wav"
-    ))
-    .unwrap();
+    let wav = std::fs::read(test_support::espeak::dir().join("en-05.wav")).unwrap();
     let client = reqwest::Client::builder()
         .timeout(Duration::from_secs(60))
         .build()
@@ -73,14 +69,9 @@ async fn the_binary_serves_transcriptions_and_refuses_a_public_address() {
         .json()
         .await
         .unwrap();
-    let health: serde_json::Value = client
-        .get(format!("http://{address}/health"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let (status, health) =
+        test_support::http::get(&client, &format!("http://{address}/health")).await;
+    assert_eq!(status, 200, "{health}");
     // SIGTERM: the graceful stop a supervisor sends.
     let _ = Command::new("kill").arg(server.id().to_string()).status();
     let status = server.wait().unwrap();

@@ -435,7 +435,7 @@ async fn enroll(
             let Some((mut profile, version)) = store.voice(&caller.site, uuid)? else {
                 return Err(RegistrationError::UnknownProfile(id));
             };
-            add_profile(&mut profile, &added);
+            profile.add(&added);
             match store.store_voice(who(&caller), uuid, version, &profile)? {
                 StoreOutcome::Stored => {
                     let status = identifier.status(&profile);
@@ -499,26 +499,6 @@ async fn audit_log(
     let store = state.store.clone();
     let entries = blocking(move || Ok(store.audit_log(&caller.site, profile, limit)?)).await?;
     Ok(Json(AuditLog { audit: entries }))
-}
-
-/// Adds the sums of `extra` to `profile` (profiles hold unnormalised sums, so this is exact).
-fn add_profile(profile: &mut SpeakerProfile, extra: &SpeakerProfile) {
-    let add = |sum: &mut Vec<f32>, more: &[f32]| {
-        if more.is_empty() {
-            return;
-        }
-        if sum.len() != more.len() {
-            *sum = vec![0.0; more.len()];
-        }
-        for (s, m) in sum.iter_mut().zip(more) {
-            *s += m;
-        }
-    };
-    add(&mut profile.partial_sum, &extra.partial_sum);
-    add(&mut profile.short_sum, &extra.short_sum);
-    profile.partial_count += extra.partial_count;
-    profile.short_count += extra.short_count;
-    profile.speech_seconds += extra.speech_seconds;
 }
 
 /// Who is speaking in a recording, among the caller's site's profiles. Scope `robot`.
@@ -620,12 +600,14 @@ mod tests {
             partial_sum: vec![1.0; 4],
             short_count: 2,
             short_sum: vec![0.5; 4],
+            augmented_sums: vec![vec![0.25; 4]],
         };
-        add_profile(&mut a, &b);
-        add_profile(&mut a, &b);
+        a.add(&b);
+        a.add(&b);
         assert_eq!(a.speech_seconds, 4.0);
         assert_eq!((a.partial_count, a.short_count), (2, 4));
         assert_eq!(a.partial_sum, vec![2.0; 4]);
         assert_eq!(a.short_sum, vec![1.0; 4]);
+        assert_eq!(a.augmented_sums, vec![vec![0.5; 4]]);
     }
 }

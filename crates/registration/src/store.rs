@@ -643,6 +643,7 @@ mod tests {
             partial_sum: vec![fill; speech::encoder::EMBEDDING],
             short_count: 5,
             short_sum: vec![fill * 2.0; speech::encoder::EMBEDDING],
+            augmented_sums: vec![vec![fill * 3.0; speech::encoder::EMBEDDING]],
         }
     }
 

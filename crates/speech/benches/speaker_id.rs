@@ -10,7 +10,7 @@
 //!
 //! Protocol (leave two speakers out): the recordings here hold four speakers (george, jackson,
 //! nicolas, theo). Each of the six rotations calibrates the two thresholds of the SNR-dependent rule
-//! (`IdentifierConfig::threshold_at`) on two speakers and evaluates on the other two. "All enrolled":
+//! (`IdentifierConfig::threshold_for`) on two speakers and evaluates on the other two. "All enrolled":
 //! the four are enrolled, the calibration pair only as distractor profiles (none of their utterances
 //! is scored); an unenrolled trial scores an evaluation speaker's utterance with his own profile
 //! removed. "Pair only": only the evaluation pair is enrolled (so an unenrolled trial faces one
@@ -23,7 +23,6 @@
 use std::time::Instant;
 
 use speech::audio::Audio;
-use speech::encoder::preprocess::preprocess_wav_report;
 use speech::identify::{IdentifierConfig, Query, SpeakerIdentifier, SpeakerProfile};
 use speech::perturb::{NoiseKind, Perturbation, Rng};
 
@@ -133,10 +132,19 @@ fn conditions() -> Vec<Condition> {
         ("white 10 dB", Some((White, 10.0)), false, 2),
         ("pink 10 dB", Some((Pink, 10.0)), false, 2),
         ("babble 10 dB", Some((Babble, 10.0)), false, 2),
+        ("clean, 1-2 s", None, false, 3),
+        ("pink 20 dB, 1-2 s", Some((Pink, 20.0)), false, 3),
     ]
 }
 
-const GROUPS: [&str; 3] = ["clean + 30 dB", "20 dB + room", "10 dB"];
+const GROUPS: [&str; 4] = [
+    "clean + 30 dB",
+    "20 dB + room",
+    "10 dB",
+    "1-2 s, clean + pink 20 dB",
+];
+/// The group of brief utterances (1-2 s of speech instead of 2-3 s).
+const BRIEF_GROUP: usize = 3;
 
 struct Trial {
     speaker: usize,
@@ -236,7 +244,7 @@ fn evaluate(
         .iter()
         .filter(|t| speakers.contains(&t.speaker) && filter(t))
     {
-        let threshold = config.threshold_at(t.query.snr_db);
+        let threshold = config.threshold_for(&t.query);
         let (who, score) = t.best(enrolled);
         tally.trials += 1;
         tally.top1 += usize::from(who == t.speaker);
@@ -260,7 +268,7 @@ fn main() {
     let per_condition: usize = std::env::var("SPEAKER_ID_UTTERANCES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(12);
+        .unwrap_or(24);
     let mixed_enrollment = std::env::var("SPEAKER_ID_ENROLL").is_ok_and(|v| v == "mixed");
     let start = Instant::now();
     let mut rng = Rng::new(2026);
@@ -332,7 +340,12 @@ fn main() {
             .collect();
         for (c, (_, noise, room, group)) in conds.iter().enumerate() {
             for _ in 0..per_condition {
-                let (clean, _) = utterance(&test[s], &mut rng, 2.0, 3.0);
+                let (min, max) = if *group == BRIEF_GROUP {
+                    (1.0, 2.0)
+                } else {
+                    (2.0, 3.0)
+                };
+                let (clean, _) = utterance(&test[s], &mut rng, min, max);
                 let p = Perturbation {
                     gain_db: rng.range(-12.0, 6.0),
                     noise: *noise,
@@ -340,7 +353,7 @@ fn main() {
                 };
                 let audio = Audio::new(p.apply(&clean, RATE, &others, rng.next_u64()), RATE);
                 let t0 = thread_cpu_seconds(start);
-                let (wav, report) = preprocess_wav_report(&audio);
+                let (wav, report) = id.preprocess(&audio);
                 let t1 = thread_cpu_seconds(start);
                 let query = id.query_preprocessed_with_snr(&wav, report.snr_db);
                 query_cpu += thread_cpu_seconds(start) - t1;
@@ -360,6 +373,25 @@ fn main() {
         }
     }
 
+    // For studying other open-set rules offline: every trial's embedding and the profiles'.
+    if let Some(path) = std::env::var_os("SPEAKER_ID_DUMP") {
+        let dump = serde_json::json!({
+            "speakers": SPEAKERS,
+            "conditions": conds.iter().map(|c| c.0).collect::<Vec<_>>(),
+            "profiles": profiles.iter().map(|p| p.condition_embeddings()).collect::<Vec<_>>(),
+            "short_profiles": profiles.iter().map(|p| p.short_embedding()).collect::<Vec<_>>(),
+            "trials": trials.iter().map(|t| serde_json::json!({
+                "speaker": t.speaker,
+                "condition": t.condition,
+                "group": t.group,
+                "snr_db": t.query.snr_db,
+                "speech_seconds": t.query.speech_seconds,
+                "embedding": t.query.embedding,
+            })).collect::<Vec<_>>(),
+        });
+        std::fs::write(&path, dump.to_string()).unwrap_or_else(|e| panic!("dump: {e}"));
+    }
+
     // Calibration per rotation: the two anchors are the equal-error thresholds of the calibration
     // pair's open-set scores on the high-SNR group and on the 10 dB group.
     let all: Vec<usize> = (0..SPEAKERS.len()).collect();
@@ -372,16 +404,22 @@ fn main() {
         })
         .collect();
     println!("\n## Calibration (leave two speakers out)\n");
-    println!("| calibrated on | evaluated on | threshold at >= 30 dB | at 20 dB | at <= 10 dB |");
-    println!("|---|---|---|---|---|");
+    println!(
+        "| calibrated on | evaluated on | threshold at >= 30 dB | at 20 dB | at <= 10 dB | offset for 1-2 s |"
+    );
+    println!("|---|---|---|---|---|---|");
     let mut configs = Vec::new();
     for (cal, eval) in &rotations {
-        let (g, i) = open_set_scores(&trials, cal, cal, &[0]);
+        let (g, i) = open_set_scores(&trials, cal, &all, &[0]);
         let (_, high) = equal_error_rate(&g, &i);
-        let (g, i) = open_set_scores(&trials, cal, cal, &[1]);
+        let (g, i) = open_set_scores(&trials, cal, &all, &[1]);
         let (_, mid) = equal_error_rate(&g, &i);
-        let (g, i) = open_set_scores(&trials, cal, cal, &[2]);
+        let (g, i) = open_set_scores(&trials, cal, &all, &[2]);
         let (_, low) = equal_error_rate(&g, &i);
+        let (g, i) = open_set_scores(&trials, cal, &all, &[BRIEF_GROUP]);
+        let (_, brief) = equal_error_rate(&g, &i);
+        // The brief group is half clean, half 20 dB.
+        let brief_offset = brief - (high + mid) / 2.0;
         let names = |v: &[usize]| {
             v.iter()
                 .map(|&s| SPEAKERS[s])
@@ -389,7 +427,7 @@ fn main() {
                 .join(", ")
         };
         println!(
-            "| {} | {} | {high:.3} | {mid:.3} | {low:.3} |",
+            "| {} | {} | {high:.3} | {mid:.3} | {low:.3} | {brief_offset:+.3} |",
             names(cal),
             names(eval)
         );
@@ -397,6 +435,7 @@ fn main() {
             threshold: high,
             mid_snr_threshold: mid,
             low_snr_threshold: low,
+            brief_offset,
             ..IdentifierConfig::default()
         });
     }
@@ -405,13 +444,15 @@ fn main() {
     };
     let shipped = IdentifierConfig::default();
     println!(
-        "\nmean over rotations: {:.3} / {:.3} / {:.3}; shipped defaults (IdentifierConfig::default): {:.3} / {:.3} / {:.3}",
+        "\nmean over rotations: {:.3} / {:.3} / {:.3} / {:+.3}; shipped defaults (IdentifierConfig::default): {:.3} / {:.3} / {:.3} / {:+.3}",
         mean(&|c| c.threshold),
         mean(&|c| c.mid_snr_threshold),
         mean(&|c| c.low_snr_threshold),
+        mean(&|c| c.brief_offset),
         shipped.threshold,
         shipped.mid_snr_threshold,
-        shipped.low_snr_threshold
+        shipped.low_snr_threshold,
+        shipped.brief_offset
     );
 
     for (label, enrolled_all) in [
@@ -423,7 +464,7 @@ fn main() {
             "| condition | est. SNR dB (median) | trials | top-1 % | accepted and right % | unenrolled falsely accepted % |"
         );
         println!("|---|---|---|---|---|---|");
-        let mut groups = [Tally::default(); 3];
+        let mut groups = [Tally::default(); GROUPS.len()];
         for (c, (name, _, _, group)) in conds.iter().enumerate() {
             let mut tally = Tally::default();
             for ((_, eval), config) in rotations.iter().zip(&configs) {

@@ -10,29 +10,40 @@
 //! recording's own noise floor and brings it to -30 dBFS, so the microphone gain does not matter
 //! (the encoder itself is level-sensitive: cosine 0.95 between one recording at -23 and -30 dBFS).
 //!
+//! **Noise.** Enrollment and queries are denoised first (RNNoise,
+//! [`crate::encoder::preprocess::denoise`]). The encoder was trained on clean speech: white or pink
+//! noise moved every voice's embedding towards the others (unenrolled speakers' best score rose
+//! from 0.61 clean to 0.67-0.70 at 20 dB while their own stayed near 0.75-0.82). On the
+//! `speaker_id` benchmark (24 utterances per speaker and condition, all four enrolled) the open-set
+//! equal error rate went from 2.9 / 11.5 / 20.1 % (clean and 30 dB / 20 dB and the room / 10 dB)
+//! to 1.3 / 4.4 / 16.0 % with denoising and the per-condition scoring below. It costs closed-set
+//! accuracy in babble and white noise at 10 dB (top-1 84 and 92 % instead of 98 and 100 %): the
+//! denoiser keeps part of the babble and thins the voice.
+//!
 //! **Enrollment** (multi-condition): the kept speech is cut into whole 2.5 s chunks, the length of
 //! a typical query, each embedded as one sequence; the same is done for three copies of it with
-//! white and pink noise at 15 dB and a reverberant room ([`ENROLLMENT_AUGMENTATIONS`]), so that a
-//! profile also holds the voice as a noisy room delivers it. On the `speaker_id` benchmark with
-//! enrollments drawn across FSDD's sessions (`SPEAKER_ID_ENROLL=mixed`), top-1 pooled over all
-//! conditions went from 91.3 % (resemblyzer's 1.6 s partials) to 94.7 % (2.5 s chunks) and 95.6 %
-//! (chunks and the noisy copies). Uploads
-//! with less than 1 s of speech or an estimated SNR under 12 dB are refused
+//! white and pink noise at 15 dB and a reverberant room ([`ENROLLMENT_AUGMENTATIONS`]), each
+//! denoised as a query would be. The profile keeps one model (mean embedding) per condition, and a
+//! query's score is its best cosine over them: one mean over all conditions blurred the clean
+//! voice with the reverberant one (EER 2.1 / 6.8 / 14.6 % with the mean, 1.3 / 4.4 / 16.0 % with
+//! the best). Uploads with less than 1 s of speech or an estimated SNR under 12 dB are refused
 //! ([`SpeakerIdentifier::enroll_checked`]).
 //!
 //! **Open-set rule**: a quality measure function (QMF) threshold, i.e. score calibration that
 //! depends on a measured quality of the trial (Mandasari, Saeidi, McLaren, van Leeuwen, "Quality
 //! Measure Functions for Calibration of Speaker Recognition Systems in Various Duration
-//! Conditions", IEEE TASLP 2013, used there with duration; SNR is the other common quality
-//! measure). The threshold is piecewise linear in the segment's estimated SNR through anchors at
-//! 10, 20 and 30 dB, each the equal-error threshold of speakers held out of the evaluation
-//! (`benches/speaker_id.rs`, leave two speakers out, six rotations; the defaults are their mean).
+//! Conditions", IEEE TASLP 2013, used there with duration; SNR, estimated before denoising, is the
+//! other common quality measure). The threshold is piecewise linear in the segment's estimated SNR
+//! through anchors at 10, 20 and 30 dB, each the equal-error threshold of speakers held out of the
+//! evaluation (`benches/speaker_id.rs`, leave two speakers out, six rotations, the calibration
+//! speakers' utterances scored against every enrolled profile as in use; the defaults are their
+//! mean). With denoising the anchors are nearly equal (0.801 / 0.798 / 0.789): the scores no
+//! longer drift with the noise. Segments of 1-2 s of speech are judged 0.056 lower (`brief_offset`).
 //! Why not cohort score normalisation (T-norm / AS-norm): the only human voices here are the four
 //! FSDD speakers, which any check also enrolls, so a shipped cohort would contain the targets; a
-//! cohort of 80 espeak-ng voices was tried and barely moved the equal error rate (24.8 % to 22.0 %
-//! pooled over conditions), and the other enrolled profiles are too few (one to three) for the
-//! cohort statistics. Noise raises impostor scores more than this rule can follow: the benchmark's
-//! false acceptance of unenrolled speakers stays far above 5 % under noise (see its tables).
+//! cohort of 80 espeak-ng voices was tried (before denoising) and barely moved the equal error rate
+//! (24.8 % to 22.0 % pooled over conditions), and the other enrolled profiles are too few (one to
+//! three) for the cohort statistics.
 //!
 //! **Short clips** (a single word, ~0.4 s): resemblyzer zero-pads such a clip to 1.6 s, which
 //! drowns it; it is embedded as it is and compared with the profile's mean of 0.5 s windows, and
@@ -43,11 +54,11 @@
 
 use crate::audio::Audio;
 use crate::encoder::preprocess::{
-    MAX_REPORTED_SNR_DB, PreprocessReport, TARGET_DBFS, normalize_volume, preprocess_wav_report,
+    MAX_REPORTED_SNR_DB, PreprocessReport, TARGET_DBFS, VadConfig, denoise, normalize_volume,
+    preprocess_wav_with,
 };
 use crate::encoder::{
     EMBEDDING, HOP, N_MELS, PartialConfig, SAMPLE_RATE, VoiceEncoder, cosine, mean_embedding,
-    preprocess_wav,
 };
 use crate::perturb::{NoiseKind, Perturbation};
 
@@ -120,6 +131,12 @@ pub struct IdentifierConfig {
     pub snr_mid_db: f64,
     /// SNR (dB) at and above which `threshold` applies (default 30).
     pub snr_high_db: f64,
+    /// Segments with less speech than this (but not short clips) are brief: their own speaker's score
+    /// runs lower, so `brief_offset` is added to their threshold (default 2 s; the duration quality
+    /// measure of Mandasari et al.).
+    pub brief_seconds: f64,
+    /// Added to the threshold of brief segments (default [`IdentifierConfig::DEFAULT_BRIEF_OFFSET`]).
+    pub brief_offset: f32,
     /// Enrollment audio whose estimated SNR is below this is refused as too noisy (default 12 dB).
     pub min_enroll_snr_db: f64,
     /// An enrollment upload with less speech than this is refused (default 1 s).
@@ -129,6 +146,9 @@ pub struct IdentifierConfig {
     /// Also embed noisy and reverberant copies of the enrollment speech (multi-condition enrollment,
     /// default true), so that a profile holds the voice as a room will deliver it.
     pub augment_enrollment: bool,
+    /// Suppress background noise before embedding, in enrollment (the speech and its augmented
+    /// copies) and in queries alike (default true; see the module docs).
+    pub denoise: bool,
     /// The same for short clips, whose scores against the short-window profile run higher (default
     /// [`IdentifierConfig::DEFAULT_SHORT_THRESHOLD`]).
     pub short_threshold: f32,
@@ -160,13 +180,28 @@ impl IdentifierConfig {
 }
 
 impl IdentifierConfig {
+    /// The acceptance threshold for `query`: by its estimated SNR and length.
+    pub fn threshold_for(&self, query: &Query) -> f32 {
+        if query.short {
+            self.short_threshold
+        } else if query.speech_seconds < self.brief_seconds {
+            self.threshold_at(query.snr_db) + self.brief_offset
+        } else {
+            self.threshold_at(query.snr_db)
+        }
+    }
+
+    /// Offset for brief segments (1-2 s of speech): the `speaker_id` benchmark's equal-error
+    /// threshold of its 1-2 s utterances (clean and pink 20 dB) less the mean of its 30 dB and 20 dB
+    /// thresholds, averaged over the six rotations.
+    pub const DEFAULT_BRIEF_OFFSET: f32 = -0.056;
     /// High-SNR threshold: the mean over the `speaker_id` benchmark's six leave-two-speakers-out
     /// calibrations of the equal-error threshold on queries of 30 dB SNR and cleaner.
-    pub const DEFAULT_THRESHOLD: f32 = 0.667;
+    pub const DEFAULT_THRESHOLD: f32 = 0.801;
     /// Mid-SNR threshold: the same on queries of 20 dB SNR (and the reverberant room).
-    pub const DEFAULT_MID_SNR_THRESHOLD: f32 = 0.718;
+    pub const DEFAULT_MID_SNR_THRESHOLD: f32 = 0.798;
     /// Low-SNR threshold: the same on queries of 10 dB SNR.
-    pub const DEFAULT_LOW_SNR_THRESHOLD: f32 = 0.697;
+    pub const DEFAULT_LOW_SNR_THRESHOLD: f32 = 0.789;
     /// Threshold for short clips (~0.4 s): the equal-error point of the `speaker_id` benchmark's
     /// single recordings (EER ~4 %).
     pub const DEFAULT_SHORT_THRESHOLD: f32 = 0.83;
@@ -182,10 +217,13 @@ impl Default for IdentifierConfig {
             snr_low_db: 10.0,
             snr_mid_db: 20.0,
             snr_high_db: 30.0,
+            brief_seconds: 2.0,
+            brief_offset: Self::DEFAULT_BRIEF_OFFSET,
             min_enroll_snr_db: 12.0,
             min_enroll_upload_seconds: 1.0,
             enroll_chunk_seconds: 2.5,
             augment_enrollment: true,
+            denoise: true,
             short_threshold: Self::DEFAULT_SHORT_THRESHOLD,
             short_clip_seconds: 1.0,
             whole_below_seconds: 3.2,
@@ -223,23 +261,68 @@ pub enum ProfileError {
 pub struct SpeakerProfile {
     /// Seconds of speech (after silence trimming) enrolled so far.
     pub speech_seconds: f64,
-    /// Number of enrollment chunk embeddings summed in `partial_sum` (2.5 s chunks of the speech and
-    /// of its augmented copies; 1.6 s partials in profiles made before).
+    /// Number of enrollment chunk embeddings summed in `partial_sum` (2.5 s chunks of the speech as
+    /// recorded; in version 1 profiles also of its augmented copies).
     pub partial_count: u32,
-    /// Sum of the chunk embeddings.
+    /// Sum of the chunk embeddings of the speech as recorded.
     pub partial_sum: Vec<f32>,
     /// Number of short windows summed in `short_sum`.
     pub short_count: u32,
     /// Sum of the short-window embeddings.
     pub short_sum: Vec<f32>,
+    /// Sums of the chunk embeddings of each augmented copy ([`ENROLLMENT_AUGMENTATIONS`], in its
+    /// order; as many chunks each as `partial_count`): one model of the voice per room condition.
+    /// Empty in version 1 profiles.
+    #[serde(default)]
+    pub augmented_sums: Vec<Vec<f32>>,
 }
 
-const PROFILE_MAGIC: &[u8; 8] = b"CAIRSPK1";
+const PROFILE_MAGIC_V1: &[u8; 8] = b"CAIRSPK1";
+const PROFILE_MAGIC: &[u8; 8] = b"CAIRSPK2";
+/// Most condition sums a profile file may hold (bounds what `from_bytes` reads).
+const MAX_AUGMENTED_SUMS: usize = 16;
 
 impl SpeakerProfile {
-    /// Unit-norm embedding for segments of normal length (zero before any enrollment).
+    /// Unit-norm embedding of the speech as recorded, for segments of normal length (zero before
+    /// any enrollment).
     pub fn embedding(&self) -> Vec<f32> {
         normalised(&self.partial_sum)
+    }
+
+    /// Unit-norm embeddings of every condition the profile holds: the speech as recorded, then each
+    /// augmented copy.
+    pub fn condition_embeddings(&self) -> Vec<Vec<f32>> {
+        std::iter::once(&self.partial_sum)
+            .chain(self.augmented_sums.iter().filter(|s| !s.is_empty()))
+            .map(|s| normalised(s))
+            .collect()
+    }
+
+    /// Adds what `other` holds (profiles hold unnormalised sums, so this is exact).
+    pub fn add(&mut self, other: &SpeakerProfile) {
+        let add = |sum: &mut Vec<f32>, more: &[f32]| {
+            if more.is_empty() {
+                return;
+            }
+            if sum.len() != more.len() {
+                *sum = vec![0.0; more.len()];
+            }
+            for (s, m) in sum.iter_mut().zip(more) {
+                *s += m;
+            }
+        };
+        add(&mut self.partial_sum, &other.partial_sum);
+        add(&mut self.short_sum, &other.short_sum);
+        if self.augmented_sums.len() < other.augmented_sums.len() {
+            self.augmented_sums
+                .resize(other.augmented_sums.len(), Vec::new());
+        }
+        for (sum, more) in self.augmented_sums.iter_mut().zip(&other.augmented_sums) {
+            add(sum, more);
+        }
+        self.partial_count += other.partial_count;
+        self.short_count += other.short_count;
+        self.speech_seconds += other.speech_seconds;
     }
 
     /// Unit-norm embedding for short clips.
@@ -252,15 +335,21 @@ impl SpeakerProfile {
         self.partial_count == 0
     }
 
-    /// Serialises: magic `CAIRSPK1`, then little-endian f64 seconds, u32 partial count, u32 short
-    /// count, and the two sums of [`EMBEDDING`] f32 each.
+    /// Serialises (version 2): magic `CAIRSPK2`, then little-endian f64 seconds, u32 partial count,
+    /// u32 short count, u32 number of augmented sums, and the sums of [`EMBEDDING`] f32 each:
+    /// partial, short, then the augmented ones.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(8 + 16 + 8 * EMBEDDING);
+        let augmented = &self.augmented_sums[..self.augmented_sums.len().min(MAX_AUGMENTED_SUMS)];
+        let mut out = Vec::with_capacity(8 + 20 + (2 + augmented.len()) * 4 * EMBEDDING);
         out.extend_from_slice(PROFILE_MAGIC);
         out.extend_from_slice(&self.speech_seconds.to_le_bytes());
         out.extend_from_slice(&self.partial_count.to_le_bytes());
         out.extend_from_slice(&self.short_count.to_le_bytes());
-        for sum in [&self.partial_sum, &self.short_sum] {
+        out.extend_from_slice(&(augmented.len() as u32).to_le_bytes());
+        for sum in [&self.partial_sum, &self.short_sum]
+            .into_iter()
+            .chain(augmented)
+        {
             for i in 0..EMBEDDING {
                 out.extend_from_slice(&sum.get(i).copied().unwrap_or(0.0).to_le_bytes());
             }
@@ -268,18 +357,9 @@ impl SpeakerProfile {
         out
     }
 
-    /// Reads what [`SpeakerProfile::to_bytes`] wrote.
+    /// Reads what [`SpeakerProfile::to_bytes`] wrote, and version 1 profiles (`CAIRSPK1`: no
+    /// augmented sums, which were added into the partial sum).
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, ProfileError> {
-        let expected = 8 + 16 + 8 * EMBEDDING;
-        if bytes.len() < 8 || &bytes[..8] != PROFILE_MAGIC {
-            return Err(ProfileError::BadHeader);
-        }
-        if bytes.len() != expected {
-            return Err(ProfileError::BadLength {
-                found: bytes.len(),
-                expected,
-            });
-        }
         let f64_at = |at: usize| f64::from_le_bytes(bytes[at..at + 8].try_into().unwrap_or([0; 8]));
         let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap_or([0; 4]));
         let floats = |at: usize| -> Vec<f32> {
@@ -288,17 +368,39 @@ impl SpeakerProfile {
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect()
         };
+        let magic = bytes.get(..8).ok_or(ProfileError::BadHeader)?;
+        let (header, augmented) = if magic == PROFILE_MAGIC_V1 {
+            (24, 0)
+        } else if magic == PROFILE_MAGIC && bytes.len() >= 28 {
+            let n = u32_at(24) as usize;
+            if n > MAX_AUGMENTED_SUMS {
+                return Err(ProfileError::InvalidValues);
+            }
+            (28, n)
+        } else {
+            return Err(ProfileError::BadHeader);
+        };
+        let expected = header + (2 + augmented) * 4 * EMBEDDING;
+        if bytes.len() != expected {
+            return Err(ProfileError::BadLength {
+                found: bytes.len(),
+                expected,
+            });
+        }
+        let sum_at = |k: usize| floats(header + k * 4 * EMBEDDING);
         let profile = Self {
             speech_seconds: f64_at(8),
             partial_count: u32_at(16),
             short_count: u32_at(20),
-            partial_sum: floats(24),
-            short_sum: floats(24 + 4 * EMBEDDING),
+            partial_sum: sum_at(0),
+            short_sum: sum_at(1),
+            augmented_sums: (0..augmented).map(|k| sum_at(2 + k)).collect(),
         };
         let finite = profile
             .partial_sum
             .iter()
             .chain(&profile.short_sum)
+            .chain(profile.augmented_sums.iter().flatten())
             .all(|v| v.is_finite());
         if !finite || !profile.speech_seconds.is_finite() || profile.speech_seconds < 0.0 {
             return Err(ProfileError::InvalidValues);
@@ -384,8 +486,14 @@ impl SpeakerIdentifier {
 
     /// Adds the speech of `audio` (any rate) to `profile`.
     pub fn enroll(&self, profile: &mut SpeakerProfile, audio: &Audio) -> EnrollmentStatus {
-        let wav = preprocess_wav(audio);
+        let (wav, _) = self.preprocess(audio);
         self.enroll_preprocessed(profile, &wav)
+    }
+
+    /// The preprocessing of enrollment and queries: [`preprocess_wav_with`] with the default VAD
+    /// and this configuration's `denoise`.
+    pub fn preprocess(&self, audio: &Audio) -> (Vec<f32>, PreprocessReport) {
+        preprocess_wav_with(audio, &VadConfig::default(), self.config.denoise)
     }
 
     /// Checks an enrollment upload and, when it is usable, adds it to `profile`. Too little speech
@@ -396,7 +504,7 @@ impl SpeakerIdentifier {
         profile: &mut SpeakerProfile,
         audio: &Audio,
     ) -> Result<(EnrollmentStatus, PreprocessReport), EnrollmentRefused> {
-        let (wav, report) = preprocess_wav_report(audio);
+        let (wav, report) = self.preprocess(audio);
         if report.speech_seconds < self.config.min_enroll_upload_seconds {
             return Err(EnrollmentRefused::TooLittleSpeech {
                 speech_seconds: report.speech_seconds,
@@ -412,7 +520,7 @@ impl SpeakerIdentifier {
         Ok((self.enroll_preprocessed(profile, &wav), report))
     }
 
-    /// [`SpeakerIdentifier::enroll`] for audio already through [`preprocess_wav`].
+    /// [`SpeakerIdentifier::enroll`] for audio already through [`SpeakerIdentifier::preprocess`].
     pub fn enroll_preprocessed(
         &self,
         profile: &mut SpeakerProfile,
@@ -420,9 +528,16 @@ impl SpeakerIdentifier {
     ) -> EnrollmentStatus {
         let seconds = wav.len() as f64 / 16_000.0;
         if !wav.is_empty() {
-            let long = self.chunk_embeddings(wav);
-            accumulate(&mut profile.partial_sum, &long);
-            profile.partial_count += long.len() as u32;
+            let mut versions = self.chunk_embeddings(wav).into_iter();
+            let recorded = versions.next().unwrap_or_default();
+            accumulate(&mut profile.partial_sum, &recorded);
+            profile.partial_count += recorded.len() as u32;
+            for (k, copy) in versions.enumerate() {
+                if profile.augmented_sums.len() <= k {
+                    profile.augmented_sums.push(Vec::new());
+                }
+                accumulate(&mut profile.augmented_sums[k], &copy);
+            }
             let short = self.window_embeddings(wav);
             accumulate(&mut profile.short_sum, &short);
             profile.short_count += short.len() as u32;
@@ -443,11 +558,12 @@ impl SpeakerIdentifier {
 
     /// Embeds a segment (any rate) for scoring.
     pub fn query(&self, audio: &Audio) -> Query {
-        let (wav, report) = preprocess_wav_report(audio);
+        let (wav, report) = self.preprocess(audio);
         self.query_preprocessed_with_snr(&wav, report.snr_db)
     }
 
-    /// [`SpeakerIdentifier::query`] for audio already through [`preprocess_wav`], taken as clean.
+    /// [`SpeakerIdentifier::query`] for audio already through [`SpeakerIdentifier::preprocess`],
+    /// taken as clean.
     pub fn query_preprocessed(&self, wav: &[f32]) -> Query {
         self.query_preprocessed_with_snr(wav, MAX_REPORTED_SNR_DB)
     }
@@ -473,12 +589,18 @@ impl SpeakerIdentifier {
         }
     }
 
-    /// Cosine similarity of a query with a profile, on the profile side that matches its length.
+    /// Cosine similarity of a query with a profile, on the profile side that matches its length:
+    /// for segments of normal length, the best over the profile's conditions (the speech as
+    /// recorded and each augmented copy).
     pub fn score(&self, query: &Query, profile: &SpeakerProfile) -> f32 {
         if query.short && profile.short_count > 0 {
             cosine(&query.embedding, &profile.short_embedding())
         } else {
-            cosine(&query.embedding, &profile.embedding())
+            profile
+                .condition_embeddings()
+                .iter()
+                .map(|e| cosine(&query.embedding, e))
+                .fold(f32::NEG_INFINITY, f32::max)
         }
     }
 
@@ -510,11 +632,7 @@ impl SpeakerIdentifier {
             })
             .collect();
         ranking.sort_by(|a, b| b.score.total_cmp(&a.score));
-        let threshold = if query.short {
-            self.config.short_threshold
-        } else {
-            self.config.threshold_at(query.snr_db)
-        };
+        let threshold = self.config.threshold_for(query);
         let speaker = ranking
             .first()
             .filter(|s| query.speech_seconds > 0.0 && s.score >= threshold)
@@ -527,20 +645,25 @@ impl SpeakerIdentifier {
         }
     }
 
-    /// The enrollment embeddings of a preprocessed waveform: whole `enroll_chunk_seconds` chunks (the
-    /// last kept when at least half a chunk; a shorter recording is one chunk), of the speech as
-    /// recorded and, with `augment_enrollment`, of [`ENROLLMENT_AUGMENTATIONS`] copies of it.
-    pub fn chunk_embeddings(&self, wav: &[f32]) -> Vec<Vec<f32>> {
+    /// The enrollment embeddings of a preprocessed waveform, one list per version: whole
+    /// `enroll_chunk_seconds` chunks (the last kept when at least half a chunk; a shorter recording
+    /// is one chunk), of the speech as recorded and, with `augment_enrollment`, of each
+    /// [`ENROLLMENT_AUGMENTATIONS`] copy of it (denoised as a query would be, with `denoise`).
+    pub fn chunk_embeddings(&self, wav: &[f32]) -> Vec<Vec<Vec<f32>>> {
         let mut versions = vec![wav.to_vec()];
         if self.config.augment_enrollment {
             for (i, p) in ENROLLMENT_AUGMENTATIONS.iter().enumerate() {
-                let copy = p.apply(wav, SAMPLE_RATE, &[], 0xE11 + i as u64);
+                let mut copy = p.apply(wav, SAMPLE_RATE, &[], 0xE11 + i as u64);
+                if self.config.denoise {
+                    copy = denoise(&copy);
+                }
                 versions.push(normalize_volume(copy, TARGET_DBFS));
             }
         }
         let n = ((self.config.enroll_chunk_seconds * f64::from(SAMPLE_RATE)) as usize).max(HOP);
-        let mut out = Vec::new();
+        let mut all = Vec::new();
         for v in &versions {
+            let mut out = Vec::new();
             let mut chunks: Vec<&[f32]> = v.chunks(n).collect();
             if chunks.len() > 1 && chunks.last().is_some_and(|c| c.len() < n / 2) {
                 chunks.pop();
@@ -558,8 +681,9 @@ impl SpeakerIdentifier {
                 out.extend(self.encoder.embed_mel_segments(&refs, frames));
             }
             out.extend(rest.iter().map(|c| self.encoder.embed_whole(c)));
+            all.push(out);
         }
-        out
+        all
     }
 
     /// Embeddings of consecutive non-overlapping 0.5 s windows of a preprocessed waveform, run as
@@ -609,6 +733,7 @@ mod tests {
             partial_sum: (0..EMBEDDING).map(|i| i as f32 * 0.01).collect(),
             short_count: 40,
             short_sum: (0..EMBEDDING).map(|i| 1.0 - i as f32 * 0.001).collect(),
+            augmented_sums: vec![vec![0.25; EMBEDDING], vec![0.5; EMBEDDING]],
         };
         let bytes = p.to_bytes();
         assert_eq!(SpeakerProfile::from_bytes(&bytes).expect("round trip"), p);
@@ -620,8 +745,21 @@ mod tests {
             SpeakerProfile::from_bytes(&bytes[..100]),
             Err(ProfileError::BadLength { .. })
         ));
+        // A version 1 profile (no augmented sums) still reads.
+        let mut v1 = b"CAIRSPK1".to_vec();
+        v1.extend_from_slice(&bytes[8..24]);
+        v1.extend_from_slice(&bytes[28..28 + 8 * EMBEDDING]);
+        let old = SpeakerProfile::from_bytes(&v1).expect("version 1");
+        assert_eq!(old.partial_sum, p.partial_sum);
+        assert_eq!(old.short_sum, p.short_sum);
+        assert!(old.augmented_sums.is_empty());
+        assert_eq!(old.condition_embeddings().len(), 1);
+        assert_eq!(p.condition_embeddings().len(), 3);
+        let mut too_many = bytes.clone();
+        too_many[24..28].copy_from_slice(&1000u32.to_le_bytes());
+        assert!(SpeakerProfile::from_bytes(&too_many).is_err());
         let mut nan = bytes.clone();
-        nan[24..28].copy_from_slice(&f32::NAN.to_le_bytes());
+        nan[28..32].copy_from_slice(&f32::NAN.to_le_bytes());
         assert!(matches!(
             SpeakerProfile::from_bytes(&nan),
             Err(ProfileError::InvalidValues)

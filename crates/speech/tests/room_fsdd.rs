@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 
 use speech::audio::{Audio, load_wav};
-use speech::encoder::preprocess::preprocess_wav_report;
+use speech::encoder::preprocess::{denoise, preprocess_wav_report};
 use speech::encoder::{Kernels, VoiceEncoder, default_model_path, preprocess_wav};
 use speech::identify::{IdentifierConfig, SpeakerIdentifier, SpeakerProfile};
 use speech::perturb::{NoiseKind, Perturbation, Rng};
@@ -118,6 +118,57 @@ fn embeddings_are_the_same_bits_on_every_kernel() {
     assert_eq!(parts(&detected), parts(&portable));
 }
 
+/// RNNoise takes much of a steady noise away and keeps the speech, time-aligned: on 3 s of speech
+/// with white noise at 10 dB SNR, the error against the clean speech falls.
+#[test]
+fn denoising_takes_noise_away_and_keeps_speech() {
+    let clean: Vec<f32> = (0..6).flat_map(|d| recording(d, "george", 1)).collect();
+    let clean = speech::audio::resample(&Audio::new(clean, 8000), 16_000).samples;
+    let noisy = Perturbation {
+        gain_db: 0.0,
+        noise: Some((NoiseKind::White, 10.0)),
+        rt60: None,
+    }
+    .apply(&clean, 16_000, &[], 5);
+    let cleaned = denoise(&noisy);
+    assert_eq!(cleaned.len(), noisy.len());
+    let error = |x: &[f32]| {
+        x.iter()
+            .zip(&clean)
+            .map(|(a, b)| f64::from(a - b).powi(2))
+            .sum::<f64>()
+    };
+    let gain_db = 10.0 * (error(&noisy) / error(&cleaned).max(1e-20)).log10();
+    println!("error against the clean speech {gain_db:.1} dB lower after denoising");
+    assert!(gain_db > 3.0, "denoising lowered the error by {gain_db:.1} dB only");
+}
+
+/// The denoiser's FFT takes whichever SIMD path the CPU has (AVX, SSE, NEON), whose rounding differs
+/// in the last bits: an input changed by far more than that (1e-6 relative) moves the embedding
+/// by less than 1e-5, so profiles still move between machines.
+#[test]
+fn denoised_embeddings_do_not_depend_on_rounding() {
+    let id = identifier();
+    let clean: Vec<f32> = (0..4).flat_map(|d| recording(d, "jackson", 1)).collect();
+    let noisy = Perturbation {
+        gain_db: 0.0,
+        noise: Some((NoiseKind::Pink, 15.0)),
+        rt60: None,
+    }
+    .apply(&clean, 8000, &[], 9);
+    let nudged: Vec<f32> = noisy.iter().map(|&x| x * (1.0 + 1e-6)).collect();
+    let a = id.query(&Audio::new(noisy, 8000));
+    let b = id.query(&Audio::new(nudged, 8000));
+    let worst = a
+        .embedding
+        .iter()
+        .zip(&b.embedding)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0f32, f32::max);
+    println!("largest embedding difference {worst:e}");
+    assert!(worst < 1e-5, "embeddings moved by {worst}");
+}
+
 /// Three speakers enrolled (about 18 s each, random gain, a quiet room); 2-3 s utterances of the
 /// test split under gain -12..+6 dB with white, pink or babble noise at 10-30 dB or a reverberant
 /// room. The fourth speaker never enrolled.
@@ -192,10 +243,9 @@ fn speakers_are_identified_in_a_noisy_room() {
         accepted_right * 4 >= trials * 3,
         "accepted and right {accepted_right} of {trials}"
     );
-    // The stranger is accepted far less often than the enrolled speakers (the benchmark measures
-    // the rate; it is not yet the 5 % the issue asks for).
+    // The stranger: the benchmark measures the rate (0.9-4.8 % at 20 dB and above); 10 trials here.
     assert!(
-        strangers_accepted * trials * 2 < accepted_right * strangers,
+        strangers_accepted * 5 <= strangers,
         "stranger accepted {strangers_accepted} of {strangers}"
     );
 }

@@ -75,22 +75,34 @@ pub fn preprocess_wav(audio: &Audio) -> Vec<f32> {
 
 /// [`preprocess_wav`] and what it found (speech kept, estimated SNR).
 pub fn preprocess_wav_report(audio: &Audio) -> (Vec<f32>, PreprocessReport) {
-    preprocess_wav_with(audio, &VadConfig::default())
+    preprocess_wav_with(audio, &VadConfig::default(), false)
 }
 
-/// [`preprocess_wav_report`] with an explicit VAD configuration.
+/// [`preprocess_wav_report`] with an explicit VAD configuration, and with `denoise`, background
+/// noise suppressed first ([`denoise`]).
 ///
-/// Resample to 16 kHz; find the voiced 30 ms windows relative to the recording's own noise floor
-/// and peak (so a quiet speaker is kept as fully as a loud one: the rule sees only level
-/// differences); drop silences longer than ~0.2 s; then scale the kept speech to -30 dBFS RMS, up
-/// or down, so that the encoder sees the same level whatever the microphone gain was.
-pub fn preprocess_wav_with(audio: &Audio, vad: &VadConfig) -> (Vec<f32>, PreprocessReport) {
-    let wav = resample(audio, SAMPLE_RATE).samples;
-    let levels = window_levels(&wav);
+/// Resample to 16 kHz; estimate the SNR on the recording as it came (so the report says what the
+/// room was like); with `denoise`, suppress the noise; find the voiced 30 ms windows relative to
+/// the recording's own noise floor and peak (so a quiet speaker is kept as fully as a loud one:
+/// the rule sees only level differences); drop silences longer than ~0.2 s; then scale the kept
+/// speech to -30 dBFS RMS, up or down, so that the encoder sees the same level whatever the
+/// microphone gain was.
+pub fn preprocess_wav_with(
+    audio: &Audio,
+    vad: &VadConfig,
+    denoise: bool,
+) -> (Vec<f32>, PreprocessReport) {
+    let mut wav = resample(audio, SAMPLE_RATE).samples;
+    let mut levels = window_levels(&wav);
     let mut report = PreprocessReport {
         input_seconds: audio.duration_seconds(),
         ..PreprocessReport::default()
     };
+    let (speech, noise) = speech_and_noise_power(&levels, vad);
+    if denoise {
+        wav = self::denoise(&wav);
+        levels = window_levels(&wav);
+    }
     let keep = keep_mask_of_levels(&levels, vad);
     let mut out: Vec<f32> = wav
         .chunks_exact(VAD_WINDOW)
@@ -100,7 +112,6 @@ pub fn preprocess_wav_with(audio: &Audio, vad: &VadConfig) -> (Vec<f32>, Preproc
         .collect();
     report.speech_seconds = out.len() as f64 / f64::from(SAMPLE_RATE);
     if !out.is_empty() {
-        let (speech, noise) = speech_and_noise_power(&levels, vad);
         report.speech_dbfs = 10.0 * speech.max(1e-20).log10();
         report.snr_db = if noise <= 1e-10 {
             MAX_REPORTED_SNR_DB
@@ -110,6 +121,36 @@ pub fn preprocess_wav_with(audio: &Audio, vad: &VadConfig) -> (Vec<f32>, Preproc
         out = normalize_volume(out, TARGET_DBFS);
     }
     (out, report)
+}
+
+/// RNNoise rate and frame.
+const DENOISE_RATE: u32 = 48_000;
+
+/// Suppresses background noise in 16 kHz audio with RNNoise (Valin 2018, a recurrent network that
+/// predicts band gains; the `nnnoiseless` port, which runs at 48 kHz): the same length out,
+/// time-aligned. The GE2E encoder was trained on clean read speech: white or pink noise at 20 dB
+/// moves its embeddings of every voice towards each other, and this takes most of that away (see
+/// `crate::identify`).
+pub fn denoise(wav: &[f32]) -> Vec<f32> {
+    use nnnoiseless::DenoiseState;
+    const FRAME: usize = DenoiseState::FRAME_SIZE;
+    let up = resample(&Audio::new(wav.to_vec(), SAMPLE_RATE), DENOISE_RATE).samples;
+    let mut state = DenoiseState::new();
+    let mut out = Vec::with_capacity(up.len() + 2 * FRAME);
+    let (mut input, mut frame) = ([0f32; FRAME], [0f32; FRAME]);
+    // One frame of zeros after the signal flushes RNNoise's one-frame delay.
+    for chunk in up.chunks(FRAME).chain(std::iter::once(&[][..])) {
+        input.fill(0.0);
+        for (i, &x) in input.iter_mut().zip(chunk) {
+            *i = x * 32768.0;
+        }
+        state.process_frame(&mut frame, &input);
+        out.extend(frame.iter().map(|&y| y / 32768.0));
+    }
+    let aligned: Vec<f32> = out.into_iter().skip(FRAME).take(up.len()).collect();
+    let mut down = resample(&Audio::new(aligned, DENOISE_RATE), SAMPLE_RATE).samples;
+    down.truncate(wav.len());
+    down
 }
 
 /// Scales to `target_dbfs` RMS (up or down), clipping to -1..1.

@@ -29,7 +29,9 @@
 //! profiles are the only ones it sees, changes or is identified against; scopes per route in
 //! [`api::access`]. Every change is written to the audit log ([`store`]).
 //!
-//! The threshold depends on the segment's estimated SNR (`speech::identify::IdentifierConfig::threshold_at`).
+//! The threshold depends on the segment's estimated SNR and length
+//! (`speech::identify::IdentifierConfig::threshold_for`); `--threshold` sets the one for 30 dB and
+//! cleaner.
 //!
 //! `confidence` maps the best cosine score onto 0..1 so that the calibrated threshold lands on
 //! 0.3, the value above which the original recorder accepted a speaker: `0.3 * score /

@@ -140,12 +140,48 @@ fn denoising_takes_noise_away_and_keeps_speech() {
     };
     let gain_db = 10.0 * (error(&noisy) / error(&cleaned).max(1e-20)).log10();
     println!("error against the clean speech {gain_db:.1} dB lower after denoising");
-    assert!(gain_db > 3.0, "denoising lowered the error by {gain_db:.1} dB only");
+    assert!(
+        gain_db > 3.0,
+        "denoising lowered the error by {gain_db:.1} dB only"
+    );
 }
 
-/// The denoiser's FFT takes whichever SIMD path the CPU has (AVX, SSE, NEON), whose rounding differs
-/// in the last bits: an input changed by far more than that (1e-6 relative) moves the embedding
-/// by less than 1e-5, so profiles still move between machines.
+/// The denoiser's FFT (rustfft, through nnnoiseless) takes whichever SIMD path the CPU has (AVX,
+/// SSE, NEON): measured here against the plain scalar path on RNNoise's transform size, they differ
+/// in the last bits only (below 1e-6 of the spectrum's peak).
+#[test]
+fn the_denoisers_fft_paths_differ_in_rounding_only() {
+    use rustfft::num_complex::Complex32;
+    let n = 480; // RNNoise's 960-sample real transform is a 480-point complex one.
+    let mut rng = Rng::new(3);
+    let signal: Vec<Complex32> = (0..n)
+        .map(|_| Complex32::new(rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32))
+        .collect();
+    let run = |fft: std::sync::Arc<dyn rustfft::Fft<f32>>| {
+        let mut buffer = signal.clone();
+        fft.process(&mut buffer);
+        buffer
+    };
+    let detected = run(rustfft::FftPlanner::new().plan_fft_forward(n));
+    let scalar = run(rustfft::FftPlannerScalar::new().plan_fft_forward(n));
+    let peak = scalar.iter().map(|c| c.norm()).fold(0f32, f32::max);
+    let worst = detected
+        .iter()
+        .zip(&scalar)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0f32, f32::max);
+    println!(
+        "detected vs scalar FFT: largest difference {:e} of the peak",
+        worst / peak
+    );
+    assert!(
+        worst / peak < 1e-6,
+        "FFT paths differ by {worst} (peak {peak})"
+    );
+}
+
+/// ... and an input changed by more than that (1e-6 relative) moves the embedding by less than
+/// 1e-5, so profiles still move between machines.
 #[test]
 fn denoised_embeddings_do_not_depend_on_rounding() {
     let id = identifier();

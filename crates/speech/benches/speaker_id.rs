@@ -6,7 +6,9 @@
 //! Run: `scripts/setup/voice-encoder.sh && cargo bench -p speech --bench speaker_id`
 //! (recordings from the repository's FSDD subset, indices 0-12; `CAIR_FSDD_DIR` names a folder
 //! holding the whole dataset's `recordings/`, for enrolment from indices 5-49;
-//! `SPEAKER_ID_UTTERANCES` the utterances per speaker and condition, default 12).
+//! `SPEAKER_ID_UTTERANCES` the utterances per speaker and condition, default 24;
+//! `SPEAKER_ID_DENOISE=0` runs without the denoiser; `SPEAKER_ID_DUMP=FILE` writes every trial's
+//! embedding and the profiles' as JSON, for studying other rules offline).
 //!
 //! Protocol (leave two speakers out): the recordings here hold four speakers (george, jackson,
 //! nicolas, theo). Each of the six rotations calibrates the two thresholds of the SNR-dependent rule
@@ -264,7 +266,15 @@ fn evaluate(
 
 fn main() {
     let encoder = speech::encoder::VoiceEncoder::load(None).unwrap_or_else(|e| panic!("{e}"));
-    let id = SpeakerIdentifier::new(encoder, IdentifierConfig::default());
+    // SPEAKER_ID_DENOISE=0 measures the same trials without the denoiser.
+    let denoise = std::env::var("SPEAKER_ID_DENOISE").map_or(true, |v| v != "0");
+    let id = SpeakerIdentifier::new(
+        encoder,
+        IdentifierConfig {
+            denoise,
+            ..IdentifierConfig::default()
+        },
+    );
     let per_condition: usize = std::env::var("SPEAKER_ID_UTTERANCES")
         .ok()
         .and_then(|v| v.parse().ok())

@@ -601,6 +601,7 @@ mod tests {
             short_count: 2,
             short_sum: vec![0.5; 4],
             augmented_sums: vec![vec![0.25; 4]],
+            legacy: false,
         };
         a.add(&b);
         a.add(&b);

@@ -644,6 +644,7 @@ mod tests {
             short_count: 5,
             short_sum: vec![fill * 2.0; speech::encoder::EMBEDDING],
             augmented_sums: vec![vec![fill * 3.0; speech::encoder::EMBEDDING]],
+            legacy: false,
         }
     }
 
@@ -736,7 +737,7 @@ mod tests {
         // Two enrollment writes: the first version must be erased too.
         store.store_voice(WHO, gone, 0, &profile(5.0, 0.5)).unwrap();
         store.store_voice(WHO, gone, 1, &b).unwrap();
-        let needle = |p: &SpeakerProfile| p.to_bytes()[24..24 + 64].to_vec();
+        let needle = |p: &SpeakerProfile| p.to_bytes()[28..28 + 64].to_vec();
         assert!(
             contains(&file_bytes(store.path()), &needle(&b)),
             "the test must see the bytes before deleting"

@@ -27,6 +27,7 @@ fn version_profile(v: i64) -> SpeakerProfile {
         short_count: v as u32 * 2,
         short_sum: vec![v as f32 * 0.5; EMBEDDING],
         augmented_sums: vec![vec![v as f32 * 0.25; EMBEDDING]],
+        legacy: false,
     }
 }
 

@@ -1,5 +1,5 @@
 //! Speaker identification in a room: FSDD speakers enrolled with 20 s of speech each, held-out 2-3 s
-//! utterances under gain -12..+6 dB, white, pink and babble noise at SNR 10-30 dB and synthetic room
+//! utterances (and, in a group of their own, 1-2 s ones) under gain -12..+6 dB, white, pink and babble noise at SNR 10-30 dB and synthetic room
 //! reverberation (`speech::perturb`, seeded), with the open-set threshold calibrated on speakers that
 //! are then left out of the evaluation.
 //!
@@ -11,8 +11,11 @@
 //! embedding and the profiles' as JSON, for studying other rules offline).
 //!
 //! Protocol (leave two speakers out): the recordings here hold four speakers (george, jackson,
-//! nicolas, theo). Each of the six rotations calibrates the two thresholds of the SNR-dependent rule
-//! (`IdentifierConfig::threshold_for`) on two speakers and evaluates on the other two. "All enrolled":
+//! nicolas, theo). Each of the six rotations calibrates the rule's three SNR anchors and its offset
+//! for 1-2 s segments (`IdentifierConfig::threshold_for`) on two speakers and evaluates on the other
+//! two. The calibration pair's utterances are scored against all four profiles, as in a room where
+//! everyone is enrolled (so the evaluation pair's profiles, never their utterances, take part in
+//! calibration as distractors). "All enrolled":
 //! the four are enrolled, the calibration pair only as distractor profiles (none of their utterances
 //! is scored); an unenrolled trial scores an evaluation speaker's utterance with his own profile
 //! removed. "Pair only": only the evaluation pair is enrolled (so an unenrolled trial faces one
@@ -112,7 +115,7 @@ fn in_order(pool: &[Vec<f32>], rng: &mut Rng, speech: f64) -> (Vec<f32>, f64) {
 }
 
 /// Condition name, noise, reverberation, and its group for the tables (0: clean and 30 dB, 1: 20 dB
-/// and reverberation, 2: 10 dB).
+/// and reverberation, 2: 10 dB, 3: 1-2 s utterances).
 type Condition = (&'static str, Option<(NoiseKind, f64)>, bool, usize);
 
 fn conditions() -> Vec<Condition> {
@@ -185,17 +188,17 @@ fn equal_error_rate(genuine: &[f32], impostor: &[f32]) -> (f64, f32) {
 }
 
 /// Open-set genuine scores (own profile among `enrolled`, best and right) and impostor scores
-/// (best of `enrolled` without the speaker's own) for the trials of `speakers` in `groups`.
+/// (best of `enrolled` without the speaker's own) for the trials of `speakers` that `pick` keeps.
 fn open_set_scores(
     trials: &[Trial],
     speakers: &[usize],
     enrolled: &[usize],
-    groups: &[usize],
+    pick: &dyn Fn(&Trial) -> bool,
 ) -> (Vec<f32>, Vec<f32>) {
     let (mut genuine, mut impostor) = (Vec::new(), Vec::new());
     for t in trials
         .iter()
-        .filter(|t| speakers.contains(&t.speaker) && groups.contains(&t.group))
+        .filter(|t| speakers.contains(&t.speaker) && pick(t))
     {
         let (who, score) = t.best(enrolled);
         genuine.push(if who == t.speaker { score } else { -1.0 });
@@ -402,8 +405,10 @@ fn main() {
         std::fs::write(&path, dump.to_string()).unwrap_or_else(|e| panic!("dump: {e}"));
     }
 
-    // Calibration per rotation: the two anchors are the equal-error thresholds of the calibration
-    // pair's open-set scores on the high-SNR group and on the 10 dB group.
+    // Calibration per rotation: the three anchors are the equal-error thresholds of the calibration
+    // pair's open-set scores in the 30 dB, 20 dB and 10 dB groups (queries of at least
+    // `brief_seconds` of speech, which the anchors judge), the brief offset that of the 1-2 s group's
+    // queries the offset applies to (brief, not short clips) less the mean of the first two.
     let all: Vec<usize> = (0..SPEAKERS.len()).collect();
     let rotations: Vec<(Vec<usize>, Vec<usize>)> = (0..4)
         .flat_map(|a| (a + 1..4).map(move |b| (a, b)))
@@ -419,15 +424,18 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|");
     let mut configs = Vec::new();
+    let defaults = IdentifierConfig::default();
+    let brief = |t: &Trial| !t.query.short && t.query.speech_seconds < defaults.brief_seconds;
+    let anchor = |t: &Trial| !t.query.short && t.query.speech_seconds >= defaults.brief_seconds;
     for (cal, eval) in &rotations {
-        let (g, i) = open_set_scores(&trials, cal, &all, &[0]);
-        let (_, high) = equal_error_rate(&g, &i);
-        let (g, i) = open_set_scores(&trials, cal, &all, &[1]);
-        let (_, mid) = equal_error_rate(&g, &i);
-        let (g, i) = open_set_scores(&trials, cal, &all, &[2]);
-        let (_, low) = equal_error_rate(&g, &i);
-        let (g, i) = open_set_scores(&trials, cal, &all, &[BRIEF_GROUP]);
-        let (_, brief) = equal_error_rate(&g, &i);
+        let threshold = |pick: &dyn Fn(&Trial) -> bool| {
+            let (g, i) = open_set_scores(&trials, cal, &all, pick);
+            equal_error_rate(&g, &i).1
+        };
+        let high = threshold(&|t| t.group == 0 && anchor(t));
+        let mid = threshold(&|t| t.group == 1 && anchor(t));
+        let low = threshold(&|t| t.group == 2 && anchor(t));
+        let brief = threshold(&|t| t.group == BRIEF_GROUP && brief(t));
         // The brief group is half clean, half 20 dB.
         let brief_offset = brief - (high + mid) / 2.0;
         let names = |v: &[usize]| {
@@ -511,7 +519,7 @@ fn main() {
                 } else {
                     eval.clone()
                 };
-                let (gs, is) = open_set_scores(&trials, eval, &enrolled, &[g]);
+                let (gs, is) = open_set_scores(&trials, eval, &enrolled, &|t| t.group == g);
                 gen_all.extend(gs);
                 imp_all.extend(is);
             }

@@ -38,7 +38,7 @@
 //! evaluation (`benches/speaker_id.rs`, leave two speakers out, six rotations, the calibration
 //! speakers' utterances scored against every enrolled profile as in use; the defaults are their
 //! mean). With denoising the anchors are nearly equal (0.801 / 0.798 / 0.789): the scores no
-//! longer drift with the noise. Segments of 1-2 s of speech are judged 0.056 lower (`brief_offset`).
+//! longer drift with the noise. Segments of 1-2 s of speech are judged 0.059 lower (`brief_offset`).
 //! Why not cohort score normalisation (T-norm / AS-norm): the only human voices here are the four
 //! FSDD speakers, which any check also enrolls, so a shipped cohort would contain the targets; a
 //! cohort of 80 espeak-ng voices was tried (before denoising) and barely moved the equal error rate
@@ -194,7 +194,7 @@ impl IdentifierConfig {
     /// Offset for brief segments (1-2 s of speech): the `speaker_id` benchmark's equal-error
     /// threshold of its 1-2 s utterances (clean and pink 20 dB) less the mean of its 30 dB and 20 dB
     /// thresholds, averaged over the six rotations.
-    pub const DEFAULT_BRIEF_OFFSET: f32 = -0.056;
+    pub const DEFAULT_BRIEF_OFFSET: f32 = -0.059;
     /// High-SNR threshold: the mean over the `speaker_id` benchmark's six leave-two-speakers-out
     /// calibrations of the equal-error threshold on queries of 30 dB SNR and cleaner.
     pub const DEFAULT_THRESHOLD: f32 = 0.801;
@@ -271,10 +271,15 @@ pub struct SpeakerProfile {
     /// Sum of the short-window embeddings.
     pub short_sum: Vec<f32>,
     /// Sums of the chunk embeddings of each augmented copy ([`ENROLLMENT_AUGMENTATIONS`], in its
-    /// order; as many chunks each as `partial_count`): one model of the voice per room condition.
-    /// Empty in version 1 profiles.
+    /// order; the same chunks as `partial_sum`, when enrollment augments): one model of the voice
+    /// per room condition.
     #[serde(default)]
     pub augmented_sums: Vec<Vec<f32>>,
+    /// A version 1 profile: made without the denoiser, its augmented copies summed into
+    /// `partial_sum`. It is still scored (one model, so it scores lower than a new profile would);
+    /// the next enrollment upload replaces it rather than mixing the two kinds of sums.
+    #[serde(default)]
+    pub legacy: bool,
 }
 
 const PROFILE_MAGIC_V1: &[u8; 8] = b"CAIRSPK1";
@@ -298,8 +303,13 @@ impl SpeakerProfile {
             .collect()
     }
 
-    /// Adds what `other` holds (profiles hold unnormalised sums, so this is exact).
+    /// Adds what `other` holds (profiles hold unnormalised sums, so this is exact). A new profile
+    /// added to a [`SpeakerProfile::legacy`] one replaces it.
     pub fn add(&mut self, other: &SpeakerProfile) {
+        if self.legacy && !other.legacy && !other.is_empty() {
+            *self = other.clone();
+            return;
+        }
         let add = |sum: &mut Vec<f32>, more: &[f32]| {
             if more.is_empty() {
                 return;
@@ -339,13 +349,24 @@ impl SpeakerProfile {
     /// u32 short count, u32 number of augmented sums, and the sums of [`EMBEDDING`] f32 each:
     /// partial, short, then the augmented ones.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let augmented = &self.augmented_sums[..self.augmented_sums.len().min(MAX_AUGMENTED_SUMS)];
+        let augmented = if self.legacy {
+            &[][..]
+        } else {
+            &self.augmented_sums[..self.augmented_sums.len().min(MAX_AUGMENTED_SUMS)]
+        };
         let mut out = Vec::with_capacity(8 + 20 + (2 + augmented.len()) * 4 * EMBEDDING);
-        out.extend_from_slice(PROFILE_MAGIC);
+        // A legacy profile stays version 1, so that it is still known as one when read back.
+        out.extend_from_slice(if self.legacy {
+            PROFILE_MAGIC_V1
+        } else {
+            PROFILE_MAGIC
+        });
         out.extend_from_slice(&self.speech_seconds.to_le_bytes());
         out.extend_from_slice(&self.partial_count.to_le_bytes());
         out.extend_from_slice(&self.short_count.to_le_bytes());
-        out.extend_from_slice(&(augmented.len() as u32).to_le_bytes());
+        if !self.legacy {
+            out.extend_from_slice(&(augmented.len() as u32).to_le_bytes());
+        }
         for sum in [&self.partial_sum, &self.short_sum]
             .into_iter()
             .chain(augmented)
@@ -395,6 +416,7 @@ impl SpeakerProfile {
             partial_sum: sum_at(0),
             short_sum: sum_at(1),
             augmented_sums: (0..augmented).map(|k| sum_at(2 + k)).collect(),
+            legacy: header == 24,
         };
         let finite = profile
             .partial_sum
@@ -528,6 +550,10 @@ impl SpeakerIdentifier {
     ) -> EnrollmentStatus {
         let seconds = wav.len() as f64 / 16_000.0;
         if !wav.is_empty() {
+            if profile.legacy {
+                // See `SpeakerProfile::legacy`: start again rather than mix the two kinds of sums.
+                *profile = SpeakerProfile::default();
+            }
             let mut versions = self.chunk_embeddings(wav).into_iter();
             let recorded = versions.next().unwrap_or_default();
             accumulate(&mut profile.partial_sum, &recorded);
@@ -734,6 +760,7 @@ mod tests {
             short_count: 40,
             short_sum: (0..EMBEDDING).map(|i| 1.0 - i as f32 * 0.001).collect(),
             augmented_sums: vec![vec![0.25; EMBEDDING], vec![0.5; EMBEDDING]],
+            legacy: false,
         };
         let bytes = p.to_bytes();
         assert_eq!(SpeakerProfile::from_bytes(&bytes).expect("round trip"), p);
@@ -753,7 +780,13 @@ mod tests {
         assert_eq!(old.partial_sum, p.partial_sum);
         assert_eq!(old.short_sum, p.short_sum);
         assert!(old.augmented_sums.is_empty());
+        assert!(old.legacy && !p.legacy);
         assert_eq!(old.condition_embeddings().len(), 1);
+        // It is written back as version 1, and a new enrollment replaces it.
+        assert_eq!(old.to_bytes(), v1);
+        let mut merged = old.clone();
+        merged.add(&p);
+        assert_eq!(merged, p);
         assert_eq!(p.condition_embeddings().len(), 3);
         let mut too_many = bytes.clone();
         too_many[24..28].copy_from_slice(&1000u32.to_le_bytes());

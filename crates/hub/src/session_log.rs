@@ -539,16 +539,45 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
     })
 }
 
-/// The number of the last turn in a session's log, if it has one.
+/// The number of the last turn in a session's log, if it has one. Reads the file from its end,
+/// in windows that double until a turn record is found, so that a turn costs the same at the end of
+/// a long session as at its start (reading the whole log made a session quadratic).
 fn last_logged_turn(path: &Path) -> Option<u64> {
-    let text = std::fs::read_to_string(path).ok()?;
-    text.lines()
-        .rev()
-        .find_map(|line| match serde_json::from_str::<LogRecord>(line) {
-            Ok(LogRecord::Turn(t)) => Some(t.turn),
-            _ => None,
-        })
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(path).ok()?;
+    let len = file.metadata().ok()?.len();
+    let mut window = TAIL_WINDOW.min(len);
+    loop {
+        let start = len - window;
+        file.seek(SeekFrom::Start(start)).ok()?;
+        let mut tail = Vec::with_capacity(window as usize);
+        (&mut file).take(window).read_to_end(&mut tail).ok()?;
+        // Within the file, the window's first line may be cut: only whole lines count.
+        let whole = if start == 0 {
+            &tail[..]
+        } else {
+            let cut = tail
+                .iter()
+                .position(|&b| b == b'\n')
+                .map_or(tail.len(), |i| i + 1);
+            &tail[cut..]
+        };
+        let found =
+            whole.split(|&b| b == b'\n').rev().find_map(|line| {
+                match serde_json::from_slice::<LogRecord>(line) {
+                    Ok(LogRecord::Turn(t)) => Some(t.turn),
+                    _ => None,
+                }
+            });
+        if found.is_some() || start == 0 {
+            return found;
+        }
+        window = (window * 2).min(len);
+    }
 }
+
+/// The first window [`last_logged_turn`] reads (a turn record is a few KiB).
+const TAIL_WINDOW: u64 = 64 * 1024;
 
 #[cfg(test)]
 mod tests {
@@ -614,6 +643,54 @@ mod tests {
             bytes: 100,
         };
         assert!(check_quota(full, limits, "a", false).is_err());
+    }
+
+    #[test]
+    fn the_last_turn_is_found_from_the_end_of_a_long_log() {
+        let dir = tempfile::tempdir().unwrap();
+        let turn = |n: u64, sentence: usize| {
+            LogRecord::Turn(TurnRecord {
+                session_id: "s".into(),
+                turn: n,
+                elapsed_s: None,
+                pieces: Vec::new(),
+                window_totals: Vec::new(),
+                policy: "N".into(),
+                addressed_speaker: None,
+                addressed_community: None,
+                communities: Vec::new(),
+                number_of_communities: 0,
+                speaking_time_error: 0.0,
+                word_count_error: 0.0,
+                topic: None,
+                robot_sentence: Some("x".repeat(sentence)),
+            })
+        };
+        let path = dir.path().join("s.jsonl");
+        assert_eq!(last_logged_turn(&path), None);
+        // Turns 1-40, the last two each longer than the first window, so that one window holds no
+        // whole turn line and the search must widen.
+        for n in 1..=40 {
+            let long = if n > 38 {
+                TAIL_WINDOW as usize + 10
+            } else {
+                100
+            };
+            append(dir.path(), "s", &[turn(n, long)]).unwrap();
+        }
+        assert_eq!(last_logged_turn(&path), Some(40));
+        // A retried turn is not written again; the next one is.
+        assert_eq!(append(dir.path(), "s", &[turn(40, 5)]).unwrap().bytes, 0);
+        assert!(append(dir.path(), "s", &[turn(41, 5)]).unwrap().bytes > 0);
+        assert_eq!(last_logged_turn(&path), Some(41));
+        // A torn last line (a crash mid-write) is skipped.
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap()
+            .write_all(b"{\"kind\":\"turn\",\"tu")
+            .unwrap();
+        assert_eq!(last_logged_turn(&path), Some(41));
     }
 
     #[test]

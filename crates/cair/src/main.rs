@@ -210,8 +210,8 @@ struct ServeArgs {
     /// The voice encoder's weights (default: models/voice-encoder/pretrained.pt).
     #[arg(long, env = "CAIR_VOICE_ENCODER")]
     voice_encoder: Option<PathBuf>,
-    /// The speaker identification threshold on the cosine score, -1 to 1 (default: the
-    /// calibrated one).
+    /// The speaker identification threshold on the cosine score for clean audio, -1 to 1
+    /// (default: the calibrated one); the thresholds for noisier audio move by the same amount.
     #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD", value_parser = registration::cosine_threshold)]
     identify_threshold: Option<f32>,
 }

@@ -350,7 +350,7 @@ async fn start_voice(
         ..registration::RegistrationConfig::new(&config.data_dir)
     };
     if let Some(threshold) = config.identify_threshold {
-        registration_config.identifier.threshold = threshold;
+        registration_config.identifier = registration_config.identifier.with_threshold(threshold);
     }
     let state = match registration::AppState::new(registration_config) {
         Ok(state) => state,

@@ -31,7 +31,7 @@
 //!
 //! The threshold depends on the segment's estimated SNR and length
 //! (`speech::identify::IdentifierConfig::threshold_for`); `--threshold` sets the one for 30 dB and
-//! cleaner.
+//! cleaner and moves the others by as much (`IdentifierConfig::with_threshold`).
 //!
 //! `confidence` maps the best cosine score onto 0..1 so that the calibrated threshold lands on
 //! 0.3, the value above which the original recorder accepted a speaker: `0.3 * score /

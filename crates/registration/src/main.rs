@@ -22,7 +22,8 @@ struct Args {
     /// Voice encoder weights (default: models/voice-encoder/pretrained.pt).
     #[arg(long, env = "CAIR_VOICE_ENCODER")]
     voice_encoder: Option<PathBuf>,
-    /// Identification threshold on the cosine score, -1 to 1 (default: the calibrated one).
+    /// Identification threshold on the cosine score for clean audio, -1 to 1 (default: the
+    /// calibrated one); the thresholds for noisier audio move by the same amount.
     #[arg(long, env = "CAIR_IDENTIFY_THRESHOLD", value_parser = registration::cosine_threshold)]
     threshold: Option<f32>,
     #[command(flatten)]
@@ -38,7 +39,7 @@ async fn main() -> ExitCode {
     let mut config = registration::RegistrationConfig::new(args.data_dir);
     config.model_path = args.voice_encoder;
     if let Some(t) = args.threshold {
-        config.identifier.threshold = t;
+        config.identifier = config.identifier.with_threshold(t);
     }
     let result = async {
         config.auth = args.auth.load()?;

@@ -180,6 +180,19 @@ impl IdentifierConfig {
 }
 
 impl IdentifierConfig {
+    /// This configuration with the threshold for clean queries (≥ `snr_high_db`) set to
+    /// `threshold`, and the 20 dB and 10 dB anchors moved by the same amount, so that an operator's
+    /// stricter or looser choice keeps the calibrated dependence on noise.
+    pub fn with_threshold(self, threshold: f32) -> Self {
+        let shift = threshold - self.threshold;
+        Self {
+            threshold,
+            mid_snr_threshold: self.mid_snr_threshold + shift,
+            low_snr_threshold: self.low_snr_threshold + shift,
+            ..self
+        }
+    }
+
     /// The acceptance threshold for `query`: by its estimated SNR and length.
     pub fn threshold_for(&self, query: &Query) -> f32 {
         if query.short {
@@ -750,6 +763,44 @@ fn accumulate(sum: &mut Vec<f32>, vectors: &[Vec<f32>]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thresholds_follow_snr_and_length() {
+        let config = IdentifierConfig::default();
+        let query = |speech_seconds: f64, snr_db: f64, short: bool| Query {
+            speech_seconds,
+            short,
+            snr_db,
+            embedding: Vec::new(),
+        };
+        assert_eq!(
+            config.threshold_for(&query(2.5, 40.0, false)),
+            config.threshold
+        );
+        assert_eq!(
+            config.threshold_for(&query(2.5, 5.0, false)),
+            config.low_snr_threshold
+        );
+        let between = config.threshold_for(&query(2.5, 15.0, false));
+        let (lo, hi) = (
+            config.low_snr_threshold.min(config.mid_snr_threshold),
+            config.low_snr_threshold.max(config.mid_snr_threshold),
+        );
+        assert!((lo..=hi).contains(&between), "{between}");
+        assert_eq!(
+            config.threshold_for(&query(1.5, 40.0, false)),
+            config.threshold + config.brief_offset
+        );
+        assert_eq!(
+            config.threshold_for(&query(0.5, 40.0, true)),
+            config.short_threshold
+        );
+        let stricter = config.with_threshold(0.9);
+        assert_eq!(stricter.threshold, 0.9);
+        let shift = 0.9 - config.threshold;
+        assert!((stricter.mid_snr_threshold - (config.mid_snr_threshold + shift)).abs() < 1e-6);
+        assert!((stricter.low_snr_threshold - (config.low_snr_threshold + shift)).abs() < 1e-6);
+    }
 
     #[test]
     fn profile_bytes_round_trip_and_reject_garbage() {

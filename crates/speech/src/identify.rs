@@ -11,14 +11,14 @@
 //! (the encoder itself is level-sensitive: cosine 0.95 between one recording at -23 and -30 dBFS).
 //!
 //! **Noise.** Enrollment and queries are denoised first (RNNoise,
-//! [`crate::encoder::preprocess::denoise`]). The encoder was trained on clean speech: white or pink
-//! noise moved every voice's embedding towards the others (unenrolled speakers' best score rose
+//! [`crate::encoder::preprocess::denoise`]). Without it, white or pink noise moved every voice's
+//! embedding towards the others (unenrolled speakers' best score rose
 //! from 0.61 clean to 0.67-0.70 at 20 dB while their own stayed near 0.75-0.82). On the
 //! `speaker_id` benchmark (24 utterances per speaker and condition, all four enrolled) the open-set
 //! equal error rate went from 2.9 / 11.5 / 20.1 % (clean and 30 dB / 20 dB and the room / 10 dB)
 //! to 1.3 / 4.4 / 16.0 % with denoising and the per-condition scoring below. It costs closed-set
-//! accuracy in babble and white noise at 10 dB (top-1 84 and 92 % instead of 98 and 100 %): the
-//! denoiser keeps part of the babble and thins the voice.
+//! accuracy in babble and white noise at 10 dB (top-1 84 and 92 % instead of 98 and 100 %; why
+//! was not measured).
 //!
 //! **Enrollment** (multi-condition): the kept speech is cut into whole 2.5 s chunks, the length of
 //! a typical query, each embedded as one sequence; the same is done for three copies of it with
@@ -323,25 +323,17 @@ impl SpeakerProfile {
             *self = other.clone();
             return;
         }
-        let add = |sum: &mut Vec<f32>, more: &[f32]| {
-            if more.is_empty() {
-                return;
-            }
-            if sum.len() != more.len() {
-                *sum = vec![0.0; more.len()];
-            }
-            for (s, m) in sum.iter_mut().zip(more) {
-                *s += m;
-            }
-        };
-        add(&mut self.partial_sum, &other.partial_sum);
-        add(&mut self.short_sum, &other.short_sum);
+        accumulate(
+            &mut self.partial_sum,
+            std::slice::from_ref(&other.partial_sum),
+        );
+        accumulate(&mut self.short_sum, std::slice::from_ref(&other.short_sum));
         if self.augmented_sums.len() < other.augmented_sums.len() {
             self.augmented_sums
                 .resize(other.augmented_sums.len(), Vec::new());
         }
         for (sum, more) in self.augmented_sums.iter_mut().zip(&other.augmented_sums) {
-            add(sum, more);
+            accumulate(sum, std::slice::from_ref(more));
         }
         self.partial_count += other.partial_count;
         self.short_count += other.short_count;
@@ -749,11 +741,13 @@ impl SpeakerIdentifier {
     }
 }
 
+/// Adds `vectors` into `sum`; an empty vector adds nothing, and a sum of another length (empty,
+/// or from another format) starts again from zero.
 fn accumulate(sum: &mut Vec<f32>, vectors: &[Vec<f32>]) {
-    if sum.len() != EMBEDDING {
-        *sum = vec![0.0; EMBEDDING];
-    }
-    for v in vectors {
+    for v in vectors.iter().filter(|v| !v.is_empty()) {
+        if sum.len() != v.len() {
+            *sum = vec![0.0; v.len()];
+        }
         for (s, x) in sum.iter_mut().zip(v) {
             *s += x;
         }

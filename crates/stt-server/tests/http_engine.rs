@@ -19,7 +19,7 @@ use speech_to_text::{
 use stt_server::{TRANSCRIPTIONS_PATH, openai_compatible_router};
 use tower::ServiceExt;
 
-use test_support::espeak::audio as fixture;
+use test_support::espeak::{assert_words, audio as fixture};
 
 /// One engine for the whole binary: loading the model takes a while.
 fn pocketsphinx() -> Arc<PocketsphinxEngine> {
@@ -27,13 +27,6 @@ fn pocketsphinx() -> Arc<PocketsphinxEngine> {
     ENGINE
         .get_or_init(|| Arc::new(PocketsphinxEngine::new(&PocketsphinxConfig::default()).unwrap()))
         .clone()
-}
-
-fn assert_words(text: &str, words: &[&str]) {
-    let heard: Vec<&str> = text.split(' ').collect();
-    for w in words {
-        assert!(heard.contains(w), "{w:?} not in transcript {text:?}");
-    }
 }
 
 /// Serves `router` on a free loopback port from its own thread and runtime, so that the

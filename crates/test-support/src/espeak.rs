@@ -18,6 +18,14 @@ pub fn audio(name: &str) -> Audio {
     load_wav(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// Panics unless every one of `words` is a word of `transcript` (space-separated).
+pub fn assert_words(transcript: &str, words: &[&str]) {
+    let heard: Vec<&str> = transcript.split(' ').collect();
+    for w in words {
+        assert!(heard.contains(w), "{w:?} not in transcript {transcript:?}");
+    }
+}
+
 /// One line of `sentences.tsv`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Sentence {

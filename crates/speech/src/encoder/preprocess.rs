@@ -128,9 +128,8 @@ const DENOISE_RATE: u32 = 48_000;
 
 /// Suppresses background noise in 16 kHz audio with RNNoise (Valin 2018, a recurrent network that
 /// predicts band gains; the `nnnoiseless` port, which runs at 48 kHz): the same length out,
-/// time-aligned. The GE2E encoder was trained on clean read speech: white or pink noise at 20 dB
-/// moves its embeddings of every voice towards each other, and this takes most of that away (see
-/// `crate::identify`).
+/// time-aligned. White or pink noise at 20 dB moves the encoder's embeddings of every voice
+/// towards each other; this takes most of that away (figures in `crate::identify`).
 pub fn denoise(wav: &[f32]) -> Vec<f32> {
     use nnnoiseless::DenoiseState;
     const FRAME: usize = DenoiseState::FRAME_SIZE;

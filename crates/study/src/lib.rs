@@ -19,6 +19,7 @@
 pub mod analysis;
 #[cfg(feature = "figures")]
 pub mod figures;
+pub mod findings;
 pub mod log;
 pub mod report;
 pub mod stats;
@@ -26,6 +27,7 @@ pub mod stats;
 use std::path::PathBuf;
 
 pub use analysis::{Analysis, Metric, Outputs, analyze_paths};
+pub use findings::{FINDINGS, FindingCheck, check_findings};
 pub use log::{LogRecord, Policy, SessionLog, SessionStart, TurnRecord};
 pub use report::{PAPER_TABLE, ReportContext};
 

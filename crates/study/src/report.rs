@@ -1,7 +1,8 @@
 //! The study report a researcher can attach: `report.md`, Markdown with the figures.
 //!
 //! It holds Table I beside the paper's, every Mann-Whitney test with U, the sample sizes
-//! and p next to what the paper found, the Shapiro-Wilk tests, the policy parameters the
+//! and p next to what the paper found, the paper's findings as pass/fail checks
+//! ([`crate::findings`]), the Shapiro-Wilk tests, the policy parameters the
 //! sessions ran with (from their logs), the caller's parameters (e.g. the simulator's),
 //! the seed, the software version and the command, the figures, and any further sections
 //! the caller adds (the fit, the community-graph variants).
@@ -180,6 +181,11 @@ impl Analysis {
                 }
             }
         }
+
+        md.push_str("\n## The paper's findings, checked\n\n");
+        md.push_str(&crate::findings::findings_markdown(
+            &crate::findings::check_findings(self),
+        ));
 
         md.push_str("\n## Shapiro-Wilk tests of the session means\n\n| policy | metric | n | W | p |\n|---|---|---|---|---|\n");
         for s in &self.shapiro_wilk {

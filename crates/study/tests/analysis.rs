@@ -494,3 +494,104 @@ mod malformed {
         assert!(matches!(err, StudyError::NoSessions { .. }), "{err}");
     }
 }
+
+/// Six sessions per policy (so that a Mann-Whitney test of complete separation reaches
+/// p = 2 / C(12, 6) = 0.002): N about 3.3 communities from four, 30-35 s; the steering
+/// policies about 2 communities; Balancing 5 s; hard and soft interleaved.
+fn findings_dir(bh_communities: usize, with_cs: bool) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for i in 0..6 {
+        let x = i as f64;
+        let n = 30.0 + x;
+        write_session(
+            d,
+            &format!("n{i}"),
+            Policy::N,
+            &[(n, 50.0 + x, 4), (n, 50.0 + x, 3), (n, 50.0 + x, 3)],
+        );
+        let bh = 5.0 + 0.2 * x;
+        write_session(
+            d,
+            &format!("bh{i}"),
+            Policy::BH,
+            &[(bh, 9.0 + x, bh_communities), (bh, 9.0 + x, 2)],
+        );
+        let bs = 5.1 + 0.2 * x;
+        write_session(
+            d,
+            &format!("bs{i}"),
+            Policy::BS,
+            &[(bs, 9.5 + x, 2), (bs, 9.5 + x, 2 + i % 2)],
+        );
+        let ch = 15.0 + x;
+        write_session(
+            d,
+            &format!("ch{i}"),
+            Policy::CH,
+            &[(ch, 30.0 + x, 2), (ch, 30.0 + x, 1 + i % 2)],
+        );
+        if with_cs {
+            let cs = 15.5 + x;
+            write_session(
+                d,
+                &format!("cs{i}"),
+                Policy::CS,
+                &[(cs, 30.5 + x, 2), (cs, 30.5 + x, 2 - i % 2)],
+            );
+        }
+    }
+    dir
+}
+
+#[test]
+fn the_papers_findings_are_checked_with_their_margins() {
+    let met = |dir: &tempfile::TempDir| {
+        let a = analyze_paths(&[dir.path().to_owned()]).unwrap();
+        study::check_findings(&a)
+    };
+    let all = met(&findings_dir(2, true));
+    assert_eq!(all.len(), 11);
+    for c in &all {
+        assert_eq!(c.met, Some(true), "{c:?}");
+    }
+    let starts = &all[1];
+    assert_eq!(starts.ours, "6 of 6", "{starts:?}");
+    assert!(
+        all[2].ours.starts_with("1.333 below (N 3.33, BH 2.00)"),
+        "{:?}",
+        all[2]
+    );
+
+    // BH staying at four communities in its first turns: a drop of 0.33, not 0.7, and
+    // now BH differs from BS.
+    let weak = met(&findings_dir(4, true));
+    let unmet: Vec<&str> = weak
+        .iter()
+        .filter(|c| c.met == Some(false))
+        .map(|c| c.finding.as_str())
+        .collect();
+    assert_eq!(unmet.len(), 2, "{unmet:?}");
+    assert!(
+        unmet[0].starts_with("BH communities at least 0.7 below N"),
+        "{unmet:?}"
+    );
+    assert!(unmet[1].starts_with("BH and BS do not differ"), "{unmet:?}");
+
+    // No CS sessions: its checks cannot be made, the others still are.
+    let partial = met(&findings_dir(2, false));
+    let open: Vec<&str> = partial
+        .iter()
+        .filter(|c| c.met.is_none())
+        .map(|c| c.finding.as_str())
+        .collect();
+    assert_eq!(open.len(), 2, "{open:?}");
+    assert!(open.iter().all(|f| f.contains("CS")), "{open:?}");
+    assert_eq!(partial.iter().filter(|c| c.met == Some(true)).count(), 9);
+
+    // The report carries them.
+    let a = analyze_paths(&[findings_dir(4, true).path().to_owned()]).unwrap();
+    let md = a.report_markdown(&study::ReportContext::default(), &[], Path::new("."));
+    assert!(md.contains("## The paper's findings, checked"), "{md}");
+    assert!(md.contains("9 of 11 checks met, 2 not met"), "{md}");
+}

@@ -77,19 +77,27 @@ pub fn check_findings_with(a: &Analysis, m: &FindingMargins) -> Vec<FindingCheck
         met: None,
     };
 
-    let finding = format!(
-        "N communities within {} to {} (paper 3.0 ± 0.5)",
-        m.n_communities.0, m.n_communities.1
-    );
+    // A mean that must lie within a range.
+    let within = |what: &str, paper: &str, value: Option<f64>, (lo, hi): (f64, f64), unit: &str| {
+        let finding = format!("{what} within {lo} to {hi}{unit} (paper {paper})");
+        match value {
+            Some(v) => FindingCheck {
+                finding,
+                ours: format!("{v:.2}{unit}"),
+                met: Some((lo..=hi).contains(&v)),
+            },
+            None => missing(finding),
+        }
+    };
+
     let n_comm = mean(a, N, Metric::Communities);
-    checks.push(match n_comm {
-        Some(c) => FindingCheck {
-            finding,
-            ours: format!("{c:.2}"),
-            met: Some((m.n_communities.0..=m.n_communities.1).contains(&c)),
-        },
-        None => missing(finding),
-    });
+    checks.push(within(
+        "N communities",
+        "3.0 ± 0.5",
+        n_comm,
+        m.n_communities,
+        "",
+    ));
 
     let finding = format!(
         "N sessions start with every speaker apart (\"from four\"), in at least {:.0} % of them",
@@ -159,19 +167,14 @@ pub fn check_findings_with(a: &Analysis, m: &FindingMargins) -> Vec<FindingCheck
         });
     }
 
-    let finding = format!(
-        "N speaking-time error within {} to {} s (paper 40 ± 26 s)",
-        m.n_speaking_time.0, m.n_speaking_time.1
-    );
     let n_time = mean(a, N, Metric::SpeakingTimeError);
-    checks.push(match n_time {
-        Some(t) => FindingCheck {
-            finding,
-            ours: format!("{t:.1} s"),
-            met: Some((m.n_speaking_time.0..=m.n_speaking_time.1).contains(&t)),
-        },
-        None => missing(finding),
-    });
+    checks.push(within(
+        "N speaking-time error",
+        "40 ± 26 s",
+        n_time,
+        m.n_speaking_time,
+        " s",
+    ));
 
     for policy in [BH, BS] {
         let finding = format!(

@@ -539,12 +539,21 @@ impl Analysis {
             .find(|t| t.metric == metric && t.a == a && t.b == b)
     }
 
-    /// `results.json`: the whole analysis, pretty-printed.
+    /// `results.json`: the whole analysis, pretty-printed, with the paper's findings
+    /// checked (`findings`, as in the report; `met` is null for a check the run cannot make).
     ///
     /// # Errors
     /// Only if serialisation fails (it cannot for these types).
     pub fn results_json(&self) -> Result<String, StudyError> {
-        let mut text = serde_json::to_string_pretty(self).map_err(StudyError::Json)?;
+        let mut value = serde_json::to_value(self).map_err(StudyError::Json)?;
+        if let Some(fields) = value.as_object_mut() {
+            let findings = crate::findings::check_findings(self);
+            fields.insert(
+                "findings".into(),
+                serde_json::to_value(findings).map_err(StudyError::Json)?,
+            );
+        }
+        let mut text = serde_json::to_string_pretty(&value).map_err(StudyError::Json)?;
         text.push('\n');
         Ok(text)
     }

@@ -9,6 +9,8 @@
 //! paper (issue 13), not numbers the paper states, and they are shown in the report next to
 //! each check so a reader can judge them.
 
+use serde::Serialize;
+
 use crate::analysis::{Analysis, Metric};
 use crate::log::Policy;
 
@@ -41,7 +43,7 @@ pub const FINDINGS: FindingMargins = FindingMargins {
 };
 
 /// One check: what the paper says, what this run shows, and whether that agrees.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FindingCheck {
     /// The finding, with its margin.
     pub finding: String,

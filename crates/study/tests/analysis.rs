@@ -589,8 +589,18 @@ fn the_papers_findings_are_checked_with_their_margins() {
     assert!(open.iter().all(|f| f.contains("CS")), "{open:?}");
     assert_eq!(partial.iter().filter(|c| c.met == Some(true)).count(), 9);
 
-    // The report carries them.
+    // results.json and the report carry them.
     let a = analyze_paths(&[findings_dir(4, true).path().to_owned()]).unwrap();
+    let results: Value = serde_json::from_str(&a.results_json().unwrap()).unwrap();
+    let listed = results["findings"].as_array().unwrap();
+    assert_eq!(listed.len(), 11);
+    assert_eq!(listed.iter().filter(|c| c["met"] == false).count(), 2);
+    assert!(
+        listed[2]["ours"]
+            .as_str()
+            .unwrap()
+            .contains("below (N 3.33")
+    );
     let md = a.report_markdown(&study::ReportContext::default(), &[], Path::new("."));
     assert!(md.contains("## The paper's findings, checked"), "{md}");
     assert!(md.contains("9 of 11 checks met, 2 not met"), "{md}");

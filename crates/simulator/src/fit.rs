@@ -31,6 +31,11 @@
 //! candidate runs the *same* fitting groups (common random numbers), whose seeds are
 //! disjoint from the evaluation sessions'. Running a candidate is the caller's job (it
 //! needs the server): this module proposes candidates and scores them.
+//!
+//! **What it does not settle.** The search is local. A wider one (more hypercube points,
+//! the recorder's unidentified share as an eighth parameter) fits the N row better and
+//! predicts higher B*/C* communities: the N row alone does not determine the predictions
+//! (`docs/research-fidelity.md`, "The N row does not pin down the predictions").
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

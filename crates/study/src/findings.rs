@@ -9,9 +9,11 @@
 //! paper (issue 13), not numbers the paper states, and they are shown in the report next to
 //! each check so a reader can judge them.
 
+use std::fmt::Write;
+
 use serde::Serialize;
 
-use crate::analysis::{Analysis, Metric};
+use crate::analysis::{Analysis, Metric, format_p};
 use crate::log::Policy;
 
 /// The margins of the checks.
@@ -62,16 +64,11 @@ fn p(a: &Analysis, metric: Metric, x: Policy, y: Policy) -> Option<f64> {
     a.test(metric, x, y).map(|t| t.p).filter(|p| p.is_finite())
 }
 
-/// The checks of [`FINDINGS`] on `analysis`, in the report's order.
+/// The checks of [`FINDINGS`] on `a`, in the report's order.
 #[must_use]
-pub fn check_findings(analysis: &Analysis) -> Vec<FindingCheck> {
-    check_findings_with(analysis, &FINDINGS)
-}
-
-/// The checks with other margins.
-#[must_use]
-pub fn check_findings_with(a: &Analysis, m: &FindingMargins) -> Vec<FindingCheck> {
+pub fn check_findings(a: &Analysis) -> Vec<FindingCheck> {
     use Policy::{BH, BS, CH, CS, N};
+    let m = &FINDINGS;
     let mut checks = Vec::new();
     let missing = |finding: String| FindingCheck {
         finding,
@@ -135,8 +132,9 @@ pub fn check_findings_with(a: &Analysis, m: &FindingMargins) -> Vec<FindingCheck
             (Some((n, c)), Some(p)) => FindingCheck {
                 finding,
                 ours: format!(
-                    "{:.3} below (N {n:.2}, {policy} {c:.2}), p = {p:.1e}",
-                    n - c
+                    "{:.3} below (N {n:.2}, {policy} {c:.2}), p = {}",
+                    n - c,
+                    format_p(p)
                 ),
                 met: Some(n - c >= m.community_drop && p < m.alpha),
             },
@@ -158,7 +156,7 @@ pub fn check_findings_with(a: &Analysis, m: &FindingMargins) -> Vec<FindingCheck
                     ours: format!(
                         "p = {}",
                         ps.iter()
-                            .map(|p| format!("{p:.3}"))
+                            .map(|&p| format_p(p))
                             .collect::<Vec<_>>()
                             .join(", ")
                     ),
@@ -187,7 +185,11 @@ pub fn check_findings_with(a: &Analysis, m: &FindingMargins) -> Vec<FindingCheck
         checks.push(match (times, p(a, Metric::SpeakingTimeError, N, policy)) {
             (Some((n, t)), Some(p)) if n > 0.0 => FindingCheck {
                 finding,
-                ours: format!("{:.2} of N ({t:.1} s vs {n:.1} s), p = {p:.1e}", t / n),
+                ours: format!(
+                    "{:.2} of N ({t:.1} s vs {n:.1} s), p = {}",
+                    t / n,
+                    format_p(p)
+                ),
                 met: Some(t <= m.balancing_time_share * n && p < m.alpha),
             },
             _ => missing(finding),
@@ -214,7 +216,7 @@ pub fn findings_markdown(checks: &[FindingCheck]) -> String {
             Some(false) => "**no**",
             None => "–",
         };
-        md.push_str(&format!("| {} | {} | {verdict} |\n", c.finding, c.ours));
+        let _ = writeln!(md, "| {} | {} | {verdict} |", c.finding, c.ours);
     }
     md
 }

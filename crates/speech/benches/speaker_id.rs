@@ -7,6 +7,7 @@
 //! (recordings from the repository's FSDD subset, indices 0-12; `CAIR_FSDD_DIR` names a folder
 //! holding the whole dataset's `recordings/`, for enrolment from indices 5-49;
 //! `SPEAKER_ID_UTTERANCES` the utterances per speaker and condition, default 24;
+//! `SPEAKER_ID_SEED` the seed of the utterances and perturbations, default 2026;
 //! `SPEAKER_ID_DENOISE=0` runs without the denoiser; `SPEAKER_ID_DUMP=FILE` writes every trial's
 //! embedding and the profiles' as JSON, for studying other rules offline).
 //!
@@ -24,6 +25,13 @@
 //! Enrollment reads the training recordings in the dataset's order (one session); with
 //! `SPEAKER_ID_ENROLL=mixed` it draws them from all training indices (FSDD's sessions differ: theo's
 //! later indices match his test recordings much less). Prints tables; asserts nothing.
+//!
+//! How far the figures move between draws (measured 2026-12-21, all four enrolled, 20 dB + room):
+//! open-set EER 4.4 / 4.7 / 3.6 % and accepted-and-right 94.7 / 95.0 / 95.1 % with
+//! `SPEAKER_ID_SEED` 2026 / 1 / 2. The seeds of the enrollment augmentations alone
+//! (`identify::ENROLLMENT_AUGMENTATIONS`, shifted by 1, 2, 3 and 10) moved that EER over 3.1-4.4 %.
+//! A change that moves a group's figures by less than about a point is within this noise: compare
+//! it on several seeds.
 
 use std::time::Instant;
 
@@ -284,7 +292,11 @@ fn main() {
         .unwrap_or(24);
     let mixed_enrollment = std::env::var("SPEAKER_ID_ENROLL").is_ok_and(|v| v == "mixed");
     let start = Instant::now();
-    let mut rng = Rng::new(2026);
+    let seed = std::env::var("SPEAKER_ID_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2026);
+    let mut rng = Rng::new(seed);
     let pool = |indices: std::ops::Range<usize>, s: &str| -> Vec<Vec<f32>> {
         indices
             .flat_map(|i| (0..10).map(move |d| (d, i)))

@@ -279,3 +279,58 @@ async fn bad_audio_is_a_4xx_json_error_and_both_services_stay_up() {
     rec.stop().await;
     reg.stop().await;
 }
+
+/// A 32-bit float WAV of `samples` at [`RATE`].
+fn float_wav(samples: &[f32]) -> Vec<u8> {
+    let data: Vec<u8> = samples.iter().flat_map(|s| s.to_le_bytes()).collect();
+    let mut v = Vec::new();
+    v.extend_from_slice(b"RIFF");
+    v.extend_from_slice(&(36 + data.len() as u32).to_le_bytes());
+    v.extend_from_slice(b"WAVEfmt ");
+    v.extend_from_slice(&16u32.to_le_bytes());
+    v.extend_from_slice(&3u16.to_le_bytes()); // IEEE float
+    v.extend_from_slice(&1u16.to_le_bytes());
+    v.extend_from_slice(&RATE.to_le_bytes());
+    v.extend_from_slice(&(RATE * 4).to_le_bytes());
+    v.extend_from_slice(&4u16.to_le_bytes());
+    v.extend_from_slice(&32u16.to_le_bytes());
+    v.extend_from_slice(b"data");
+    v.extend_from_slice(&(data.len() as u32).to_le_bytes());
+    v.extend_from_slice(&data);
+    v
+}
+
+/// Float samples that are not numbers: infinities used to reach Whisper and answer `502
+/// speech_to_text_failed`, NaN went through the segmenter as silence (`200`, no words). Both
+/// are the client's bad file: `422 bad_wav_samples`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn float_audio_that_is_not_a_number_is_a_422() {
+    let dir = tempfile::tempdir().unwrap();
+    let reg = registration(dir.path()).await;
+    let rec = recorder(&reg.url).await;
+    let http = reqwest::Client::new();
+    let speech = fsdd(4, "george", 2);
+    let mut some_nan = speech.clone();
+    for s in some_nan.iter_mut().step_by(50) {
+        *s = f32::NAN;
+    }
+    let mut some_infinite = speech.clone();
+    some_infinite[1000] = f32::NEG_INFINITY;
+    for (what, samples) in [
+        ("NaN", vec![f32::NAN; 16_000]),
+        ("some NaN", some_nan),
+        ("infinite", vec![f32::INFINITY; 16_000]),
+        ("one infinite", some_infinite),
+    ] {
+        let (status, body) =
+            post_wav(&http, &format!("{}/turn", rec.url), float_wav(&samples)).await;
+        assert_eq!(status, 422, "{what}: {body}");
+        assert_eq!(body["error"], "bad_wav_samples", "{what}: {body}");
+    }
+    // Loud float speech is clipped like integer samples and still heard.
+    let loud: Vec<f32> = speech.iter().map(|s| s * 4.0).collect();
+    let (status, body) = post_wav(&http, &format!("{}/turn", rec.url), float_wav(&loud)).await;
+    assert_eq!(status, 200, "{body}");
+    rec.stop().await;
+    reg.stop().await;
+}

@@ -23,6 +23,15 @@ pub enum StoreError {
         /// What is wrong.
         reason: String,
     },
+    /// The database file was deleted or replaced while the service ran: nothing written now
+    /// would survive a restart.
+    #[error(
+        "the profile database {path} was deleted or replaced while the service ran; restart it"
+    )]
+    FileGone {
+        /// The database file.
+        path: String,
+    },
     /// A thread panicked while holding the connection.
     #[error("the profile database connection was poisoned by a panic")]
     Poisoned,

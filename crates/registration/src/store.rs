@@ -149,6 +149,23 @@ pub enum StoreOutcome {
 pub struct Store {
     conn: Mutex<Connection>,
     path: PathBuf,
+    /// The file opened (device and inode): when `path` no longer names it (deleted or replaced
+    /// while the service runs), every call fails instead of writing into a file that is gone.
+    file: Option<(u64, u64)>,
+}
+
+/// The device and inode of the file at `path`, where the platform has them.
+fn file_identity(path: &Path) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
+    }
 }
 
 fn now() -> i64 {
@@ -271,6 +288,7 @@ impl Store {
         Ok(Self {
             conn: Mutex::new(conn),
             path: path.to_path_buf(),
+            file: file_identity(path),
         })
     }
 
@@ -284,6 +302,11 @@ impl Store {
         f: impl FnOnce(&mut Connection) -> Result<T, StoreError>,
     ) -> Result<T, StoreError> {
         let mut conn = self.conn.lock().map_err(|_| StoreError::Poisoned)?;
+        if self.file.is_some() && file_identity(&self.path) != self.file {
+            return Err(StoreError::FileGone {
+                path: self.path.display().to_string(),
+            });
+        }
         f(&mut conn)
     }
 

@@ -119,6 +119,12 @@ struct Header {
     bits_per_sample: u16,
     data_declared: u64,
     data_available: u64,
+    /// Where the `fmt ` chunk (with its 8-byte header) lies, and where the samples start.
+    fmt_chunk: (usize, usize),
+    data_start: usize,
+    /// A chunk of odd size, followed by its pad byte, comes before the data: hound does not skip
+    /// pad bytes, so such a file is handed to it with only its `fmt ` and `data` chunks.
+    padded_chunk: bool,
 }
 
 fn u16_at(b: &[u8], at: usize) -> Option<u16> {
@@ -137,6 +143,8 @@ fn scan_header(bytes: &[u8]) -> Result<Header, AudioError> {
     }
     let mut at = 12usize;
     let mut fmt: Option<(u16, u16, u32, u16)> = None;
+    let mut fmt_chunk = (0, 0);
+    let mut padded_chunk = false;
     while at + 8 <= bytes.len() {
         let id = &bytes[at..at + 4];
         let size = u32_at(bytes, at + 4).unwrap_or(0) as u64;
@@ -150,6 +158,7 @@ fn scan_header(bytes: &[u8]) -> Result<Header, AudioError> {
             let rate = u32_at(bytes, body + 4).unwrap_or(0);
             let bits = u16_at(bytes, body + 14).unwrap_or(0);
             fmt = Some((format_tag, channels, rate, bits));
+            fmt_chunk = (at, (body as u64 + size).min(bytes.len() as u64) as usize);
         } else if id == b"data" {
             let Some((format_tag, channels, sample_rate, bits_per_sample)) = fmt else {
                 return Err(AudioError::NotWav(
@@ -164,8 +173,12 @@ fn scan_header(bytes: &[u8]) -> Result<Header, AudioError> {
                 bits_per_sample,
                 data_declared: size,
                 data_available: available,
+                fmt_chunk,
+                data_start: body,
+                padded_chunk,
             });
         }
+        padded_chunk |= size & 1 == 1;
         // Chunks are padded to an even size.
         let next = body as u64 + size + (size & 1);
         if next > bytes.len() as u64 {
@@ -178,6 +191,24 @@ fn scan_header(bytes: &[u8]) -> Result<Header, AudioError> {
     } else {
         Err(AudioError::NotWav("no data chunk".into()))
     }
+}
+
+/// The samples of 32-bit containers holding `valid_bits` left-justified (the padding bits, at the
+/// bottom, all zero), on the unit scale; `None` when some padding bit is set, i.e. the file holds
+/// its samples in the low bits as hound itself writes them.
+fn left_justified_samples(data: &[u8], valid_bits: u16) -> Option<Vec<f32>> {
+    let padding_mask = (1u32 << (32 - u32::from(valid_bits).min(31))) - 1;
+    let words = data
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+    if words.clone().any(|w| w & padding_mask != 0) {
+        return None;
+    }
+    Some(
+        words
+            .map(|w| (f64::from(w as i32) / 2_147_483_648.0) as f32)
+            .collect(),
+    )
 }
 
 /// Decodes a WAV file (8/16/24/32-bit integer or 32-bit float PCM, any channel count, downmixed to
@@ -236,6 +267,24 @@ pub fn load_wav(bytes: &[u8]) -> Result<Audio, AudioError> {
         });
     }
 
+    let data = &bytes[header.data_start..header.data_start + header.data_declared as usize];
+    let canonical;
+    let bytes = if header.padded_chunk {
+        let fmt = &bytes[header.fmt_chunk.0..header.fmt_chunk.1];
+        let riff_len = u32::try_from(4 + fmt.len() + 8 + data.len()).unwrap_or(u32::MAX);
+        let mut v = Vec::with_capacity(12 + fmt.len() + 8 + data.len());
+        v.extend_from_slice(b"RIFF");
+        v.extend_from_slice(&riff_len.to_le_bytes());
+        v.extend_from_slice(b"WAVE");
+        v.extend_from_slice(fmt);
+        v.extend_from_slice(b"data");
+        v.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        v.extend_from_slice(data);
+        canonical = v;
+        &canonical[..]
+    } else {
+        bytes
+    };
     let reader = hound::WavReader::new(Cursor::new(bytes)).map_err(|e| match e {
         hound::Error::Unsupported => {
             AudioError::Unsupported("encoding not supported by the decoder".into())
@@ -246,10 +295,35 @@ pub fn load_wav(bytes: &[u8]) -> Result<Audio, AudioError> {
     let spec = reader.spec();
     let channels = usize::from(spec.channels);
     let interleaved: Vec<f32> = match (spec.sample_format, spec.bits_per_sample) {
+        // Float samples may lie anywhere: NaN and infinities are refused, and finite samples
+        // beyond full scale are clipped to -1..1 like the integer ones, so that what follows
+        // (resampling, RNNoise, the encoder, Whisper) never sees a value it cannot handle.
         (hound::SampleFormat::Float, 32) => reader
             .into_samples::<f32>()
-            .collect::<Result<_, _>>()
-            .map_err(|e| AudioError::Decode(e.to_string()))?,
+            .enumerate()
+            .map(|(i, s)| match s {
+                Ok(v) if v.is_finite() => Ok(v.clamp(-1.0, 1.0)),
+                Ok(v) => Err(AudioError::Decode(format!(
+                    "sample {i} is {v}, not a finite number"
+                ))),
+                Err(e) => Err(AudioError::Decode(e.to_string())),
+            })
+            .collect::<Result<_, _>>()?,
+        // WAVE_FORMAT_EXTENSIBLE with fewer valid bits than its 32-bit container: the format
+        // puts the valid bits at the top (left-justified), hound reads the low ones.
+        (hound::SampleFormat::Int, bits) if bits < 32 && header.bits_per_sample == 32 => {
+            match left_justified_samples(data, bits) {
+                Some(samples) => samples,
+                None => {
+                    let scale = 1.0 / (1u64 << (bits - 1)) as f64;
+                    reader
+                        .into_samples::<i32>()
+                        .map(|s| s.map(|v| (f64::from(v) * scale) as f32))
+                        .collect::<Result<_, _>>()
+                        .map_err(|e| AudioError::Decode(e.to_string()))?
+                }
+            }
+        }
         (hound::SampleFormat::Int, bits @ (8 | 16 | 24 | 32)) => {
             let scale = 1.0 / (1u64 << (bits - 1)) as f64;
             reader
@@ -514,6 +588,84 @@ mod tests {
             load_wav(&bytes).expect("decodes").samples,
             vec![0.125, -0.75]
         );
+    }
+
+    #[test]
+    fn float_samples_are_finite_and_on_the_unit_scale() {
+        let floats = |v: &[f32]| -> Vec<u8> {
+            let data: Vec<u8> = v.iter().flat_map(|s| s.to_le_bytes()).collect();
+            wav_bytes(3, 1, 8000, 32, &data)
+        };
+        assert_eq!(
+            load_wav(&floats(&[0.5, 3.0, -1e30, f32::MAX]))
+                .expect("decodes")
+                .samples,
+            vec![0.5, 1.0, -1.0, 1.0]
+        );
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let err = load_wav(&floats(&[0.0, bad])).unwrap_err();
+            assert!(matches!(err, AudioError::Decode(_)), "{bad}: {err}");
+            assert!(err.to_string().contains("sample 1"), "{err}");
+        }
+    }
+
+    /// WAVE_FORMAT_EXTENSIBLE, one channel at 16 kHz, 32-bit containers of 24 valid bits.
+    fn extensible_24_in_32(words: &[u32]) -> Vec<u8> {
+        let data: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        let mut v = b"RIFF\0\0\0\0WAVEfmt ".to_vec();
+        v.extend_from_slice(&40u32.to_le_bytes());
+        v.extend_from_slice(&0xFFFEu16.to_le_bytes());
+        v.extend_from_slice(&1u16.to_le_bytes());
+        v.extend_from_slice(&16_000u32.to_le_bytes());
+        v.extend_from_slice(&64_000u32.to_le_bytes());
+        v.extend_from_slice(&4u16.to_le_bytes());
+        v.extend_from_slice(&32u16.to_le_bytes());
+        v.extend_from_slice(&22u16.to_le_bytes());
+        v.extend_from_slice(&24u16.to_le_bytes());
+        v.extend_from_slice(&4u32.to_le_bytes());
+        // KSDATAFORMAT_SUBTYPE_PCM
+        v.extend_from_slice(&[
+            1, 0, 0, 0, 0, 0, 0x10, 0, 0x80, 0, 0, 0xaa, 0, 0x38, 0x9b, 0x71,
+        ]);
+        v.extend_from_slice(b"data");
+        v.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        v.extend_from_slice(&data);
+        let n = (v.len() - 8) as u32;
+        v[4..8].copy_from_slice(&n.to_le_bytes());
+        v
+    }
+
+    #[test]
+    fn extensible_valid_bits_are_read_from_the_top_of_their_container() {
+        // As the format defines them: 24 valid bits left-justified, the low byte zero.
+        let a = load_wav(&extensible_24_in_32(&[
+            0x4000_0000,
+            0xC000_0000,
+            0x0000_0100,
+        ]))
+        .expect("decodes");
+        assert_eq!(a.samples, vec![0.5, -0.5, 1.0 / 8_388_608.0]);
+        // As hound writes them (the low 24 bits, sign-extended): a set low byte tells them apart.
+        let a = load_wav(&extensible_24_in_32(&[0x0040_0001, 0xFFC0_0000])).expect("decodes");
+        assert!((a.samples[0] - 0.5).abs() < 1e-6, "{:?}", a.samples);
+        assert!((a.samples[1] + 0.5).abs() < 1e-6, "{:?}", a.samples);
+    }
+
+    #[test]
+    fn a_chunk_of_odd_size_before_the_data_is_skipped_with_its_pad_byte() {
+        let good = wav_bytes(1, 1, 8000, 16, &[0, 0x40, 0, 0xc0]);
+        // A 3-byte `LIST` chunk and its pad byte between the header and `fmt `, and a 1-byte
+        // `junk` chunk between `fmt ` and `data`.
+        let mut odd = b"RIFF\0\0\0\0WAVE".to_vec();
+        odd.extend_from_slice(b"LIST\x03\0\0\0abc\0");
+        odd.extend_from_slice(&good[12..36]);
+        odd.extend_from_slice(b"junk\x01\0\0\0z\0");
+        odd.extend_from_slice(&good[36..]);
+        let n = (odd.len() - 8) as u32;
+        odd[4..8].copy_from_slice(&n.to_le_bytes());
+        let a = load_wav(&odd).expect("decodes");
+        assert_eq!(a.samples, vec![0.5, -0.5]);
+        assert_eq!(a, load_wav(&good).unwrap());
     }
 
     #[test]

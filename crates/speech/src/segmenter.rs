@@ -1,7 +1,10 @@
 //! The Audio Recorder's RMS segmenter as a pure, incremental state machine.
 //!
 //! Audio is cut into chunks (1024 frames at 44.1 kHz, the same duration at other rates). A chunk is
-//! *loud* when `1000 * sqrt(mean(s^2)) >= threshold`, with `s` on the -1..1 scale. A segment starts at
+//! *loud* when `1000 * sqrt(mean((s - mean(s))^2)) >= threshold`, with `s` on the -1..1 scale (the
+//! level about the chunk's own mean: a microphone's DC offset is no sound; the original recorder
+//! measured `sqrt(mean(s^2))`, so an offset of half full scale made every chunk loud, or, under the
+//! adaptive threshold, the speech no louder than the floor). A segment starts at
 //! a loud chunk and keeps up to 20 preceding quiet chunks as pre-roll; it ends after 0.5 s of quiet
 //! chunks (which it includes) or when it reaches 30 s; the turn ends after 2 s without a loud chunk
 //! following at least one segment. These are the original recorder's rules.
@@ -256,17 +259,20 @@ impl Segmenter {
         samples as f64 / f64::from(self.sample_rate)
     }
 
-    /// RMS on the recorder's scale: 1000 * sqrt(mean(s^2)).
+    /// RMS about the chunk's mean (its DC offset removed) on the recorder's scale:
+    /// 1000 * sqrt(mean((s - mean(s))^2)).
     pub fn chunk_rms(chunk: &[f32]) -> f32 {
         if chunk.is_empty() {
             return 0.0;
         }
-        let mean = chunk
+        let n = chunk.len() as f64;
+        let mean = chunk.iter().map(|&s| f64::from(s)).sum::<f64>() / n;
+        let power = chunk
             .iter()
-            .map(|&s| f64::from(s) * f64::from(s))
+            .map(|&s| (f64::from(s) - mean).powi(2))
             .sum::<f64>()
-            / chunk.len() as f64;
-        (1000.0 * mean.sqrt()) as f32
+            / n;
+        (1000.0 * power.sqrt()) as f32
     }
 
     fn threshold(&mut self, rms: f32) -> f32 {
@@ -552,6 +558,26 @@ mod tests {
         assert_eq!(loud.len(), 2, "{loud:?}");
         assert_eq!(found(0.25), loud);
         assert_eq!(found(0.063), loud);
+    }
+
+    #[test]
+    fn a_dc_offset_changes_no_segment() {
+        // A cheap microphone's offset, up to half full scale: the same segments as without it,
+        // under the original threshold and the adaptive one.
+        for config in [SegmenterConfig::original(), SegmenterConfig::default()] {
+            let found = |offset: f32| {
+                let signal: Vec<f32> = two_bursts(100.0).iter().map(|s| s + offset).collect();
+                segments(&segment_all(&signal, RATE, config))
+                    .iter()
+                    .map(|s| (s.speech_start, s.speech_end))
+                    .collect::<Vec<_>>()
+            };
+            let plain = found(0.0);
+            assert_eq!(plain.len(), 2, "{config:?}: {plain:?}");
+            for offset in [0.05, -0.2, 0.49] {
+                assert_eq!(found(offset), plain, "{config:?}, offset {offset}");
+            }
+        }
     }
 
     #[test]

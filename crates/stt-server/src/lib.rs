@@ -178,14 +178,15 @@ async fn transcribe(
         fallback: Language::En,
     };
     let mut format = Format::Json;
-    while let Some(field) = multipart
-        .next_field()
-        .await
-        .map_err(|e| ApiError::bad_request(format!("malformed multipart body: {e}")))?
-    {
+    while let Some(field) = multipart.next_field().await.map_err(|e| ApiError {
+        status: e.status(),
+        message: format!("malformed multipart body: {}", e.body_text()),
+    })? {
         let name = field.name().unwrap_or_default().to_owned();
-        let read_error = |e: axum::extract::multipart::MultipartError| {
-            ApiError::bad_request(format!("cannot read field {name:?}: {}", e.body_text()))
+        // 413 for a field over the upload limit, as documented; 400 for the rest.
+        let read_error = |e: axum::extract::multipart::MultipartError| ApiError {
+            status: e.status(),
+            message: format!("cannot read field {name:?}: {}", e.body_text()),
         };
         match name.as_str() {
             "file" => file = Some(field.bytes().await.map_err(read_error)?),

@@ -480,3 +480,46 @@ async fn a_transcription_stops_when_its_client_goes() {
     let _ = stop_server.send(());
     server.await.unwrap().unwrap();
 }
+
+/// Over a real socket: a `file` over the 25 MB limit answered `400` although the route
+/// documents `413`; float samples that are not numbers are the client's bad file, `400`.
+#[tokio::test]
+async fn router_names_an_oversized_upload_and_non_finite_samples() {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let server = tokio::spawn(async move {
+        axum::serve(listener, openai_compatible_router(pocketsphinx()))
+            .await
+            .unwrap();
+    });
+    let url = format!("http://{addr}{TRANSCRIPTIONS_PATH}");
+    let http = reqwest::Client::new();
+    let upload = |bytes: Vec<u8>| {
+        let form = reqwest::multipart::Form::new().part(
+            "file",
+            reqwest::multipart::Part::bytes(bytes).file_name("a.wav"),
+        );
+        http.post(&url).multipart(form).send()
+    };
+    let response = upload(vec![0u8; 26 << 20]).await.unwrap();
+    assert_eq!(response.status().as_u16(), 413);
+    let body = response.text().await.unwrap();
+    assert!(error_message(&body).contains("too large"), "{body}");
+
+    let mut nan = write_wav_16bit(&Audio::new(vec![0.0; 8000], 16000));
+    nan[20..22].copy_from_slice(&3u16.to_le_bytes()); // IEEE float
+    nan[28..32].copy_from_slice(&(16000u32 * 4).to_le_bytes());
+    nan[34..36].copy_from_slice(&32u16.to_le_bytes());
+    nan[32..34].copy_from_slice(&4u16.to_le_bytes());
+    nan[40..44].copy_from_slice(&(4 * 4000u32).to_le_bytes());
+    nan.truncate(44);
+    nan.extend((0..4000).flat_map(|_| f32::NAN.to_le_bytes()));
+    let response = upload(nan).await.unwrap();
+    assert_eq!(response.status().as_u16(), 400);
+    let body = response.text().await.unwrap();
+    assert!(
+        error_message(&body).contains("not a finite number"),
+        "{body}"
+    );
+    server.abort();
+}

@@ -676,3 +676,175 @@ async fn a_retried_turn_is_logged_once() {
     assert_eq!(turns, 1);
     system.shutdown().await.unwrap();
 }
+
+/// The statistics a careless or hostile robot could send, to the real system (session logs on,
+/// so the logged window totals are computed too): counts at `u64::MAX`, means near `f64::MAX`,
+/// a new voice at the speaker limit. Each is a 4xx naming the field or the limit, or a normal
+/// answer; never a dropped connection (a panic in the handler), wrapped counts, or statistics
+/// holding `null` that the robot could not send back.
+mod hostile_statistics {
+    use super::*;
+
+    const A: &str = "52e6b438-f2a7-4269-8651-0c5ca6a3a450";
+    const B: &str = "128b2f33-d23f-4892-8181-95315d9dc9f8";
+
+    async fn start_logging() -> (cair::system::System, tempfile::TempDir) {
+        let data = tempfile::tempdir().unwrap();
+        let system = cair::system::start(cair::system::SystemConfig {
+            session_logs: true,
+            ..cair::system::SystemConfig::on_free_ports(data.path())
+        })
+        .await
+        .unwrap();
+        (system, data)
+    }
+
+    /// Statistics of the generic speaker and `others`, all zero.
+    fn statistics_of(others: &[String]) -> Value {
+        let n = others.len() + 1;
+        let mut ids = vec![GENERIC.to_owned()];
+        ids.extend(others.iter().cloned());
+        json!({
+            "mapping_index_speaker": ids,
+            "same_turn": vec![vec![0; n]; n],
+            "successive_turn": vec![vec![0; n]; n],
+            "average_topic_distance": vec![vec![0.0; n]; n],
+            "speakers_turns": vec![0; n],
+            "a_priori_prob": vec![0.0; n],
+            "moving_window": [],
+            "latest_turns": [],
+        })
+    }
+
+    fn statistics() -> Value {
+        statistics_of(&[A.to_owned(), B.to_owned()])
+    }
+
+    /// A 2023-client turn after B spoke on School: A then B talk about football. With
+    /// `hub_counts`, the state says the Hub counts the session's turns.
+    async fn body(hub: &str, statistics: Value, hub_counts: bool) -> Value {
+        let mut state = start_session(hub).await;
+        if hub_counts {
+            state["statistics_owner"] = json!("hub");
+        }
+        json!({
+            "client_sentence": turn_xml(&[(A.into(), "i love football"), (B.into(), "me too")]),
+            "dialogue_state": state,
+            "dialogue_statistics": statistics,
+            "prev_speaker_info": {"id": B, "topic": "School"},
+        })
+    }
+
+    /// Status and JSON body; a dropped connection fails the test.
+    async fn put(hub: &str, body: &Value) -> (u16, Value) {
+        let response = put_turn(hub, body).await;
+        let status = response.status().as_u16();
+        (status, response.json().await.unwrap())
+    }
+
+    fn assert_refused(status: u16, answer: &Value, field: &str) {
+        assert_eq!(status, 422, "{answer}");
+        assert_eq!(answer["error"], "invalid_dialogue", "{answer}");
+        let detail = answer["detail"].as_str().unwrap();
+        assert!(detail.contains(field), "{detail}");
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn counts_at_u64_max_are_refused_naming_the_field() {
+        let (system, _data) = start_logging().await;
+        let hub = system.hub_url();
+        // The Hub counts this session's turns: the A → B transition cannot be counted.
+        let mut stats = statistics();
+        stats["same_turn"][1][2] = json!(u64::MAX);
+        let (status, answer) = put(&hub, &body(&hub, stats, true).await).await;
+        assert_refused(status, &answer, "same_turn[1][2]");
+
+        let mut stats = statistics();
+        stats["speakers_turns"][1] = json!(u64::MAX);
+        let (status, answer) = put(&hub, &body(&hub, stats, true).await).await;
+        assert_refused(status, &answer, "speakers_turns[1]");
+
+        // The client counts: its counts are only read, and the turn is answered and logged.
+        let mut stats = statistics();
+        stats["speakers_turns"] = json!([0, u64::MAX, u64::MAX]);
+        stats["successive_turn"][2][1] = json!(1);
+        let entry = json!({"profile_id": A, "speaking_time": 1, "number_of_words": u64::MAX});
+        stats["moving_window"] = json!([entry, entry]);
+        let (status, answer) = put(&hub, &body(&hub, stats, false).await).await;
+        assert_eq!(status, 200, "{answer}");
+        system.shutdown().await.unwrap();
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_topic_distance_mean_that_overflows_is_refused_not_sent_as_null() {
+        let (system, _data) = start_logging().await;
+        let hub = system.hub_url();
+        let mut stats = statistics();
+        for row in 0..3 {
+            for col in 0..3 {
+                stats["average_topic_distance"][row][col] = json!(1.7e308);
+                stats["successive_turn"][row][col] = json!(5);
+            }
+        }
+        let (status, answer) = put(&hub, &body(&hub, stats, false).await).await;
+        assert_refused(status, &answer, "average_topic_distance[2][1]");
+
+        // A representable mean is averaged in (School to the turn's topic, whatever the
+        // ontology's distance), and every number goes back as a number.
+        let mut stats = statistics();
+        stats["successive_turn"][2][1] = json!(2);
+        stats["average_topic_distance"][2][1] = json!(1.0);
+        let (status, answer) = put(&hub, &body(&hub, stats, false).await).await;
+        assert_eq!(status, 200, "{answer}");
+        let cells = &answer["dialogue_statistics"]["average_topic_distance"];
+        for row in cells.as_array().unwrap() {
+            for cell in row.as_array().unwrap() {
+                assert!(cell.as_f64().is_some_and(f64::is_finite), "{cells}");
+            }
+        }
+        system.shutdown().await.unwrap();
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_new_voice_at_the_speaker_limit_is_refused_before_the_session_breaks() {
+        let (system, _data) = start_logging().await;
+        let hub = system.hub_url();
+        let max = hub::limits::TurnLimits::default().max_speakers;
+        let voices = |n: usize| (1..n).map(|i| format!("speaker-{i}")).collect::<Vec<_>>();
+        let mut state = start_session(&hub).await;
+        state["statistics_owner"] = json!("hub");
+        let spoken_by = |statistics: Value, state: Value, speaker: &str| {
+            json!({
+                "client_sentence": turn_xml(&[(speaker.into(), "hello there")]),
+                "dialogue_state": state,
+                "dialogue_statistics": statistics,
+            })
+        };
+
+        // At the limit, a new voice would give statistics the next turn is refused for.
+        let full = spoken_by(statistics_of(&voices(max)), state.clone(), "a-new-voice");
+        let (status, answer) = put(&hub, &full).await;
+        assert_eq!(status, 413, "{answer}");
+        assert_eq!(answer["error"], "turn_too_large", "{answer}");
+        assert!(
+            answer["detail"].as_str().unwrap().contains("max_speakers"),
+            "{answer}"
+        );
+
+        // One under it, the new voice joins; the answer's statistics are at the limit and the
+        // session goes on with a known voice.
+        let one_under = spoken_by(statistics_of(&voices(max - 1)), state, "a-new-voice");
+        let (status, answer) = put(&hub, &one_under).await;
+        assert_eq!(status, 200, "{answer}");
+        let speakers = &answer["dialogue_statistics"]["mapping_index_speaker"];
+        assert_eq!(speakers.as_array().unwrap().len(), max, "{speakers}");
+        let next = spoken_by(
+            answer["dialogue_statistics"].clone(),
+            answer["dialogue_state"].clone(),
+            "speaker-1",
+        );
+        let (status, answer) = put(&hub, &next).await;
+        assert_eq!(status, 200, "{answer}");
+        system.shutdown().await.unwrap();
+    }
+}

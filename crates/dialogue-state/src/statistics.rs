@@ -8,7 +8,7 @@
 //! enter nor evict). An empty previous speaker (`""`, the first turn) updates no
 //! `successive_turn` cell.
 
-use std::collections::HashSet;
+use std::collections::{BTreeMap, HashSet};
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -208,7 +208,8 @@ impl DialogueStatistics {
         for entry in &self.moving_window {
             if let Some(total) = totals.iter_mut().find(|t| t.profile_id == entry.profile_id) {
                 total.speaking_time += entry.speaking_time.seconds().unwrap_or(0.0);
-                total.number_of_words += entry.number_of_words;
+                // Saturating: a client's counts may be anything a u64 holds.
+                total.number_of_words = total.number_of_words.saturating_add(entry.number_of_words);
             }
         }
         totals
@@ -334,6 +335,28 @@ impl DialogueStatistics {
             pieces.push((index(&piece.profile_id)?, seconds, piece));
         }
 
+        // Counts a client sent near u64::MAX must not overflow (a panic, or wrapped counts).
+        let mut same = BTreeMap::new();
+        for pair in pieces.windows(2) {
+            *same.entry((pair[0].0, pair[1].0)).or_insert(0u64) += 1;
+        }
+        for (&(r, c), &k) in &same {
+            check_count(self.same_turn[r][c], k, || format!("same_turn[{r}][{c}]"))?;
+        }
+        if let Some(prev) = prev {
+            let c = pieces[0].0;
+            check_count(self.successive_turn[prev][c], 1, || {
+                format!("successive_turn[{prev}][{c}]")
+            })?;
+        }
+        let mut turns = BTreeMap::new();
+        for (i, _, _) in &pieces {
+            *turns.entry(*i).or_insert(0u64) += 1;
+        }
+        for (&i, &k) in &turns {
+            check_count(self.speakers_turns[i], k, || format!("speakers_turns[{i}]"))?;
+        }
+
         // Everything is valid: from here on nothing fails.
         for pair in pieces.windows(2) {
             self.same_turn[pair[0].0][pair[1].0] += 1;
@@ -344,7 +367,8 @@ impl DialogueStatistics {
         for (i, _, _) in &pieces {
             self.speakers_turns[*i] += 1;
         }
-        let total: u64 = self.speakers_turns.iter().sum();
+        // Summed wide: the counts fit in u64 one by one, not necessarily together.
+        let total: u128 = self.speakers_turns.iter().map(|&c| u128::from(c)).sum();
         if total > 0 {
             for (p, count) in self.a_priori_prob.iter_mut().zip(&self.speakers_turns) {
                 *p = *count as f64 / total as f64;
@@ -431,7 +455,15 @@ impl DialogueStatistics {
             return Ok(false);
         }
         let avg = &mut self.average_topic_distance[row][col];
-        *avg = (*avg * (n - 1) as f64 + distance) / n as f64;
+        let mean = (*avg * (n - 1) as f64 + distance) / n as f64;
+        // An infinite mean would go out as JSON `null`, which the next turn cannot read.
+        if !mean.is_finite() {
+            return Err(DialogueError::Invalid {
+                field: format!("average_topic_distance[{row}][{col}]"),
+                reason: format!("{avg} over {n} turns overflows when a distance is averaged in"),
+            });
+        }
+        *avg = mean;
         Ok(true)
     }
 }
@@ -462,6 +494,17 @@ fn check_square<T>(matrix: &[Vec<T>], field: &str, n: usize) -> Result<(), Dialo
         check_len(row.len(), &format!("{field}[{r}]"), n)?;
     }
     Ok(())
+}
+
+/// Refuses a count that cannot take `more` (a client's counts may be anything a u64 holds).
+fn check_count(count: u64, more: u64, field: impl FnOnce() -> String) -> Result<(), DialogueError> {
+    match count.checked_add(more) {
+        Some(_) => Ok(()),
+        None => Err(DialogueError::Invalid {
+            field: field(),
+            reason: format!("{count} cannot count {more} more (over {})", u64::MAX),
+        }),
+    }
 }
 
 fn check_finite(v: f64, field: impl FnOnce() -> String) -> Result<(), DialogueError> {

@@ -129,6 +129,31 @@ pub fn check_statistics(limits: &TurnLimits, stats: &DialogueStatistics) -> Resu
     Ok(())
 }
 
+/// Refuses a turn whose new voices (the Hub adds them to the statistics of a client whose
+/// turns it counts) would bring the statistics over the speaker limit: the answer would
+/// hold statistics that the next turn is refused for.
+pub fn check_new_speakers<'a>(
+    limits: &TurnLimits,
+    stats: &DialogueStatistics,
+    speakers: impl Iterator<Item = &'a str>,
+) -> Result<(), HubError> {
+    let new: HashSet<&str> = speakers
+        .filter(|id| *id != GENERIC_SPEAKER && stats.speaker_index(id).is_none())
+        .collect();
+    let total = stats.mapping_index_speaker.len() + new.len();
+    if total > limits.max_speakers {
+        return Err(too_large(
+            "max_speakers",
+            format!(
+                "the turn's {} new speakers would bring dialogue_statistics to {total} speakers; at most {} are accepted",
+                new.len(),
+                limits.max_speakers
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Refuses to answer with a state larger than the Hub accepts back.
 pub fn check_answer(
     limits: &TurnLimits,

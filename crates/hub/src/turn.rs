@@ -258,6 +258,12 @@ fn prepare_statistics(
                 None => DialogueStatistics::new::<&str>(&[])?,
             };
             stats.validate()?;
+            // Never answer statistics the next turn would refuse for their size.
+            crate::limits::check_new_speakers(
+                &state.config.limits,
+                &stats,
+                input.turn.pieces.iter().map(|p| p.profile_id.as_str()),
+            )?;
             // A thin client has no registration of its own: a new voice joins the statistics
             // the first time it speaks.
             for piece in &input.turn.pieces {

@@ -8,6 +8,9 @@
 //!   unless origins are configured; robots and command-line clients send no `Origin`;
 //! - answers 503 with `Retry-After` when the service already runs its maximum of
 //!   concurrent requests, instead of queueing without bound;
+//! - gives a request's body a deadline: a client that trickles its body (slowloris) would
+//!   otherwise hold one of those requests for ever, and a few such clients would lock every
+//!   other client out; past it the request is answered 408 `body_timeout`;
 //! - makes every error answer JSON (`{"error", "detail", "request_id"}`), including axum's
 //!   own plain-text and empty ones (404, 405, 413, query rejections), and hides the detail
 //!   of 5xx answers (it goes to the log under the request id).
@@ -23,7 +26,7 @@
 use std::collections::HashMap;
 use std::future::Future;
 use std::net::IpAddr;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -58,6 +61,8 @@ pub struct Protection {
     /// How long a connection may take to send a request's headers, and how long a
     /// kept-alive connection may sit idle between requests.
     pub header_read_timeout: Duration,
+    /// How long a request's body may take to arrive, from the end of its headers.
+    pub body_read_timeout: Duration,
     /// Open connections at most; at the cap the longest-idle one is closed.
     pub max_connections: usize,
     /// How long a graceful shutdown waits for requests in flight.
@@ -72,6 +77,7 @@ impl Default for Protection {
             max_concurrent_requests: 64,
             retry_after_s: 1,
             header_read_timeout: Duration::from_secs(10),
+            body_read_timeout: Duration::from_secs(60),
             max_connections: default_max_connections(),
             shutdown_grace: Duration::from_secs(10),
         }
@@ -90,7 +96,7 @@ pub struct ProtectionConfigError {
 impl Protection {
     /// The defaults, overridden by `CAIR_ALLOWED_HOSTS` and `CAIR_CORS_ORIGINS` (comma
     /// separated), `CAIR_MAX_CONCURRENT_REQUESTS`, `CAIR_MAX_CONNECTIONS`,
-    /// `CAIR_HEADER_READ_TIMEOUT_MS` and `CAIR_RETRY_AFTER_S`.
+    /// `CAIR_HEADER_READ_TIMEOUT_MS`, `CAIR_BODY_READ_TIMEOUT_MS` and `CAIR_RETRY_AFTER_S`.
     pub fn from_env() -> Result<Self, ProtectionConfigError> {
         Self::from_lookup(|name| std::env::var(name).ok())
     }
@@ -134,6 +140,9 @@ impl Protection {
         }
         if let Some(n) = number("CAIR_HEADER_READ_TIMEOUT_MS", 1)? {
             protection.header_read_timeout = Duration::from_millis(n);
+        }
+        if let Some(n) = number("CAIR_BODY_READ_TIMEOUT_MS", 1)? {
+            protection.body_read_timeout = Duration::from_millis(n);
         }
         if let Some(n) = number("CAIR_RETRY_AFTER_S", 0)? {
             protection.retry_after_s = n;
@@ -358,9 +367,23 @@ async fn guard_request(State(guard): State<Arc<Guard>>, request: Request, next: 
                 }
             }
         };
+        let expired = Arc::new(AtomicBool::new(false));
+        let request = with_body_deadline(request, protection.body_read_timeout, &expired);
         let response = next.run(request).await;
         drop(permit);
-        response
+        if expired.load(Ordering::Relaxed) {
+            // Whatever the handler made of the failed read (axum: 400), say what happened.
+            refusal(
+                StatusCode::REQUEST_TIMEOUT,
+                "body_timeout",
+                format!(
+                    "the request's body did not arrive within {} ms (CAIR_BODY_READ_TIMEOUT_MS)",
+                    protection.body_read_timeout.as_millis()
+                ),
+            )
+        } else {
+            response
+        }
     };
     let mut response = finish(response, &id).await;
     if let Some(origin) = origin.filter(|o| cors_configured(protection, o))
@@ -371,6 +394,45 @@ async fn guard_request(State(guard): State<Arc<Guard>>, request: Request, next: 
         headers.insert(header::VARY, HeaderValue::from_static("origin"));
     }
     response
+}
+
+/// The error a body read fails with past its deadline.
+#[derive(Debug, thiserror::Error)]
+#[error("the request's body did not arrive in time")]
+struct BodyTimeout;
+
+/// `request` with a body that fails (and sets `expired`) once `timeout` has passed before
+/// all of it arrived. A request that declares no body is left as it is.
+fn with_body_deadline(request: Request, timeout: Duration, expired: &Arc<AtomicBool>) -> Request {
+    let headers = request.headers();
+    let declares_body = headers.contains_key(header::TRANSFER_ENCODING)
+        || headers
+            .get(header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|v| v.trim() != "0");
+    if !declares_body {
+        return request;
+    }
+    let deadline = tokio::time::Instant::now() + timeout;
+    let expired = expired.clone();
+    let (parts, body) = request.into_parts();
+    let chunks = futures_util::stream::unfold(Some(body.into_data_stream()), move |stream| {
+        let expired = expired.clone();
+        async move {
+            let mut stream = stream?;
+            match tokio::time::timeout_at(deadline, futures_util::StreamExt::next(&mut stream))
+                .await
+            {
+                Ok(Some(chunk)) => Some((chunk, Some(stream))),
+                Ok(None) => None,
+                Err(_) => {
+                    expired.store(true, Ordering::Relaxed);
+                    Some((Err(axum::Error::new(BodyTimeout)), None))
+                }
+            }
+        }
+    });
+    Request::from_parts(parts, Body::from_stream(chunks))
 }
 
 /// Largest error body that is rewritten; a larger one is replaced.

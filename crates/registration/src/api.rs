@@ -29,7 +29,8 @@ const ENROLL_ATTEMPTS: usize = 4;
 #[derive(Debug, Clone, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NewProfile {
-    /// The speaker's name (1-100 characters, no control characters).
+    /// The speaker's name (1-100 characters, no control characters, no bidirectional embeddings,
+    /// overrides or isolates).
     pub name: String,
     /// `"f"`, `"m"` or `"nb"`.
     pub gender: Gender,
@@ -243,6 +244,17 @@ fn valid_name(name: &str) -> Result<String, RegistrationError> {
         return Err(RegistrationError::InvalidField(
             "name must not contain control characters".into(),
         ));
+    }
+    // Embeddings, overrides and isolates reorder the text around them where a name is shown (the
+    // dashboard, the audit log): a name could pass for another. Right-to-left names need none.
+    if let Some(c) = name
+        .chars()
+        .find(|c| matches!(c, '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}'))
+    {
+        return Err(RegistrationError::InvalidField(format!(
+            "name must not contain the bidirectional control character U+{:04X}",
+            u32::from(c)
+        )));
     }
     Ok(name.to_owned())
 }
@@ -586,6 +598,9 @@ mod tests {
         assert_eq!(valid_name("  Ada ").unwrap(), "Ada");
         assert!(valid_name("   ").is_err());
         assert!(valid_name("a\nb").is_err());
+        assert!(valid_name("ada\u{202E}nhoj").is_err());
+        assert!(valid_name("\u{2067}ada").is_err());
+        assert_eq!(valid_name("עדה").unwrap(), "עדה");
         assert!(valid_name(&"x".repeat(101)).is_err());
         assert!(valid_age(Some(151)).is_err());
         assert_eq!(valid_age(Some(30)).unwrap(), Some(30));

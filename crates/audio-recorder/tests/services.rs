@@ -9,6 +9,7 @@ use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
 use speech::audio::{Audio, resample, write_wav_16bit};
 use test_support::http::{get, post_wav};
+use test_support::signal::float_wav;
 use test_support::voice::{enroll, recorder, registration};
 use tokio_tungstenite::tungstenite::Message;
 
@@ -280,26 +281,6 @@ async fn bad_audio_is_a_4xx_json_error_and_both_services_stay_up() {
     reg.stop().await;
 }
 
-/// A 32-bit float WAV of `samples` at [`RATE`].
-fn float_wav(samples: &[f32]) -> Vec<u8> {
-    let data: Vec<u8> = samples.iter().flat_map(|s| s.to_le_bytes()).collect();
-    let mut v = Vec::new();
-    v.extend_from_slice(b"RIFF");
-    v.extend_from_slice(&(36 + data.len() as u32).to_le_bytes());
-    v.extend_from_slice(b"WAVEfmt ");
-    v.extend_from_slice(&16u32.to_le_bytes());
-    v.extend_from_slice(&3u16.to_le_bytes()); // IEEE float
-    v.extend_from_slice(&1u16.to_le_bytes());
-    v.extend_from_slice(&RATE.to_le_bytes());
-    v.extend_from_slice(&(RATE * 4).to_le_bytes());
-    v.extend_from_slice(&4u16.to_le_bytes());
-    v.extend_from_slice(&32u16.to_le_bytes());
-    v.extend_from_slice(b"data");
-    v.extend_from_slice(&(data.len() as u32).to_le_bytes());
-    v.extend_from_slice(&data);
-    v
-}
-
 /// Float samples that are not numbers: infinities used to reach Whisper and answer `502
 /// speech_to_text_failed`, NaN went through the segmenter as silence (`200`, no words). Both
 /// are the client's bad file: `422 bad_wav_samples`.
@@ -322,14 +303,19 @@ async fn float_audio_that_is_not_a_number_is_a_422() {
         ("infinite", vec![f32::INFINITY; 16_000]),
         ("one infinite", some_infinite),
     ] {
-        let (status, body) =
-            post_wav(&http, &format!("{}/turn", rec.url), float_wav(&samples)).await;
+        let (status, body) = post_wav(
+            &http,
+            &format!("{}/turn", rec.url),
+            float_wav(&samples, RATE),
+        )
+        .await;
         assert_eq!(status, 422, "{what}: {body}");
         assert_eq!(body["error"], "bad_wav_samples", "{what}: {body}");
     }
     // Loud float speech is clipped like integer samples and still heard.
     let loud: Vec<f32> = speech.iter().map(|s| s * 4.0).collect();
-    let (status, body) = post_wav(&http, &format!("{}/turn", rec.url), float_wav(&loud)).await;
+    let (status, body) =
+        post_wav(&http, &format!("{}/turn", rec.url), float_wav(&loud, RATE)).await;
     assert_eq!(status, 200, "{body}");
     rec.stop().await;
     reg.stop().await;

@@ -11,6 +11,7 @@ use serde_json::Value;
 use speech::audio::{Audio, write_wav_16bit};
 use test_support::fsdd;
 use test_support::service::{free_port, wait_for_port};
+use test_support::signal::float_wav;
 
 /// The binary, killed when dropped.
 struct Server {
@@ -70,26 +71,6 @@ impl Drop for Server {
     }
 }
 
-/// A mono 32-bit float WAV of `samples` at 8 kHz.
-fn float_wav(samples: &[f32]) -> Vec<u8> {
-    let data: Vec<u8> = samples.iter().flat_map(|s| s.to_le_bytes()).collect();
-    let mut v = Vec::new();
-    v.extend_from_slice(b"RIFF");
-    v.extend_from_slice(&(36 + data.len() as u32).to_le_bytes());
-    v.extend_from_slice(b"WAVEfmt ");
-    v.extend_from_slice(&16u32.to_le_bytes());
-    v.extend_from_slice(&3u16.to_le_bytes()); // IEEE float
-    v.extend_from_slice(&1u16.to_le_bytes());
-    v.extend_from_slice(&8000u32.to_le_bytes());
-    v.extend_from_slice(&(8000u32 * 4).to_le_bytes());
-    v.extend_from_slice(&4u16.to_le_bytes());
-    v.extend_from_slice(&32u16.to_le_bytes());
-    v.extend_from_slice(b"data");
-    v.extend_from_slice(&(data.len() as u32).to_le_bytes());
-    v.extend_from_slice(&data);
-    v
-}
-
 /// NaN, infinite or far-beyond-full-scale float samples used to reach RNNoise's FFT, whose
 /// precondition they break: the whole process aborted. Now NaN and infinities are refused
 /// (`bad_wav_samples`) and loud floats are clipped like integer samples.
@@ -138,7 +119,12 @@ fn float_wavs_with_nan_infinite_or_huge_samples_do_not_kill_the_server() {
     ];
     for path in ["/identify".to_owned(), format!("/profiles/{id}/enrollment")] {
         for (what, samples) in &refused {
-            let answer = server.call("POST", &path, "audio/wav", &float_wav(samples));
+            let answer = server.call(
+                "POST",
+                &path,
+                "audio/wav",
+                &float_wav(samples, fsdd::SAMPLE_RATE),
+            );
             assert!(server.alive(), "{what} to {path} killed the server");
             let (status, body) = answer.unwrap_or_else(|| panic!("{what} to {path}: no answer"));
             assert_eq!(status, 422, "{what} to {path}: {body}");
@@ -152,7 +138,12 @@ fn float_wavs_with_nan_infinite_or_huge_samples_do_not_kill_the_server() {
             );
         }
         for (what, samples) in &loud {
-            let answer = server.call("POST", &path, "audio/wav", &float_wav(samples));
+            let answer = server.call(
+                "POST",
+                &path,
+                "audio/wav",
+                &float_wav(samples, fsdd::SAMPLE_RATE),
+            );
             assert!(server.alive(), "{what} to {path} killed the server");
             let (status, body) = answer.unwrap_or_else(|| panic!("{what} to {path}: no answer"));
             assert!(

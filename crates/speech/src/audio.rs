@@ -193,6 +193,19 @@ fn scan_header(bytes: &[u8]) -> Result<Header, AudioError> {
     }
 }
 
+/// hound's integer samples of `bits` bits, on the unit scale.
+fn int_samples<R: std::io::Read>(
+    reader: hound::WavReader<R>,
+    bits: u16,
+) -> Result<Vec<f32>, AudioError> {
+    let scale = 1.0 / (1u64 << (bits - 1)) as f64;
+    reader
+        .into_samples::<i32>()
+        .map(|s| s.map(|v| (f64::from(v) * scale) as f32))
+        .collect::<Result<_, _>>()
+        .map_err(|e| AudioError::Decode(e.to_string()))
+}
+
 /// The samples of 32-bit containers holding `valid_bits` left-justified (the padding bits, at the
 /// bottom, all zero), on the unit scale; `None` when some padding bit is set, i.e. the file holds
 /// its samples in the low bits as hound itself writes them.
@@ -314,24 +327,10 @@ pub fn load_wav(bytes: &[u8]) -> Result<Audio, AudioError> {
         (hound::SampleFormat::Int, bits) if bits < 32 && header.bits_per_sample == 32 => {
             match left_justified_samples(data, bits) {
                 Some(samples) => samples,
-                None => {
-                    let scale = 1.0 / (1u64 << (bits - 1)) as f64;
-                    reader
-                        .into_samples::<i32>()
-                        .map(|s| s.map(|v| (f64::from(v) * scale) as f32))
-                        .collect::<Result<_, _>>()
-                        .map_err(|e| AudioError::Decode(e.to_string()))?
-                }
+                None => int_samples(reader, bits)?,
             }
         }
-        (hound::SampleFormat::Int, bits @ (8 | 16 | 24 | 32)) => {
-            let scale = 1.0 / (1u64 << (bits - 1)) as f64;
-            reader
-                .into_samples::<i32>()
-                .map(|s| s.map(|v| (f64::from(v) * scale) as f32))
-                .collect::<Result<_, _>>()
-                .map_err(|e| AudioError::Decode(e.to_string()))?
-        }
+        (hound::SampleFormat::Int, bits @ (8 | 16 | 24 | 32)) => int_samples(reader, bits)?,
         (format, bits) => {
             return Err(AudioError::Unsupported(format!(
                 "{format:?} samples of {bits} bits"

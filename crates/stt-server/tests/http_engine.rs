@@ -347,8 +347,8 @@ async fn router_answers_json_and_text() {
     assert_words(v["text"].as_str().unwrap(), &["brothers", "sisters"]);
 }
 
-#[tokio::test]
-async fn every_documented_route_answers() {
+/// Our OpenAI-compatible router over pocketsphinx on a free loopback port.
+async fn serve_pocketsphinx_router() -> (std::net::SocketAddr, tokio::task::JoinHandle<()>) {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let server = tokio::spawn(async move {
@@ -356,6 +356,12 @@ async fn every_documented_route_answers() {
             .await
             .unwrap();
     });
+    (addr, server)
+}
+
+#[tokio::test]
+async fn every_documented_route_answers() {
+    let (addr, server) = serve_pocketsphinx_router().await;
     let called = test_support::openapi::check_documented_routes(&format!("http://{addr}")).await;
     assert_eq!(called, 4, "transcriptions, health, ready, openapi.json");
     server.abort();
@@ -485,13 +491,7 @@ async fn a_transcription_stops_when_its_client_goes() {
 /// documents `413`; float samples that are not numbers are the client's bad file, `400`.
 #[tokio::test]
 async fn router_names_an_oversized_upload_and_non_finite_samples() {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let server = tokio::spawn(async move {
-        axum::serve(listener, openai_compatible_router(pocketsphinx()))
-            .await
-            .unwrap();
-    });
+    let (addr, server) = serve_pocketsphinx_router().await;
     let url = format!("http://{addr}{TRANSCRIPTIONS_PATH}");
     let http = reqwest::Client::new();
     let upload = |bytes: Vec<u8>| {
@@ -506,14 +506,7 @@ async fn router_names_an_oversized_upload_and_non_finite_samples() {
     let body = response.text().await.unwrap();
     assert!(error_message(&body).contains("too large"), "{body}");
 
-    let mut nan = write_wav_16bit(&Audio::new(vec![0.0; 8000], 16000));
-    nan[20..22].copy_from_slice(&3u16.to_le_bytes()); // IEEE float
-    nan[28..32].copy_from_slice(&(16000u32 * 4).to_le_bytes());
-    nan[34..36].copy_from_slice(&32u16.to_le_bytes());
-    nan[32..34].copy_from_slice(&4u16.to_le_bytes());
-    nan[40..44].copy_from_slice(&(4 * 4000u32).to_le_bytes());
-    nan.truncate(44);
-    nan.extend((0..4000).flat_map(|_| f32::NAN.to_le_bytes()));
+    let nan = test_support::signal::float_wav(&[f32::NAN; 4000], 16_000);
     let response = upload(nan).await.unwrap();
     assert_eq!(response.status().as_u16(), 400);
     let body = response.text().await.unwrap();

@@ -9,7 +9,7 @@
 //!   request; free ports; waiting until a service answers `/health`.
 //! - [`http`]: JSON and WAV requests answered with `(status, JSON)`.
 //! - [`openapi`]: a running service's `/openapi.json` checked against its routes.
-//! - [`signal`]: deterministic background noise.
+//! - [`signal`]: deterministic background noise; float WAVs holding anything.
 //! - `voice` (feature `voice`): the Registration and Audio Recorder services with the real models,
 //!   and enrolment of an FSDD speaker.
 //!

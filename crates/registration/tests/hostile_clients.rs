@@ -13,18 +13,26 @@ use test_support::fsdd;
 use test_support::service::{free_port, wait_for_port};
 use test_support::signal::float_wav;
 
+/// One server at a time in this file: two tests choosing their ports at once could be handed
+/// the same one, and one test would then talk to the other's server (the likely cause of one
+/// failure under the full suite's load: no answer to the first request, 0.14 s into the run).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// The binary, killed when dropped.
 struct Server {
     child: Child,
     port: u16,
     dir: tempfile::TempDir,
+    _turn: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Server {
     fn start() -> Self {
+        // A test that failed while holding the lock leaves nothing to protect.
+        let turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let dir = tempfile::tempdir().unwrap();
         let port = free_port();
-        let child = Command::new(env!("CARGO_BIN_EXE_registration"))
+        let mut child = Command::new(env!("CARGO_BIN_EXE_registration"))
             .args(["--port", &port.to_string(), "--data-dir"])
             .arg(dir.path())
             .stdout(Stdio::null())
@@ -32,7 +40,17 @@ impl Server {
             .spawn()
             .unwrap();
         wait_for_port(port, Duration::from_secs(60));
-        Self { child, port, dir }
+        std::thread::sleep(Duration::from_millis(100));
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "registration exited at start (port {port} taken by another process?)"
+        );
+        Self {
+            child,
+            port,
+            dir,
+            _turn: turn,
+        }
     }
 
     /// `(status, JSON body)`; `None` when the connection broke without an answer.

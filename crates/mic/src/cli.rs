@@ -78,6 +78,15 @@ pub struct MicArgs {
     /// How much faster than real time WAV files are streamed.
     #[arg(long, default_value_t = 20.0)]
     pub wav_speed: f64,
+    /// Serve only connections from this address (the robot's; repeatable, or comma-separated in
+    /// the variable). Default: any address, as the robot protocol has no authentication.
+    #[arg(
+        long = "allow-peer",
+        value_name = "IP",
+        env = "CAIR_MIC_ALLOW_PEERS",
+        value_delimiter = ','
+    )]
+    pub allow_peers: Vec<std::net::IpAddr>,
 }
 
 #[cfg(feature = "microphone")]
@@ -129,6 +138,11 @@ pub fn mic_command(args: MicArgs) -> anyhow::Result<()> {
         wav_speed: args.wav_speed,
         client_log_dir: Some(args.data_dir.join("client-logs")),
         max_client_log_bytes: args.max_client_log_bytes,
+        allowed_peers: args
+            .allow_peers
+            .iter()
+            .map(std::net::IpAddr::to_canonical)
+            .collect(),
         ..MicConfig::default()
     };
     let bridge = Arc::new(Bridge::new(config, source)?);

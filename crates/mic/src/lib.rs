@@ -145,6 +145,9 @@ pub struct MicConfig {
     pub ack_timeout: Duration,
     /// How long a registration client may stay silent between commands.
     pub registration_idle_timeout: Duration,
+    /// The only addresses served (the robot's); empty serves any. The robot protocol has no
+    /// authentication, and 32 idle connections from anyone would fill a port's slots.
+    pub allowed_peers: Vec<std::net::IpAddr>,
 }
 
 impl Default for MicConfig {
@@ -164,6 +167,7 @@ impl Default for MicConfig {
             max_client_log_bytes: 16 << 20,
             ack_timeout: Duration::from_secs(120),
             registration_idle_timeout: Duration::from_secs(600),
+            allowed_peers: Vec::new(),
         }
     }
 }
@@ -228,6 +232,7 @@ pub async fn run(
             () = &mut shutdown => return Ok(()),
             accepted = listeners.recorder.accept() => {
                 let Some((stream, peer)) = accepted_or_log(accepted, "recorder").await else { continue };
+                if !admitted(&bridge.config, peer, "recorder") { continue }
                 let Some(slot) = slot_or_refuse(&recorder_slots, peer, "recorder") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
@@ -240,6 +245,7 @@ pub async fn run(
             }
             accepted = listeners.registration.accept() => {
                 let Some((stream, peer)) = accepted_or_log(accepted, "registration").await else { continue };
+                if !admitted(&bridge.config, peer, "registration") { continue }
                 let Some(slot) = slot_or_refuse(&registration_slots, peer, "registration") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
@@ -252,6 +258,7 @@ pub async fn run(
             }
             accepted = listeners.client_log.accept() => {
                 let Some((stream, peer)) = accepted_or_log(accepted, "client log").await else { continue };
+                if !admitted(&bridge.config, peer, "client log") { continue }
                 let Some(slot) = slot_or_refuse(&log_slots, peer, "client log") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
@@ -264,6 +271,17 @@ pub async fn run(
             }
         }
     }
+}
+
+/// Whether `peer` may be served (`MicConfig::allowed_peers`); a refused one is dropped, i.e.
+/// closed, and logged.
+fn admitted(config: &MicConfig, peer: std::net::SocketAddr, which: &str) -> bool {
+    let ip = peer.ip().to_canonical();
+    let ok = config.allowed_peers.is_empty() || config.allowed_peers.contains(&ip);
+    if !ok {
+        tracing::warn!(%peer, listener = which, "not an allowed peer (--allow-peer); closed");
+    }
+    ok
 }
 
 /// A connection slot, or `None` (the connection is dropped, i.e. closed) when the port is full.

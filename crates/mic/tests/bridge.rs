@@ -807,3 +807,37 @@ async fn an_italian_speaker_registers_in_italian() {
     bridge.stop().await;
     voice.stop().await;
 }
+
+/// With `--allow-peer`, a connection from any other address is closed unanswered on every port,
+/// so strangers on the robot's network cannot fill the slots; the robot's address is served.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn only_allowed_peers_are_served() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot_ip: std::net::IpAddr = "127.0.0.2".parse().unwrap();
+    let config = MicConfig {
+        allowed_peers: vec![robot_ip],
+        ..MicConfig::default()
+    };
+    let bridge = start_bridge(config, &noise(0.5, 21), dir.path()).await;
+
+    // From 127.0.0.1: closed without a word, on each of the three ports.
+    for port in [bridge.recorder, bridge.registration, bridge.client_log] {
+        let mut s = TcpStream::connect(port).await.unwrap();
+        let _ = s.write_all(b"delete_everything").await;
+        assert!(until_closed(&mut s).await.is_empty(), "{port}");
+    }
+
+    // From the robot's address: answered.
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.bind(SocketAddr::new(robot_ip, 0)).unwrap();
+    let mut s = socket.connect(bridge.registration).await.unwrap();
+    s.write_all(b"delete_everything").await.unwrap();
+    let mut buf = [0u8; 256];
+    let n = tokio::time::timeout(Duration::from_secs(10), s.read(&mut buf))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(&buf[..n], b"unknown_command");
+    drop(s);
+    bridge.stop().await;
+}

@@ -261,6 +261,17 @@ async fn until_closed(s: &mut TcpStream) -> Vec<u8> {
     }
 }
 
+/// Sends a command the bridge does not know and checks it answers `unknown_command`.
+async fn assert_unknown_command_answered(s: &mut TcpStream) {
+    s.write_all(b"delete_everything").await.unwrap();
+    let mut buf = [0u8; 256];
+    let n = tokio::time::timeout(Duration::from_secs(10), s.read(&mut buf))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(&buf[..n], b"unknown_command");
+}
+
 fn uuid_like(s: &str) -> bool {
     s.len() == 36 && s.chars().filter(|c| *c == '-').count() == 4
 }
@@ -458,13 +469,7 @@ async fn broken_clients_do_not_stop_the_bridge_and_the_2023_client_gets_its_xml(
     s.write_all(&[0x00, 0x9f, 0x92, 0x96]).await.unwrap();
     assert!(until_closed(&mut s).await.is_empty());
     let mut s = TcpStream::connect(bridge.registration).await.unwrap();
-    s.write_all(b"delete_everything").await.unwrap();
-    let mut buf = [0u8; 256];
-    let n = tokio::time::timeout(Duration::from_secs(10), s.read(&mut buf))
-        .await
-        .unwrap()
-        .unwrap();
-    assert_eq!(&buf[..n], b"unknown_command");
+    assert_unknown_command_answered(&mut s).await;
     drop(s);
 
     // Client log: binary, an endless line, a disconnect mid-line.
@@ -831,13 +836,7 @@ async fn only_allowed_peers_are_served() {
     let socket = tokio::net::TcpSocket::new_v4().unwrap();
     socket.bind(SocketAddr::new(robot_ip, 0)).unwrap();
     let mut s = socket.connect(bridge.registration).await.unwrap();
-    s.write_all(b"delete_everything").await.unwrap();
-    let mut buf = [0u8; 256];
-    let n = tokio::time::timeout(Duration::from_secs(10), s.read(&mut buf))
-        .await
-        .unwrap()
-        .unwrap();
-    assert_eq!(&buf[..n], b"unknown_command");
+    assert_unknown_command_answered(&mut s).await;
     drop(s);
     bridge.stop().await;
 }

@@ -136,15 +136,15 @@ fn float_wavs_with_nan_infinite_or_huge_samples_do_not_kill_the_server() {
         ),
     ];
     for path in ["/identify".to_owned(), format!("/profiles/{id}/enrollment")] {
-        for (what, samples) in &refused {
-            let answer = server.call(
-                "POST",
-                &path,
-                "audio/wav",
-                &float_wav(samples, fsdd::SAMPLE_RATE),
-            );
+        // Every upload answered and the process alive after it.
+        let mut upload = |what: &str, samples: &[f32]| {
+            let wav = float_wav(samples, fsdd::SAMPLE_RATE);
+            let answer = server.call("POST", &path, "audio/wav", &wav);
             assert!(server.alive(), "{what} to {path} killed the server");
-            let (status, body) = answer.unwrap_or_else(|| panic!("{what} to {path}: no answer"));
+            answer.unwrap_or_else(|| panic!("{what} to {path}: no answer"))
+        };
+        for (what, samples) in &refused {
+            let (status, body) = upload(what, samples);
             assert_eq!(status, 422, "{what} to {path}: {body}");
             assert_eq!(body["error"], "bad_wav_samples", "{what} to {path}: {body}");
             assert!(
@@ -156,14 +156,7 @@ fn float_wavs_with_nan_infinite_or_huge_samples_do_not_kill_the_server() {
             );
         }
         for (what, samples) in &loud {
-            let answer = server.call(
-                "POST",
-                &path,
-                "audio/wav",
-                &float_wav(samples, fsdd::SAMPLE_RATE),
-            );
-            assert!(server.alive(), "{what} to {path} killed the server");
-            let (status, body) = answer.unwrap_or_else(|| panic!("{what} to {path}: no answer"));
+            let (status, body) = upload(what, samples);
             assert!(
                 status == 200 || status == 422,
                 "{what} to {path}: {status} {body}"

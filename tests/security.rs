@@ -18,11 +18,19 @@ const GENERIC: &str = "00000000-0000-0000-0000-000000000000";
 
 /// The whole system on free loopback ports, with its data directory (removed when dropped).
 async fn start_system() -> (cair::system::System, tempfile::TempDir) {
+    start_system_with(false).await
+}
+
+/// The same with session logs on.
+async fn start_logging() -> (cair::system::System, tempfile::TempDir) {
+    start_system_with(true).await
+}
+
+async fn start_system_with(session_logs: bool) -> (cair::system::System, tempfile::TempDir) {
     let data = tempfile::tempdir().unwrap();
-    let data_dir = data.path().to_owned();
     let system = cair::system::start(cair::system::SystemConfig {
-        session_logs: false,
-        ..cair::system::SystemConfig::on_free_ports(data_dir)
+        session_logs,
+        ..cair::system::SystemConfig::on_free_ports(data.path())
     })
     .await
     .expect("the system starts");
@@ -643,13 +651,7 @@ async fn an_abandoned_long_wav_stops_costing_cpu() {
 /// A retried turn (the same request twice, as a client does after a timeout) is logged once.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_retried_turn_is_logged_once() {
-    let data_dir = tempfile::tempdir().unwrap();
-    let system = cair::system::start(cair::system::SystemConfig {
-        session_logs: true,
-        ..cair::system::SystemConfig::on_free_ports(data_dir.path())
-    })
-    .await
-    .unwrap();
+    let (system, data_dir) = start_logging().await;
     let hub = system.hub_url();
     let request = json!({
         "client_sentence": turn_xml(&[("a1".into(), "ciao a tutti come state")]),
@@ -687,17 +689,6 @@ mod hostile_statistics {
 
     const A: &str = "52e6b438-f2a7-4269-8651-0c5ca6a3a450";
     const B: &str = "128b2f33-d23f-4892-8181-95315d9dc9f8";
-
-    async fn start_logging() -> (cair::system::System, tempfile::TempDir) {
-        let data = tempfile::tempdir().unwrap();
-        let system = cair::system::start(cair::system::SystemConfig {
-            session_logs: true,
-            ..cair::system::SystemConfig::on_free_ports(data.path())
-        })
-        .await
-        .unwrap();
-        (system, data)
-    }
 
     /// Statistics of the generic speaker and `others`, all zero.
     fn statistics_of(others: &[String]) -> Value {

@@ -312,7 +312,7 @@ async fn float_audio_that_is_not_a_number_is_a_422() {
         assert_eq!(status, 422, "{what}: {body}");
         assert_eq!(body["error"], "bad_wav_samples", "{what}: {body}");
     }
-    // Loud float speech is clipped like integer samples and still heard.
+    // Loud float speech is clipped like integer samples and answered as a turn.
     let loud: Vec<f32> = speech.iter().map(|s| s * 4.0).collect();
     let (status, body) =
         post_wav(&http, &format!("{}/turn", rec.url), float_wav(&loud, RATE)).await;

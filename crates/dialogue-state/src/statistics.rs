@@ -335,37 +335,38 @@ impl DialogueStatistics {
             pieces.push((index(&piece.profile_id)?, seconds, piece));
         }
 
-        // Counts a client sent near u64::MAX must not overflow (a panic, or wrapped counts).
+        // What the turn adds to each count, checked against counts a client sent near u64::MAX
+        // (a panic, or wrapped counts, otherwise).
         let mut same = BTreeMap::new();
         for pair in pieces.windows(2) {
             *same.entry((pair[0].0, pair[1].0)).or_insert(0u64) += 1;
         }
-        for (&(r, c), &k) in &same {
-            check_count(self.same_turn[r][c], k, || format!("same_turn[{r}][{c}]"))?;
-        }
-        if let Some(prev) = prev {
-            let c = pieces[0].0;
-            check_count(self.successive_turn[prev][c], 1, || {
-                format!("successive_turn[{prev}][{c}]")
-            })?;
-        }
         let mut turns = BTreeMap::new();
         for (i, _, _) in &pieces {
             *turns.entry(*i).or_insert(0u64) += 1;
+        }
+        let successive = prev.map(|prev| (prev, pieces[0].0));
+        for (&(r, c), &k) in &same {
+            check_count(self.same_turn[r][c], k, || format!("same_turn[{r}][{c}]"))?;
+        }
+        if let Some((r, c)) = successive {
+            check_count(self.successive_turn[r][c], 1, || {
+                format!("successive_turn[{r}][{c}]")
+            })?;
         }
         for (&i, &k) in &turns {
             check_count(self.speakers_turns[i], k, || format!("speakers_turns[{i}]"))?;
         }
 
         // Everything is valid: from here on nothing fails.
-        for pair in pieces.windows(2) {
-            self.same_turn[pair[0].0][pair[1].0] += 1;
+        for ((r, c), k) in same {
+            self.same_turn[r][c] += k;
         }
-        if let Some(prev) = prev {
-            self.successive_turn[prev][pieces[0].0] += 1;
+        if let Some((r, c)) = successive {
+            self.successive_turn[r][c] += 1;
         }
-        for (i, _, _) in &pieces {
-            self.speakers_turns[*i] += 1;
+        for (i, k) in turns {
+            self.speakers_turns[i] += k;
         }
         // Summed wide: the counts fit in u64 one by one, not necessarily together.
         let total: u128 = self.speakers_turns.iter().map(|&c| u128::from(c)).sum();

@@ -138,11 +138,7 @@ pub fn mic_command(args: MicArgs) -> anyhow::Result<()> {
         wav_speed: args.wav_speed,
         client_log_dir: Some(args.data_dir.join("client-logs")),
         max_client_log_bytes: args.max_client_log_bytes,
-        allowed_peers: args
-            .allow_peers
-            .iter()
-            .map(std::net::IpAddr::to_canonical)
-            .collect(),
+        allowed_peers: args.allow_peers,
         ..MicConfig::default()
     };
     let bridge = Arc::new(Bridge::new(config, source)?);

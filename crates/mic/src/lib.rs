@@ -276,8 +276,10 @@ pub async fn run(
 /// Whether `peer` may be served (`MicConfig::allowed_peers`); a refused one is dropped, i.e.
 /// closed, and logged.
 fn admitted(config: &MicConfig, peer: std::net::SocketAddr, which: &str) -> bool {
+    // Canonical on both sides: an IPv4 robot may reach a dual-stack listener as ::ffff:a.b.c.d.
     let ip = peer.ip().to_canonical();
-    let ok = config.allowed_peers.is_empty() || config.allowed_peers.contains(&ip);
+    let ok = config.allowed_peers.is_empty()
+        || config.allowed_peers.iter().any(|a| a.to_canonical() == ip);
     if !ok {
         tracing::warn!(%peer, listener = which, "not an allowed peer (--allow-peer); closed");
     }

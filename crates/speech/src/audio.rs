@@ -3,7 +3,7 @@
 //! Every decoded signal is mono `f32` on the -1..1 scale (integer samples divided by 2^(bits-1),
 //! channels averaged), whatever the source format, so the segmenter and the encoder see one shape.
 
-use std::io::Cursor;
+use std::io::Read;
 
 /// Lowest sample rate accepted from a WAV file, in Hz. Below this nothing intelligible survives and
 /// such headers are almost always corrupt.
@@ -122,9 +122,6 @@ struct Header {
     /// Where the `fmt ` chunk (with its 8-byte header) lies, and where the samples start.
     fmt_chunk: (usize, usize),
     data_start: usize,
-    /// A chunk of odd size, followed by its pad byte, comes before the data: hound does not skip
-    /// pad bytes, so such a file is handed to it with only its `fmt ` and `data` chunks.
-    padded_chunk: bool,
 }
 
 fn u16_at(b: &[u8], at: usize) -> Option<u16> {
@@ -144,7 +141,6 @@ fn scan_header(bytes: &[u8]) -> Result<Header, AudioError> {
     let mut at = 12usize;
     let mut fmt: Option<(u16, u16, u32, u16)> = None;
     let mut fmt_chunk = (0, 0);
-    let mut padded_chunk = false;
     while at + 8 <= bytes.len() {
         let id = &bytes[at..at + 4];
         let size = u32_at(bytes, at + 4).unwrap_or(0) as u64;
@@ -175,10 +171,8 @@ fn scan_header(bytes: &[u8]) -> Result<Header, AudioError> {
                 data_available: available,
                 fmt_chunk,
                 data_start: body,
-                padded_chunk,
             });
         }
-        padded_chunk |= size & 1 == 1;
         // Chunks are padded to an even size.
         let next = body as u64 + size + (size & 1);
         if next > bytes.len() as u64 {
@@ -280,25 +274,19 @@ pub fn load_wav(bytes: &[u8]) -> Result<Audio, AudioError> {
         });
     }
 
+    // hound reads the `fmt ` and `data` chunks the walk found and nothing else: it does not
+    // skip the pad byte of an odd-sized chunk, so other chunks could throw it off.
+    let fmt = &bytes[header.fmt_chunk.0..header.fmt_chunk.1];
     let data = &bytes[header.data_start..header.data_start + header.data_declared as usize];
-    let canonical;
-    let bytes = if header.padded_chunk {
-        let fmt = &bytes[header.fmt_chunk.0..header.fmt_chunk.1];
-        let riff_len = u32::try_from(4 + fmt.len() + 8 + data.len()).unwrap_or(u32::MAX);
-        let mut v = Vec::with_capacity(12 + fmt.len() + 8 + data.len());
-        v.extend_from_slice(b"RIFF");
-        v.extend_from_slice(&riff_len.to_le_bytes());
-        v.extend_from_slice(b"WAVE");
-        v.extend_from_slice(fmt);
-        v.extend_from_slice(b"data");
-        v.extend_from_slice(&(data.len() as u32).to_le_bytes());
-        v.extend_from_slice(data);
-        canonical = v;
-        &canonical[..]
-    } else {
-        bytes
-    };
-    let reader = hound::WavReader::new(Cursor::new(bytes)).map_err(|e| match e {
+    let riff_len = u32::try_from(4 + fmt.len() + 8 + data.len()).unwrap_or(u32::MAX);
+    let riff = [b"RIFF".as_slice(), &riff_len.to_le_bytes(), b"WAVE"].concat();
+    let data_head = [b"data".as_slice(), &(data.len() as u32).to_le_bytes()].concat();
+    let chunks = riff
+        .as_slice()
+        .chain(fmt)
+        .chain(data_head.as_slice())
+        .chain(data);
+    let reader = hound::WavReader::new(chunks).map_err(|e| match e {
         hound::Error::Unsupported => {
             AudioError::Unsupported("encoding not supported by the decoder".into())
         }
@@ -519,6 +507,7 @@ fn dot_clipped(x: &[f32], start: i64, w: &[f32]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::io::Cursor;
 
     /// A WAV with the given format fields and raw data bytes.
     fn wav_bytes(format: u16, channels: u16, rate: u32, bits: u16, data: &[u8]) -> Vec<u8> {

@@ -439,6 +439,35 @@ async fn every_error_is_json_with_a_request_id() {
     system.shutdown().await.unwrap();
 }
 
+/// An error that quotes what the client sent quotes a bounded part of it: a megabyte of
+/// language went back whole, or (over the error rewriter's buffer) lost its error name.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_error_quoting_a_megabyte_quotes_a_bounded_part() {
+    let (system, _data) = start_system().await;
+    let hub = system.hub_url();
+    for length in [3_000, 1_000_000] {
+        let response = http()
+            .get(format!("{hub}/CAIR_hub/start"))
+            .json(&json!({"language": "x".repeat(length)}))
+            .send()
+            .await
+            .unwrap();
+        let (status, body) = json_error(response).await;
+        let detail = body["detail"].as_str().unwrap();
+        println!(
+            "language of {length} characters: {status} {}, detail of {} characters",
+            body["error"],
+            detail.len()
+        );
+        assert_eq!(status, 400, "{body}");
+        assert_eq!(body["error"], "unknown_language");
+        assert!(detail.starts_with("unknown language \"xxx"), "{detail:.80}");
+        assert!(detail.len() < 1_100, "detail of {} bytes", detail.len());
+        assert!(detail.ends_with("characters in all)"), "{detail:.80}");
+    }
+    system.shutdown().await.unwrap();
+}
+
 /// Over the concurrent-request limit a service answers 503 with `Retry-After` at once.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn over_the_request_limit_the_answer_is_503_with_retry_after() {

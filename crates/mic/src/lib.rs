@@ -47,6 +47,7 @@ pub mod device;
 pub mod log_service;
 pub mod recorder;
 pub mod registration;
+mod slots;
 pub mod words;
 
 use std::path::PathBuf;
@@ -59,12 +60,14 @@ use tokio::net::{TcpListener, TcpStream};
 pub use audio::{AudioSource, Bridge, Enrollment, RecordedTurn};
 pub use cli::{MicArgs, mic_command};
 pub use dialogue_state::LanguageChoice;
+pub use slots::Slot;
 pub use words::{Gender, Language, age_from_words, gender_from_words};
 
 /// The most bytes one command read takes (the original clients' `recv(1024)`).
 pub const MAX_COMMAND_BYTES: usize = 1024;
-/// Connections served at once per port (one robot needs one each); more are closed at once, so
-/// idle or stuck clients cannot use up the file descriptors.
+/// Connections served at once per port (one robot needs one each), so idle or stuck clients
+/// cannot use up the file descriptors; at the cap the connection idle the longest is closed to
+/// make room, or the newcomer when every one is busy.
 pub const MAX_CONNECTIONS_PER_PORT: usize = 32;
 
 /// Why the bridge failed.
@@ -193,6 +196,13 @@ pub(crate) fn command_text(bytes: &[u8]) -> Result<String, MicError> {
     Ok(text.to_owned())
 }
 
+/// What a connection closed to make room for a newcomer ([`Slot::idle_until`]) read: nothing,
+/// as if the client had closed it.
+pub(crate) fn closed_to_make_room<T>() -> Result<Option<T>, MicError> {
+    tracing::warn!("connection idle the longest at the cap; closed to make room for a new one");
+    Ok(None)
+}
+
 pub(crate) async fn send(stream: &mut TcpStream, text: &str) -> Result<(), MicError> {
     stream.write_all(text.as_bytes()).await?;
     stream.flush().await?;
@@ -225,8 +235,11 @@ pub async fn run(
         "cair mic listening"
     );
     tokio::pin!(shutdown);
-    let slots = || Arc::new(tokio::sync::Semaphore::new(MAX_CONNECTIONS_PER_PORT));
-    let (recorder_slots, registration_slots, log_slots) = (slots(), slots(), slots());
+    let (recorder_slots, registration_slots, log_slots) = (
+        slots::PortSlots::new(),
+        slots::PortSlots::new(),
+        slots::PortSlots::new(),
+    );
     loop {
         tokio::select! {
             () = &mut shutdown => return Ok(()),
@@ -236,8 +249,7 @@ pub async fn run(
                 let Some(slot) = slot_or_refuse(&recorder_slots, peer, "recorder") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
-                    let _slot = slot;
-                    match recorder::serve(bridge, stream).await {
+                    match recorder::serve(bridge, stream, &slot).await {
                         Ok(()) => tracing::info!(%peer, "recorder connection closed"),
                         Err(e) => tracing::warn!(%peer, error = %e, "recorder connection ended"),
                     }
@@ -249,8 +261,7 @@ pub async fn run(
                 let Some(slot) = slot_or_refuse(&registration_slots, peer, "registration") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
-                    let _slot = slot;
-                    match registration::serve(bridge, stream).await {
+                    match registration::serve(bridge, stream, &slot).await {
                         Ok(()) => tracing::info!(%peer, "registration connection closed"),
                         Err(e) => tracing::warn!(%peer, error = %e, "registration connection ended"),
                     }
@@ -262,8 +273,7 @@ pub async fn run(
                 let Some(slot) = slot_or_refuse(&log_slots, peer, "client log") else { continue };
                 let bridge = bridge.clone();
                 tokio::spawn(async move {
-                    let _slot = slot;
-                    match log_service::serve(&bridge.config, stream, peer).await {
+                    match log_service::serve(&bridge.config, stream, peer, &slot).await {
                         Ok(stats) => tracing::info!(%peer, records = stats.records, bad_lines = stats.bad_lines, file = ?stats.file, "client log connection closed"),
                         Err(e) => tracing::warn!(%peer, error = %e, "client log connection ended"),
                     }
@@ -286,15 +296,16 @@ fn admitted(config: &MicConfig, peer: std::net::SocketAddr, which: &str) -> bool
     ok
 }
 
-/// A connection slot, or `None` (the connection is dropped, i.e. closed) when the port is full.
+/// A connection slot, or `None` (the connection is dropped, i.e. closed) when the port is full
+/// of busy connections.
 fn slot_or_refuse(
-    slots: &Arc<tokio::sync::Semaphore>,
+    slots: &Arc<slots::PortSlots>,
     peer: std::net::SocketAddr,
     which: &str,
-) -> Option<tokio::sync::OwnedSemaphorePermit> {
-    let slot = slots.clone().try_acquire_owned().ok();
+) -> Option<Slot> {
+    let slot = slots.admit();
     if slot.is_none() {
-        tracing::warn!(%peer, listener = which, limit = MAX_CONNECTIONS_PER_PORT, "too many connections; closed");
+        tracing::warn!(%peer, listener = which, limit = MAX_CONNECTIONS_PER_PORT, "too many busy connections; closed");
     }
     slot
 }

@@ -11,7 +11,7 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 
 use crate::client_log::{EXTENSION, LogAssembler, LogEvent};
-use crate::{MicConfig, MicError};
+use crate::{MicConfig, MicError, Slot};
 
 /// What one connection left.
 #[derive(Debug, Default)]
@@ -93,6 +93,7 @@ pub async fn serve(
     config: &MicConfig,
     mut stream: TcpStream,
     peer: SocketAddr,
+    slot: &Slot,
 ) -> Result<LogStats, MicError> {
     let mut assembler = LogAssembler::new();
     let mut sink = Sink {
@@ -105,7 +106,11 @@ pub async fn serve(
     };
     let mut buf = vec![0u8; 8192];
     loop {
-        let n = match stream.read(&mut buf).await {
+        let Some(read) = slot.idle_until(stream.read(&mut buf)).await else {
+            tracing::warn!(%peer, "client log: closed to make room for a new connection");
+            break;
+        };
+        let n = match read {
             Ok(n) => n,
             Err(e) => {
                 // Reset by the peer: keep what came.

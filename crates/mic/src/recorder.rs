@@ -10,7 +10,10 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 use tokio::sync::mpsc;
 
-use crate::{Bridge, ClientProtocol, MAX_COMMAND_BYTES, MicError, command_text, read_some};
+use crate::{
+    Bridge, ClientProtocol, MAX_COMMAND_BYTES, MicError, Slot, closed_to_make_room, command_text,
+    read_some,
+};
 
 /// What the 2024 client is told when the turn's final silence is seen.
 pub const FINISHED_TALKING: &str = "user finished talking";
@@ -18,9 +21,17 @@ pub const FINISHED_TALKING: &str = "user finished talking";
 pub const MAX_SENTENCE_TYPE_CHARS: usize = 16;
 
 /// Serves one recorder connection until the client closes it or the audio is used up.
-pub async fn serve(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), MicError> {
+pub async fn serve(
+    bridge: Arc<Bridge>,
+    mut stream: TcpStream,
+    slot: &Slot,
+) -> Result<(), MicError> {
     stream.set_nodelay(true)?;
-    while let Some(bytes) = read_some(&mut stream).await? {
+    while let Some(bytes) = slot
+        .idle_until(read_some(&mut stream))
+        .await
+        .unwrap_or_else(closed_to_make_room)?
+    {
         let sentence_type = command_text(&bytes)?;
         if sentence_type.is_empty() || sentence_type.chars().count() > MAX_SENTENCE_TYPE_CHARS {
             return Err(MicError::BadInput(format!(

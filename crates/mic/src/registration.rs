@@ -8,7 +8,7 @@ use serde_json::json;
 use tokio::net::TcpStream;
 
 use crate::words::{Language, age_from_words, fit_answer, gender_from_words, name_from_words};
-use crate::{Bridge, MicError, command_text, read_some, send};
+use crate::{Bridge, MicError, Slot, closed_to_make_room, command_text, read_some, send};
 
 /// The commands the robot sends.
 pub const COMMANDS: [&str; 5] = [
@@ -33,12 +33,20 @@ const REST_OF_COMMAND: Duration = Duration::from_secs(3);
 const HEARING_ATTEMPTS: usize = 3;
 
 /// Serves one registration connection.
-pub async fn serve(bridge: Arc<Bridge>, mut stream: TcpStream) -> Result<(), MicError> {
+pub async fn serve(
+    bridge: Arc<Bridge>,
+    mut stream: TcpStream,
+    slot: &Slot,
+) -> Result<(), MicError> {
     stream.set_nodelay(true)?;
     let idle = bridge.config.registration_idle_timeout;
     let mut profile: Option<String> = None;
     loop {
-        let Some(command) = read_command(&mut stream, idle).await? else {
+        let Some(command) = slot
+            .idle_until(read_command(&mut stream, idle))
+            .await
+            .unwrap_or_else(closed_to_make_room)?
+        else {
             return Ok(());
         };
         tracing::info!(command, "registration command");

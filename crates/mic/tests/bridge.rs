@@ -482,19 +482,19 @@ async fn broken_clients_do_not_stop_the_bridge_and_the_2023_client_gets_its_xml(
         .unwrap();
     drop(s);
 
-    // More idle connections than the port serves: the extra ones are closed at once.
+    // More idle connections than the port serves: each newcomer closes the one idle longest.
     let mut idle = Vec::new();
     for _ in 0..mic::MAX_CONNECTIONS_PER_PORT + 8 {
         idle.push(TcpStream::connect(bridge.client_log).await.unwrap());
     }
-    let mut closed = 0;
-    for s in &mut idle {
+    let mut closed = Vec::new();
+    for (i, s) in idle.iter_mut().enumerate() {
         let mut b = [0u8; 16];
         if let Ok(Ok(0)) = tokio::time::timeout(Duration::from_millis(200), s.read(&mut b)).await {
-            closed += 1;
+            closed.push(i);
         }
     }
-    assert_eq!(closed, 8);
+    assert_eq!(closed, (0..8).collect::<Vec<_>>());
     drop(idle);
 
     // Then a good 2023 session on each port.
@@ -838,5 +838,37 @@ async fn only_allowed_peers_are_served() {
     let mut s = socket.connect(bridge.registration).await.unwrap();
     assert_unknown_command_answered(&mut s).await;
     drop(s);
+    bridge.stop().await;
+}
+
+/// Silent connections from anyone used to fill a port's 32 slots and keep the robot out for as
+/// long as they stayed open; now the robot's connection closes the one idle the longest.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn at_the_cap_the_longest_idle_connection_makes_room() {
+    let dir = tempfile::tempdir().unwrap();
+    let bridge = start_bridge(MicConfig::default(), &noise(0.5, 22), dir.path()).await;
+    for port in [bridge.recorder, bridge.registration] {
+        let mut squatters = Vec::new();
+        for _ in 0..mic::MAX_CONNECTIONS_PER_PORT {
+            squatters.push(TcpStream::connect(port).await.unwrap());
+        }
+        // Every squatter is being served (accepted before the robot comes).
+        let mut robot = TcpStream::connect(port).await.unwrap();
+        assert!(until_closed(&mut squatters[0]).await.is_empty(), "{port}");
+        if port == bridge.registration {
+            assert_unknown_command_answered(&mut robot).await;
+            // The squatter that spoke since is idle for less time than the others.
+            assert_unknown_command_answered(&mut squatters[1]).await;
+            let _second_robot = TcpStream::connect(port).await.unwrap();
+            assert!(until_closed(&mut squatters[2]).await.is_empty());
+            assert_unknown_command_answered(&mut squatters[1]).await;
+        }
+        let mut b = [0u8; 16];
+        let still_open = tokio::time::timeout(Duration::from_millis(300), robot.read(&mut b)).await;
+        assert!(
+            still_open.is_err(),
+            "{port}: the robot's connection was closed"
+        );
+    }
     bridge.stop().await;
 }

@@ -435,17 +435,38 @@ fn with_body_deadline(request: Request, timeout: Duration, expired: &Arc<AtomicB
     Request::from_parts(parts, Body::from_stream(chunks))
 }
 
-/// Largest error body that is rewritten; a larger one is replaced.
-const MAX_ERROR_BODY: usize = 64 << 10;
+/// Largest error body that is rewritten; a larger one is replaced. Error details may quote
+/// what the client sent (a name, a language), so this is about the largest JSON body.
+const MAX_ERROR_BODY: usize = 4 << 20;
+
+/// Longest text kept in an error answer's fields: a quoted megabyte would otherwise go back
+/// to the client (and into the debug log) whole.
+const MAX_ERROR_TEXT_CHARS: usize = 1000;
+
+/// Cuts every text in an error answer to [`MAX_ERROR_TEXT_CHARS`], saying how long it was.
+fn shorten_texts(value: &mut Value) {
+    match value {
+        Value::String(text) => {
+            let chars = text.chars().count();
+            if chars > MAX_ERROR_TEXT_CHARS {
+                let kept: String = text.chars().take(MAX_ERROR_TEXT_CHARS).collect();
+                *text = format!("{kept}... (cut: {chars} characters in all)");
+            }
+        }
+        Value::Array(items) => items.iter_mut().for_each(shorten_texts),
+        Value::Object(map) => map.values_mut().for_each(shorten_texts),
+        _ => {}
+    }
+}
 
 /// Adds the request id, makes error answers JSON and hides the detail of 5xx ones.
 async fn finish(response: Response, id: &str) -> Response {
     let status = response.status();
     let mut response = if status.is_client_error() || status.is_server_error() {
         let (mut parts, body) = response.into_parts();
-        let bytes = axum::body::to_bytes(body, MAX_ERROR_BODY)
-            .await
-            .unwrap_or_default();
+        let bytes = axum::body::to_bytes(body, MAX_ERROR_BODY).await;
+        let too_long = bytes.is_err();
+        let bytes = bytes.unwrap_or_default();
         let is_json = parts
             .headers
             .get(header::CONTENT_TYPE)
@@ -461,7 +482,12 @@ async fn finish(response: Response, id: &str) -> Response {
             .unwrap_or_else(|| {
                 let text = String::from_utf8_lossy(&bytes);
                 let text: String = text.trim().chars().take(500).collect();
-                let detail = if text.is_empty() {
+                let detail = if too_long {
+                    format!(
+                        "{} (the detail was too long to send)",
+                        status.canonical_reason().unwrap_or("error")
+                    )
+                } else if text.is_empty() {
                     match status {
                         StatusCode::NOT_FOUND => "no such route".to_owned(),
                         StatusCode::METHOD_NOT_ALLOWED => {
@@ -482,6 +508,7 @@ async fn finish(response: Response, id: &str) -> Response {
                 map.insert("detail".into(), Value::from(detail));
                 map
             });
+        object.values_mut().for_each(shorten_texts);
         if status.is_server_error() && parts.extensions.get::<PublicDetail>().is_none() {
             let hidden = object.get("detail").cloned().unwrap_or(Value::Null);
             tracing::error!(request_id = %id, %status, detail = %hidden, "request failed");
@@ -707,6 +734,32 @@ async fn serve_connection<I, S>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_texts_in_error_answers_are_cut_at_any_depth() {
+        // Our shape, and OpenAI's (`{"error": {"message"}}`, as stt-server answers).
+        let mut answer = serde_json::json!({
+            "error": "bad_name",
+            "detail": "é".repeat(5000),
+            "nested": {"error": {"message": "x".repeat(1001), "code": 7}},
+            "short": "as it was",
+        });
+        shorten_texts(&mut answer);
+        let detail = answer["detail"].as_str().unwrap();
+        assert_eq!(
+            detail.chars().filter(|&c| c == 'é').count(),
+            MAX_ERROR_TEXT_CHARS
+        );
+        assert!(
+            detail.ends_with("(cut: 5000 characters in all)"),
+            "{detail:.40}"
+        );
+        let message = answer["nested"]["error"]["message"].as_str().unwrap();
+        assert!(message.ends_with("(cut: 1001 characters in all)"));
+        assert_eq!(answer["nested"]["error"]["code"], 7);
+        assert_eq!(answer["short"], "as it was");
+        assert_eq!(answer["error"], "bad_name");
+    }
 
     #[test]
     fn hosts_ip_literals_and_allowed_names_pass() {

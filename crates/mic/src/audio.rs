@@ -245,7 +245,7 @@ impl Bridge {
             },
             #[cfg(feature = "microphone")]
             AudioSource::Device(device) => {
-                let (rate, rx) = device.start().map_err(|e| service("microphone", e))?;
+                let (rate, rx) = device.start().await.map_err(|e| service("microphone", e))?;
                 let result = self.stream_live(rx, rate, finished).await;
                 device.stop();
                 result
@@ -311,7 +311,7 @@ impl Bridge {
     #[cfg(feature = "microphone")]
     async fn stream_live(
         &self,
-        mut rx: mpsc::UnboundedReceiver<Vec<f32>>,
+        mut rx: mpsc::UnboundedReceiver<crate::device::Delivery>,
         rate: u32,
         finished: Option<mpsc::UnboundedSender<()>>,
     ) -> Result<Option<RecordedTurn>, MicError> {
@@ -342,8 +342,8 @@ impl Bridge {
                         _ => {}
                     }
                 }
-                chunk = rx.recv(), if sending => {
-                    match chunk {
+                chunk = crate::device::next_block(&mut rx), if sending => {
+                    match chunk.map_err(|e| service("microphone", e))? {
                         Some(c) => sink.send(Message::Binary(pcm_bytes(&c).into())).await.map_err(|e| service("audio recorder", e))?,
                         None => {
                             sending = false;

@@ -3,9 +3,35 @@
 //! device's default configuration (rate, channels, sample format, logged as "microphone opened")
 //! and is mixed down to mono; the Audio Recorder resamples.
 
+use std::time::Duration;
+
 use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
 use speech::audio::Audio;
 use tokio::sync::mpsc;
+
+/// A device that delivers nothing for this long has stopped (unplugged, or its driver stalled):
+/// the recording fails, instead of the robot waiting for ever for its turn. Devices deliver a
+/// block every few tens of milliseconds.
+pub const MAX_DEVICE_SILENCE: Duration = Duration::from_secs(5);
+
+/// What the device's stream delivers: mono samples, or the error it reported.
+pub type Delivery = Result<Vec<f32>, String>;
+
+/// The next block of a recording: `Ok(None)` when the stream ended, an error when it failed
+/// or fell silent for [`MAX_DEVICE_SILENCE`].
+pub async fn next_block(
+    rx: &mut mpsc::UnboundedReceiver<Delivery>,
+) -> Result<Option<Vec<f32>>, String> {
+    match tokio::time::timeout(MAX_DEVICE_SILENCE, rx.recv()).await {
+        Ok(Some(Ok(block))) => Ok(Some(block)),
+        Ok(Some(Err(e))) => Err(format!("the microphone stream failed: {e}")),
+        Ok(None) => Ok(None),
+        Err(_) => Err(format!(
+            "the microphone delivered no audio for {} s (unplugged or stalled)",
+            MAX_DEVICE_SILENCE.as_secs()
+        )),
+    }
+}
 
 /// An input device: the default one, or the first whose name contains `name`. The cpal stream
 /// lives on its own thread (it is not `Send` on every host), which forwards mono samples over
@@ -81,10 +107,10 @@ impl Device {
     }
 
     /// Starts recording: the rate and a channel of mono sample blocks.
-    pub fn start(&mut self) -> Result<(u32, mpsc::UnboundedReceiver<Vec<f32>>), String> {
+    pub async fn start(&mut self) -> Result<(u32, mpsc::UnboundedReceiver<Delivery>), String> {
         self.stop();
         let (tx, rx) = mpsc::unbounded_channel();
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<u32, String>>();
+        let (ready_tx, ready_rx) = tokio::sync::oneshot::channel::<Result<u32, String>>();
         let (stop_tx, stop_rx) = std::sync::mpsc::channel::<()>();
         let name = self.name.clone();
         std::thread::spawn(move || {
@@ -100,13 +126,17 @@ impl Device {
                     format = ?supported.sample_format(),
                     "microphone opened"
                 );
-                let on_error =
-                    |e: cpal::Error| tracing::warn!(error = %e, "microphone stream error");
+                // Passed on: a device that fails (unplugged) may deliver nothing more.
+                let errors = tx.clone();
+                let on_error = move |e: cpal::Error| {
+                    tracing::warn!(error = %e, "microphone stream error");
+                    let _ = errors.send(Err(e.to_string()));
+                };
                 let stream = match supported.sample_format() {
                     cpal::SampleFormat::F32 => device.build_input_stream::<f32, _, _>(
                         config,
                         move |data: &[f32], _: &cpal::InputCallbackInfo| {
-                            let _ = tx.send(mono(data, channels, |s| s));
+                            let _ = tx.send(Ok(mono(data, channels, |s| s)));
                         },
                         on_error,
                         None,
@@ -114,7 +144,7 @@ impl Device {
                     cpal::SampleFormat::I16 => device.build_input_stream::<i16, _, _>(
                         config,
                         move |data: &[i16], _: &cpal::InputCallbackInfo| {
-                            let _ = tx.send(mono(data, channels, |s| f32::from(s) / 32768.0));
+                            let _ = tx.send(Ok(mono(data, channels, |s| f32::from(s) / 32768.0)));
                         },
                         on_error,
                         None,
@@ -137,8 +167,15 @@ impl Device {
                 }
             }
         });
-        let rate = ready_rx
-            .recv()
+        // Awaited, not blocked on: a device whose open hangs must not hold a runtime thread.
+        let rate = tokio::time::timeout(MAX_DEVICE_SILENCE, ready_rx)
+            .await
+            .map_err(|_| {
+                format!(
+                    "the microphone did not open within {} s",
+                    MAX_DEVICE_SILENCE.as_secs()
+                )
+            })?
             .map_err(|_| "the microphone thread ended".to_owned())??;
         self.stop = Some(stop_tx);
         Ok((rate, rx))
@@ -151,13 +188,17 @@ impl Device {
 
     /// Records `seconds` of audio.
     pub async fn record(&mut self, seconds: f64) -> Result<Audio, String> {
-        let (rate, mut rx) = self.start()?;
+        let (rate, mut rx) = self.start().await?;
         let want = (seconds * f64::from(rate)) as usize;
         let mut samples = Vec::with_capacity(want);
         while samples.len() < want {
-            match rx.recv().await {
-                Some(block) => samples.extend(block),
-                None => break,
+            match next_block(&mut rx).await {
+                Ok(Some(block)) => samples.extend(block),
+                Ok(None) => break,
+                Err(e) => {
+                    self.stop();
+                    return Err(e);
+                }
             }
         }
         self.stop();

@@ -601,47 +601,58 @@ fn asoundrc(raw: &Path) -> String {
     )
 }
 
+/// Whether this is the child run of test `name` with the virtual capture device. ALSA reads
+/// `~/.asoundrc`, so the parent runs the test again with `HOME` set to a folder holding one
+/// (setting the variable in-process would race other threads) whose device reads the `infile`
+/// that `make_infile` makes in that folder, asserts the child passed and returns false.
+fn in_virtual_device_child(name: &str, make_infile: impl FnOnce(&Path) -> PathBuf) -> bool {
+    const CHILD: &str = "CAIR_MIC_TEST_ALSA_CHILD";
+    if std::env::var_os(CHILD).is_some() {
+        return true;
+    }
+    let home = tempfile::tempdir().unwrap();
+    let infile = make_infile(home.path());
+    std::fs::write(home.path().join(".asoundrc"), asoundrc(&infile)).unwrap();
+    let status = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", name, "--nocapture", "--test-threads=1"])
+        .env("HOME", home.path())
+        .env(CHILD, "1")
+        .status()
+        .unwrap();
+    assert!(status.success(), "the test with the virtual device failed");
+    false
+}
+
+/// Samples as the virtual device delivers them: 32-bit float, 2 channels (what cpal negotiates
+/// with it at 48 kHz; the bridge logs it as "microphone opened"), raw.
+fn device_pcm(samples: &[f32]) -> Vec<u8> {
+    samples
+        .iter()
+        .flat_map(|s| [s.to_le_bytes(), s.to_le_bytes()])
+        .flatten()
+        .collect()
+}
+
 /// The live microphone path (`--device NAME`, cpal on ALSA) with no sound hardware: a virtual
 /// capture device plays a held-out turn of george; the turn reaches the Audio Recorder and george
-/// is identified. ALSA reads `~/.asoundrc`, so the test runs itself again with `HOME` set to a
-/// folder holding one (setting the variable in-process would race other threads).
+/// is identified.
 #[test]
 fn a_virtual_alsa_capture_device_reaches_the_audio_recorder() {
-    const CHILD: &str = "CAIR_MIC_TEST_ALSA_CHILD";
-    if std::env::var_os(CHILD).is_none() {
-        let home = tempfile::tempdir().unwrap();
-        // The turn then 4 s of silence (the device starts over at each turn), in the format
-        // cpal negotiates with this device (32-bit float, 2 channels, 48 kHz; the bridge logs it
-        // as "microphone opened"): the `file` plugin hands its `infile` over as it is.
+    let name = "a_virtual_alsa_capture_device_reaches_the_audio_recorder";
+    let child = in_virtual_device_child(name, |home| {
+        // The turn then 4 s of silence (the device starts over at each turn); the `file`
+        // plugin hands its `infile` over as it is.
         let turn = resample(
             &load_wav(&std::fs::read(fixture_path("george-turn-1.wav")).unwrap()).unwrap(),
             DEVICE_RATE,
         );
-        let mut pcm = Vec::new();
-        for s in turn
-            .samples
-            .iter()
-            .chain(std::iter::repeat_n(&0f32, 4 * DEVICE_RATE as usize))
-        {
-            for _channel in 0..2 {
-                pcm.extend_from_slice(&s.to_le_bytes());
-            }
-        }
-        let raw = home.path().join("turn.raw");
-        std::fs::write(&raw, pcm).unwrap();
-        std::fs::write(home.path().join(".asoundrc"), asoundrc(&raw)).unwrap();
-        let status = std::process::Command::new(std::env::current_exe().unwrap())
-            .args([
-                "--exact",
-                "a_virtual_alsa_capture_device_reaches_the_audio_recorder",
-                "--nocapture",
-                "--test-threads=1",
-            ])
-            .env("HOME", home.path())
-            .env(CHILD, "1")
-            .status()
-            .unwrap();
-        assert!(status.success(), "the test with the virtual device failed");
+        let mut samples = turn.samples;
+        samples.extend(std::iter::repeat_n(0f32, 4 * DEVICE_RATE as usize));
+        let raw = home.join("turn.raw");
+        std::fs::write(&raw, device_pcm(&samples)).unwrap();
+        raw
+    });
+    if !child {
         return;
     }
     let names = mic::device::input_device_names().unwrap();
@@ -871,4 +882,79 @@ async fn at_the_cap_the_longest_idle_connection_makes_room() {
         );
     }
     bridge.stop().await;
+}
+
+/// A microphone that stops delivering (unplugged, a stalled driver) used to leave the robot
+/// waiting for its turn for ever. Here the virtual device reads a FIFO whose writer sends 0.75 s
+/// and then nothing more: the turn's connection is closed within seconds, and the bridge goes on
+/// serving.
+#[test]
+fn a_microphone_that_stops_delivering_ends_the_turn() {
+    let name = "a_microphone_that_stops_delivering_ends_the_turn";
+    let child = in_virtual_device_child(name, |home| {
+        let fifo = home.join("stalled.fifo");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        fifo
+    });
+    if !child {
+        return;
+    }
+    let fifo = PathBuf::from(std::env::var("HOME").unwrap()).join("stalled.fifo");
+    // A reader that opens the FIFO (device listing may open the device too) gets 0.75 s of low
+    // noise, then the writer holds the pipe open without writing.
+    std::thread::spawn(move || {
+        let pcm = device_pcm(&test_support::signal::noise(0.75, 23, DEVICE_RATE));
+        loop {
+            let Ok(mut pipe) = std::fs::OpenOptions::new().write(true).open(&fifo) else {
+                return;
+            };
+            if std::io::Write::write_all(&mut pipe, &pcm).is_ok() {
+                std::thread::sleep(Duration::from_secs(120));
+                return;
+            }
+        }
+    });
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let voice = voice_services().await;
+        let source = AudioSource::Device(mic::device::Device::new(Some("cairwav".into())));
+        let bridge = Arc::new(Bridge::new(voice.mic_config(), source).unwrap());
+        let bind = || async { TcpListener::bind("127.0.0.1:0").await.unwrap() };
+        let listeners = Listeners {
+            recorder: bind().await,
+            registration: bind().await,
+            client_log: bind().await,
+        };
+        let addr = listeners.recorder.local_addr().unwrap();
+        let (stop, rx) = oneshot::channel::<()>();
+        let task = tokio::spawn(mic::run(bridge, listeners, async move {
+            let _ = rx.await;
+        }));
+        let started = std::time::Instant::now();
+        let mut robot = TcpStream::connect(addr).await.unwrap();
+        robot.write_all(b"q").await.unwrap();
+        let said = until_closed(&mut robot).await;
+        let waited = started.elapsed();
+        eprintln!("closed after {waited:?}, having sent {said:?}");
+        assert!(said.is_empty(), "{}", String::from_utf8_lossy(&said));
+        assert!(
+            waited < mic::device::MAX_DEVICE_SILENCE * 4,
+            "closed only after {waited:?}"
+        );
+        // The bridge still serves: the next connection is taken (and ends the same way).
+        let mut next = TcpStream::connect(addr).await.unwrap();
+        next.write_all(b"q").await.unwrap();
+        assert!(until_closed(&mut next).await.is_empty());
+        let _ = stop.send(());
+        task.await.unwrap().unwrap();
+        voice.stop().await;
+    });
 }

@@ -218,7 +218,12 @@ impl Running {
 async fn start_bridge(config: MicConfig, audio: &[f32], dir: &Path) -> Running {
     let wav_path = dir.join("microphone.wav");
     std::fs::write(&wav_path, wav(audio)).unwrap();
-    let bridge = Arc::new(Bridge::new(config, AudioSource::from_path(&wav_path).unwrap()).unwrap());
+    start_bridge_on(config, AudioSource::from_path(&wav_path).unwrap()).await
+}
+
+/// The bridge on free loopback ports, hearing `source`.
+async fn start_bridge_on(config: MicConfig, source: AudioSource) -> Running {
+    let bridge = Arc::new(Bridge::new(config, source).unwrap());
     let bind = || async { TcpListener::bind("127.0.0.1:0").await.unwrap() };
     let listeners = Listeners {
         recorder: bind().await,
@@ -674,22 +679,9 @@ fn a_virtual_alsa_capture_device_reaches_the_audio_recorder() {
         let george = voice
             .enroll("george", &fixture("george-enrollment.wav"))
             .await;
-        let config = MicConfig {
-            ..voice.mic_config()
-        };
         let source = AudioSource::Device(mic::device::Device::new(Some("cairwav".into())));
-        let bridge = Arc::new(Bridge::new(config, source).unwrap());
-        let bind = || async { TcpListener::bind("127.0.0.1:0").await.unwrap() };
-        let listeners = Listeners {
-            recorder: bind().await,
-            registration: bind().await,
-            client_log: bind().await,
-        };
-        let addr = listeners.recorder.local_addr().unwrap();
-        let (stop, rx) = oneshot::channel::<()>();
-        let task = tokio::spawn(mic::run(bridge, listeners, async move {
-            let _ = rx.await;
-        }));
+        let bridge = start_bridge_on(voice.mic_config(), source).await;
+        let addr = bridge.recorder;
         let turns = robot(move || {
             let mut r =
                 RecorderSocket::connect(addr, RecorderProtocol::Y2024, READ_TIMEOUT).unwrap();
@@ -705,8 +697,7 @@ fn a_virtual_alsa_capture_device_reaches_the_audio_recorder() {
                 t.xml
             );
         }
-        let _ = stop.send(());
-        task.await.unwrap().unwrap();
+        bridge.stop().await;
         voice.stop().await;
     });
 }
@@ -926,18 +917,8 @@ fn a_microphone_that_stops_delivering_ends_the_turn() {
     runtime.block_on(async {
         let voice = voice_services().await;
         let source = AudioSource::Device(mic::device::Device::new(Some("cairwav".into())));
-        let bridge = Arc::new(Bridge::new(voice.mic_config(), source).unwrap());
-        let bind = || async { TcpListener::bind("127.0.0.1:0").await.unwrap() };
-        let listeners = Listeners {
-            recorder: bind().await,
-            registration: bind().await,
-            client_log: bind().await,
-        };
-        let addr = listeners.recorder.local_addr().unwrap();
-        let (stop, rx) = oneshot::channel::<()>();
-        let task = tokio::spawn(mic::run(bridge, listeners, async move {
-            let _ = rx.await;
-        }));
+        let bridge = start_bridge_on(voice.mic_config(), source).await;
+        let addr = bridge.recorder;
         let started = std::time::Instant::now();
         let mut robot = TcpStream::connect(addr).await.unwrap();
         robot.write_all(b"q").await.unwrap();
@@ -953,8 +934,7 @@ fn a_microphone_that_stops_delivering_ends_the_turn() {
         let mut next = TcpStream::connect(addr).await.unwrap();
         next.write_all(b"q").await.unwrap();
         assert!(until_closed(&mut next).await.is_empty());
-        let _ = stop.send(());
-        task.await.unwrap().unwrap();
+        bridge.stop().await;
         voice.stop().await;
     });
 }

@@ -326,3 +326,192 @@ async fn the_session_list_and_bad_ids() {
     }
     system.shutdown().await.unwrap();
 }
+
+/// The page may load only its own files and may not be framed; its address (which may hold
+/// the admin token) goes nowhere as a `Referer`; the data (names, transcripts, logs) is
+/// kept by no cache; a log too large for the page is refused, not read into memory.
+#[tokio::test]
+async fn the_page_is_locked_down_and_its_data_is_never_cached() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = cair::system::start(SystemConfig {
+        session_logs: true,
+        ..SystemConfig::on_free_ports(dir.path())
+    })
+    .await
+    .unwrap();
+    let hub = system.hub_url();
+    let (mut client, _) = PepperClient::connect(ClientConfig::new(&hub))
+        .await
+        .unwrap();
+    let id = client
+        .register_new("Anna", pepper_client::Gender::Female)
+        .unwrap();
+    client
+        .say(&turn(&[(&id, "hello there", 1.0)]))
+        .await
+        .unwrap();
+    let session_id = client.dialogue_state().extra["session"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    for asset in ["/dashboard", "/dashboard/app.js", "/dashboard/style.css"] {
+        let response = reqwest::get(format!("{hub}{asset}")).await.unwrap();
+        assert_eq!(response.status(), 200, "{asset}");
+        let headers = response.headers();
+        let csp = headers
+            .get("content-security-policy")
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or_else(|| panic!("{asset}: no Content-Security-Policy"));
+        assert!(
+            csp.contains("default-src 'self'") && csp.contains("frame-ancestors 'none'"),
+            "{asset}: {csp}"
+        );
+        assert_eq!(headers["x-content-type-options"], "nosniff", "{asset}");
+        assert_eq!(headers["x-frame-options"], "DENY", "{asset}");
+        assert_eq!(headers["referrer-policy"], "no-referrer", "{asset}");
+    }
+    for data in [
+        "/dashboard/api/sessions".to_owned(),
+        format!("/dashboard/api/sessions/{session_id}"),
+        format!("/dashboard/api/sessions/{session_id}/log"),
+    ] {
+        let response = reqwest::get(format!("{hub}{data}")).await.unwrap();
+        assert_eq!(response.status(), 200, "{data}");
+        let cache = response.headers()["cache-control"].to_str().unwrap();
+        assert!(cache.contains("no-store"), "{data}: {cache}");
+        assert_eq!(response.headers()["x-content-type-options"], "nosniff");
+    }
+    // A sparse log past the page's 32 MiB: refused, as the page's own read of it is.
+    let big = "big-session";
+    std::fs::File::create(dir.path().join("sessions").join(format!("{big}.jsonl")))
+        .unwrap()
+        .set_len(33 << 20)
+        .unwrap();
+    for url in [
+        format!("{hub}/dashboard/api/sessions/{big}"),
+        format!("{hub}/dashboard/api/sessions/{big}/log"),
+    ] {
+        let response = reqwest::get(&url).await.unwrap();
+        assert_eq!(response.status(), 422, "{url}");
+        let body: Value = response.json().await.unwrap();
+        assert!(
+            body["detail"].as_str().unwrap().contains("bytes"),
+            "{url}: {body}"
+        );
+    }
+    system.shutdown().await.unwrap();
+}
+
+/// A name from the Registration service is shown as text, and markup in the robot's
+/// speakers' names (not logged, so not shown) and in transcripts runs nowhere.
+#[tokio::test]
+async fn markup_in_names_and_transcripts_is_shown_as_text_in_chromium() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = cair::system::start(SystemConfig {
+        session_logs: true,
+        ..SystemConfig::on_free_ports(dir.path())
+    })
+    .await
+    .unwrap();
+    let hub = system.hub_url();
+    let registration = system
+        .registration
+        .expect("the voice services run (scripts/setup.sh)");
+    let hostile = "<img src=x onerror=\"window.__xss=1\">";
+    let created: Value = reqwest::Client::new()
+        .post(format!("http://{registration}/profiles"))
+        .json(&json!({"name": hostile, "gender": "f"}))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let registered = created["profile_id"]
+        .as_str()
+        .expect("a profile id")
+        .to_owned();
+    let mut session = common::Session::start(&hub, "BS", 1).await;
+    session
+        .client
+        .register(pepper_client::Speaker {
+            profile_id: registered.clone(),
+            name: hostile.into(),
+            gender: pepper_client::Gender::Female,
+        })
+        .unwrap();
+    let robot_named = session
+        .client
+        .register_new(
+            "<svg onload=\"window.__xss=2\">",
+            pepper_client::Gender::Male,
+        )
+        .unwrap();
+    session
+        .say(&[
+            (
+                &registered,
+                "<script>window.__xss=3</script> i love football",
+                2.0,
+            ),
+            (
+                &robot_named,
+                "me too <b onmouseover=\"window.__xss=4\">",
+                1.0,
+            ),
+        ])
+        .await;
+    let session_id = session.client.dialogue_state().extra["session"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+
+    let profile = tempfile::tempdir().unwrap();
+    let (_driver, client) = browser(profile.path()).await;
+    client
+        .goto(&format!("{hub}/dashboard?session={session_id}&lang=en"))
+        .await
+        .unwrap();
+    let started = Instant::now();
+    let names = loop {
+        let names = client
+            .execute(
+                "return [...document.querySelectorAll('tr.participant')].map(r => r.cells[0].textContent);",
+                vec![],
+            )
+            .await
+            .unwrap();
+        if names.as_array().is_some_and(|n| n.len() >= 2) {
+            break names;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(10),
+            "no rows: {names}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    let names: Vec<String> = serde_json::from_value(names).unwrap();
+    assert!(names.iter().any(|n| n == hostile), "{names:?}");
+    let injected = client
+        .execute(
+            "return [typeof window.__xss, document.querySelectorAll('main img, main script, main b, #participants svg').length];",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert_eq!(injected, json!(["undefined", 0]));
+    client
+        .goto(&format!("{hub}/dashboard?lang=en"))
+        .await
+        .unwrap();
+    let listed = client
+        .execute(
+            "return [typeof window.__xss, document.querySelectorAll('main img, main script').length];",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert_eq!(listed, json!(["undefined", 0]));
+    client.close().await.unwrap();
+    system.shutdown().await.unwrap();
+}

@@ -753,3 +753,124 @@ fn serve_refuses_a_public_address_without_auth() {
     assert_eq!(&*auth.authenticate(&token).unwrap().site, "school-a");
     assert!(!lines.contains(&token), "the file lines hold only the hash");
 }
+
+/// `cair profiles delete` with the wrong site or id erases nothing and says so (exit 1), rather
+/// than "erased 0 profile(s)" as if a data subject's request had been answered.
+#[test]
+fn cli_deletion_with_a_wrong_site_or_id_erases_nothing_and_says_so() {
+    use registration::store::{Gender, Store, Who};
+    let data = tempfile::tempdir().unwrap();
+    let store = Store::open_dir(data.path()).unwrap();
+    let who = Who {
+        site: "school-a",
+        actor: "test",
+    };
+    let ada = store
+        .create(who, "Ada", Gender::Female, None)
+        .unwrap()
+        .profile_id;
+    let eve = store
+        .create(who, "Eve", Gender::Female, None)
+        .unwrap()
+        .profile_id;
+    drop(store);
+    let a_dir = data.path().join("sessions").join("school-a");
+    std::fs::create_dir_all(&a_dir).unwrap();
+    let log = a_dir.join("s1.jsonl");
+    let text = format!("{{\"kind\":\"turn\",\"pieces\":[{{\"profile_id\":\"{ada}\"}}]}}\n");
+    std::fs::write(&log, &text).unwrap();
+    let cair = |args: &[&str]| {
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_cair"))
+            .args(args)
+            .arg("--data-dir")
+            .arg(data.path())
+            .output()
+            .unwrap();
+        (
+            output.status.code(),
+            String::from_utf8_lossy(&output.stdout).into_owned(),
+            String::from_utf8_lossy(&output.stderr).into_owned(),
+        )
+    };
+    let (ada, eve) = (ada.to_string(), eve.to_string());
+    let unknown = uuid::Uuid::new_v4().to_string();
+    let refused: [(&[&str], &str); 5] = [
+        // A mistyped site: nothing of it to erase.
+        (
+            &["profiles", "delete", "--site", "school-aa", "--all"],
+            "school-aa has no profiles",
+        ),
+        // Site A's profile named with site B: B has no such profile.
+        (
+            &[
+                "profiles",
+                "delete",
+                "--site",
+                "school-b",
+                "--profile",
+                &ada,
+            ],
+            "none of its session logs names it",
+        ),
+        (
+            &[
+                "profiles",
+                "delete",
+                "--site",
+                "school-a",
+                "--profile",
+                &unknown,
+            ],
+            &unknown,
+        ),
+        (
+            &["profiles", "delete", "--site", "../school-a", "--all"],
+            "not a site name",
+        ),
+        (
+            &[
+                "profiles",
+                "delete",
+                "--site",
+                "school-a",
+                "--profile",
+                "../registration",
+            ],
+            "--profile",
+        ),
+    ];
+    for (args, needle) in refused {
+        let (code, stdout, stderr) = cair(args);
+        assert_ne!(code, Some(0), "{args:?}: {stdout}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(!stdout.contains("erased"), "{args:?}: {stdout}");
+    }
+    let store = Store::open_dir(data.path()).unwrap();
+    assert_eq!(store.list("school-a").unwrap().len(), 2, "nothing erased");
+    assert_eq!(std::fs::read_to_string(&log).unwrap(), text);
+
+    // A profile already deleted (through the API) whose id a log still holds: the CLI
+    // finishes the job; once nothing is left, a second run says there is nothing.
+    store.delete(who, ada.parse().unwrap()).unwrap();
+    drop(store);
+    let delete_ada = [
+        "profiles",
+        "delete",
+        "--site",
+        "school-a",
+        "--profile",
+        &ada,
+    ];
+    let (code, stdout, _) = cair(&delete_ada);
+    assert_eq!(code, Some(0), "{stdout}");
+    assert!(stdout.contains("1 session log(s)"), "{stdout}");
+    assert!(!std::fs::read_to_string(&log).unwrap().contains(&ada));
+    let (code, _, stderr) = cair(&delete_ada);
+    assert_ne!(code, Some(0));
+    assert!(stderr.contains("nothing erased"), "{stderr}");
+    let (code, stdout, _) = cair(&["profiles", "delete", "--site", "school-a", "--all"]);
+    assert_eq!(code, Some(0));
+    assert!(stdout.contains("erased 1 profile"), "{stdout}");
+    let store = Store::open_dir(data.path()).unwrap();
+    assert!(store.list("school-a").unwrap().is_empty(), "{eve} erased");
+}

@@ -141,6 +141,13 @@ pub fn delete(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
         Some(id) => vec![id],
         None => store.list(site)?.iter().map(|p| p.profile_id).collect(),
     };
+    if ids.is_empty() {
+        // Most likely a mistyped site: "erased 0" would read as a request answered.
+        bail!(
+            "site {site} has no profiles in {}: nothing erased; check --site",
+            store.path().display()
+        );
+    }
     let who = Who {
         site,
         actor: CLI_ACTOR,
@@ -149,10 +156,6 @@ pub fn delete(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
     for id in &ids {
         if store.delete(who, *id)? {
             erased += 1;
-        } else if profile.is_some() {
-            // Already gone (deleted through the API, or a run cut off after this step): its
-            // traces in the logs are still pseudonymised, so a second run finishes the job.
-            eprintln!("site {site} has no profile {id} any more; rewriting its session logs");
         }
     }
     let pseudonyms: Vec<(String, String)> = ids
@@ -167,6 +170,19 @@ pub fn delete(data_dir: &Path, site: &str, profile: Option<Uuid>) -> anyhow::Res
         if rewrite_log(&path, &pseudonyms)? {
             logs_rewritten += 1;
         }
+    }
+    if let Some(id) = profile
+        && erased == 0
+    {
+        // Already gone (deleted through the API, or a run cut off after the erasure): its
+        // traces in the logs are still pseudonymised, so a second run finishes the job. With
+        // no trace either, the id is mistyped, another site's, or already erased: say so.
+        if logs_rewritten == 0 {
+            bail!(
+                "site {site} has no profile {id}, and none of its session logs names it: nothing erased; check --site and --profile"
+            );
+        }
+        eprintln!("site {site} has no profile {id} any more; its session logs were rewritten");
     }
     Ok(Deleted {
         profiles: erased,

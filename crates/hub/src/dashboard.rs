@@ -19,7 +19,8 @@ use std::path::Path;
 use std::sync::Arc;
 
 use axum::extract::{Path as UrlPath, State};
-use axum::http::{StatusCode, header};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::middleware::map_response;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use futures_util::stream::{self, Stream};
@@ -89,14 +90,50 @@ impl LiveFeed {
 }
 
 pub fn router() -> OpenApiRouter<AppState> {
-    OpenApiRouter::new()
-        .routes(routes!(page))
-        .routes(routes!(script))
-        .routes(routes!(style))
+    let data = OpenApiRouter::new()
         .routes(routes!(list_sessions))
         .routes(routes!(session))
         .routes(routes!(session_log_file))
         .routes(routes!(live))
+        .layer(map_response(no_store));
+    OpenApiRouter::new()
+        .routes(routes!(page))
+        .routes(routes!(script))
+        .routes(routes!(style))
+        .merge(data)
+        .layer(map_response(page_headers))
+}
+
+/// The page loads only its own script and style and is never framed; its address may hold
+/// the admin token (`/site/TOKEN/dashboard`), so it is sent on as no `Referer`.
+async fn page_headers(mut response: Response) -> Response {
+    let headers = response.headers_mut();
+    headers.insert(
+        header::CONTENT_SECURITY_POLICY,
+        HeaderValue::from_static(
+            "default-src 'self'; object-src 'none'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'",
+        ),
+    );
+    headers.insert(header::X_FRAME_OPTIONS, HeaderValue::from_static("DENY"));
+    headers.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        HeaderValue::from_static("nosniff"),
+    );
+    headers.insert(
+        header::REFERRER_POLICY,
+        HeaderValue::from_static("no-referrer"),
+    );
+    response
+}
+
+/// Names, transcripts and logs are kept by no cache: in the path form the request has no
+/// `Authorization` header, which is what keeps shared caches from storing an answer.
+async fn no_store(mut response: Response) -> Response {
+    response.headers_mut().insert(
+        header::CACHE_CONTROL,
+        HeaderValue::from_static("no-store, private"),
+    );
+    response
 }
 
 fn asset(content_type: &'static str, body: &'static str) -> Response {
@@ -313,6 +350,15 @@ async fn session_log_file(
     let id = checked_id(&id)?.to_owned();
     let dir = log_dir(&state, &caller)?;
     let path = dir.join(format!("{id}.jsonl"));
+    let metadata = tokio::fs::metadata(&path)
+        .await
+        .map_err(|_| HubError::NotFound(format!("no session {id}")))?;
+    // Read whole into memory below: bounded as the page's own read is (`read_records`).
+    if metadata.len() > MAX_LOG_BYTES {
+        return Err(HubError::MissingOrInvalidField(format!(
+            "the log of session {id} is over {MAX_LOG_BYTES} bytes"
+        )));
+    }
     let bytes = tokio::fs::read(&path)
         .await
         .map_err(|_| HubError::NotFound(format!("no session {id}")))?;

@@ -203,6 +203,9 @@ pub fn new_token() -> String {
     format!("cair_{}", hex::encode(random_key()))
 }
 
+/// The largest auth file read: thousands of tokens take a few hundred KB.
+const MAX_AUTH_FILE_BYTES: u64 = 1 << 20;
+
 /// Whether a presented token may be a token at all (bounded, URL- and header-safe).
 fn plausible_token(token: &str) -> bool {
     (16..=256).contains(&token.len())
@@ -214,11 +217,34 @@ fn plausible_token(token: &str) -> bool {
 impl Auth {
     /// Reads and checks an auth file.
     pub fn load(path: &Path) -> Result<Self, AuthFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| AuthFileError::Read {
-            path: path.display().to_string(),
+        use std::io::Read;
+        let origin = path.display().to_string();
+        let read = |source| AuthFileError::Read {
+            path: origin.clone(),
             source,
+        };
+        // Bounded: a wrong path (a disk image, `/dev/zero`) would otherwise be read whole, and
+        // TOML's error quotes the offending line, however long.
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|file| file.take(MAX_AUTH_FILE_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(read)?;
+        let invalid = |message: String| AuthFileError::Invalid {
+            path: origin.clone(),
+            message,
+        };
+        if bytes.len() as u64 > MAX_AUTH_FILE_BYTES {
+            return Err(invalid(format!(
+                "is over {MAX_AUTH_FILE_BYTES} bytes: not an auth file"
+            )));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            invalid(format!(
+                "is not UTF-8 text (byte {}): not an auth file",
+                e.utf8_error().valid_up_to()
+            ))
         })?;
-        Self::parse(&text, &path.display().to_string())
+        Self::parse(&text, &origin)
     }
 
     /// Checks the text of an auth file; `origin` names it in errors.
@@ -258,6 +284,17 @@ impl Auth {
                     return Err(invalid(format!(
                         "site {:?}: a token name must be 1-64 printable characters",
                         site.name
+                    )));
+                }
+                // The name is who the audit log says made a change: two tokens of one name
+                // would make its rows ambiguous.
+                if tokens
+                    .iter()
+                    .any(|t: &TokenRecord| *t.actor == *format!("{}/{}", site.name, token.name))
+                {
+                    return Err(invalid(format!(
+                        "site {:?}: two tokens are named {:?}",
+                        site.name, token.name
                     )));
                 }
                 if token.scopes.is_empty() {
@@ -633,11 +670,45 @@ mod tests {
                 "root",
             ),
             ("[[site]]\nname = \"a\"\n", "no token"),
+            (
+                &format!(
+                    "[[site]]\nname = \"a\"\n[[site.token]]\nname = \"pepper\"\nsha256 = \"{}\"\nscopes = [\"robot\"]\n\
+                     [[site.token]]\nname = \"pepper\"\nsha256 = \"{}\"\nscopes = [\"admin\"]\n",
+                    hash_token(ROBOT),
+                    hash_token(ADMIN)
+                ),
+                "two tokens are named \"pepper\"",
+            ),
         ];
         for (text, needle) in cases {
             let err = Auth::parse(text, "sites.toml").unwrap_err().to_string();
             assert!(err.contains(needle) && err.contains("sites.toml"), "{err}");
         }
+    }
+
+    #[test]
+    fn a_huge_or_binary_file_is_refused_unread() {
+        let dir = tempfile::tempdir().unwrap();
+        // A sparse 4 GiB file: read whole, it would take seconds and gigabytes.
+        let huge = dir.path().join("huge.toml");
+        std::fs::File::create(&huge)
+            .unwrap()
+            .set_len(4 << 30)
+            .unwrap();
+        let err = Auth::load(&huge).unwrap_err().to_string();
+        assert!(err.contains("huge.toml") && err.contains("bytes"), "{err}");
+        assert!(err.len() < 200, "{err}");
+        let binary = dir.path().join("binary.toml");
+        std::fs::write(&binary, b"[[site]]\nname = \"\xff\xfe\"\n").unwrap();
+        let err = Auth::load(&binary).unwrap_err().to_string();
+        assert!(
+            err.contains("binary.toml") && err.contains("UTF-8"),
+            "{err}"
+        );
+        let err = Auth::load(&dir.path().join("missing.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("missing.toml"), "{err}");
     }
 
     #[test]

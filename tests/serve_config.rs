@@ -54,6 +54,14 @@ fn a_bad_config_file_is_named_with_its_line() {
         stderr.contains("--hub-port") && stderr.contains("many"),
         "{stderr}"
     );
+    // A value starting with `-` is the key's value, not an unknown flag of its own.
+    std::fs::write(&file, "hub-port = -1\n").unwrap();
+    let (code, stderr) = serve_refused(&file, &[]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--hub-port") && stderr.contains("-1"),
+        "{stderr}"
+    );
 }
 
 fn free_ports(voice: VoiceServices, data: &std::path::Path) -> SystemConfig {

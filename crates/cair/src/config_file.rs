@@ -61,16 +61,19 @@ pub fn expand_serve_args(
 }
 
 fn read_bounded(path: &Path) -> Result<String, String> {
+    use std::io::Read as _;
     let name = path.display();
-    let size = std::fs::metadata(path)
-        .map_err(|e| format!("config file {name}: {e}"))?
-        .len();
-    if size > MAX_CONFIG_BYTES {
+    // Read with the bound rather than trusting the size: a FIFO or `/dev/zero` says 0 bytes.
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|file| file.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| format!("config file {name}: {e}"))?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
         return Err(format!(
-            "config file {name}: {size} bytes, more than the {MAX_CONFIG_BYTES} a configuration may have"
+            "config file {name}: more than the {MAX_CONFIG_BYTES} bytes a configuration may have"
         ));
     }
-    std::fs::read_to_string(path).map_err(|e| format!("config file {name}: {e}"))
+    String::from_utf8(bytes).map_err(|e| format!("config file {name}: not UTF-8 text: {e}"))
 }
 
 /// The flags a configuration file's text stands for, by key (each key is one flag, so the order
@@ -86,12 +89,18 @@ pub fn flags_from_toml(text: &str, known_flags: &[&str]) -> Result<Vec<String>, 
         }
     })?;
     let mut flags = Vec::new();
+    let mut seen: Vec<(String, &str)> = Vec::new();
     for (key, value) in &table {
         let flag = key.replace('_', "-");
         let at = || match line_of(text, key) {
             Some(line) => format!("line {line}: `{key}`"),
             None => format!("`{key}`"),
         };
+        // `hub_port` and `hub-port` are one flag: the second would silently win.
+        if let Some((_, first)) = seen.iter().find(|(f, _)| *f == flag) {
+            return Err(format!("{} sets the same flag as `{first}`", at()));
+        }
+        seen.push((flag.clone(), key));
         if flag == "config" || !known_flags.contains(&flag.as_str()) {
             return Err(format!(
                 "{} is not a setting of `cair serve` (keys are its flags without `--`; see `cair serve --help`)",
@@ -115,11 +124,13 @@ pub fn flags_from_toml(text: &str, known_flags: &[&str]) -> Result<Vec<String>, 
             toml::Value::Boolean(false) => {}
             // One flag with the items comma-separated (`hub-extra-ports = [5005, 5006]`): a
             // repeated flag would keep only its last value.
+            // `--flag=value`, so that clap takes a value starting with `-` (`hub-port = -1`) as
+            // the flag's value and names the flag when refusing it.
             toml::Value::Array(items) => {
                 let items: Option<Vec<String>> = items.iter().map(scalar).collect();
-                flags.extend([format!("--{flag}"), items.ok_or_else(bad)?.join(",")]);
+                flags.push(format!("--{flag}={}", items.ok_or_else(bad)?.join(",")));
             }
-            one => flags.extend([format!("--{flag}"), scalar(one).ok_or_else(bad)?]),
+            one => flags.push(format!("--{flag}={}", scalar(one).ok_or_else(bad)?)),
         }
     }
     Ok(flags)
@@ -159,13 +170,10 @@ mod tests {
         assert_eq!(
             flags,
             [
-                "--hub-port",
-                "5100",
+                "--hub-port=5100",
                 "--no-voice",
-                "--policy",
-                "BS",
-                "--speaker",
-                "a,b"
+                "--policy=BS",
+                "--speaker=a,b"
             ]
         );
     }
@@ -218,10 +226,8 @@ mod tests {
             os(&[
                 "cair",
                 "serve",
-                "--hub-port",
-                "5100",
-                "--policy",
-                "BS",
+                "--hub-port=5100",
+                "--policy=BS",
                 "--host",
                 "::1",
                 "--hub-port",
@@ -231,8 +237,26 @@ mod tests {
         let same = expand_serve_args(os(&["cair", "serve", &format!("--config={path}")]), FLAGS);
         assert_eq!(
             same.unwrap(),
-            os(&["cair", "serve", "--hub-port", "5100", "--policy", "BS"])
+            os(&["cair", "serve", "--hub-port=5100", "--policy=BS"])
         );
+    }
+
+    #[test]
+    fn a_flag_set_twice_under_two_spellings_is_refused() {
+        let e = flags_from_toml("hub-port = 5100\npolicy = \"N\"\nhub_port = 5200\n", FLAGS)
+            .unwrap_err();
+        assert!(
+            e.contains("hub_port") && e.contains("hub-port") && e.contains("same flag"),
+            "{e}"
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_endless_file_is_refused_at_the_bound() {
+        let e =
+            expand_serve_args(os(&["cair", "serve", "--config", "/dev/zero"]), FLAGS).unwrap_err();
+        assert!(e.contains("/dev/zero") && e.contains("more than"), "{e}");
     }
 
     #[test]

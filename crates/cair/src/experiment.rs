@@ -426,25 +426,73 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> 
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
-/// Runs the experiment and writes its outputs.
-pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
-    let started = Instant::now();
+/// Upper bounds of `cair experiment`'s counts, far above any study (the paper: 15 groups of
+/// 15 minutes): the whole plan is built in memory, a group number must stay below the policy's
+/// bits of its seed (`session_seed`), and the semaphore of `--jobs` panics past its maximum.
+const MAX_GROUPS: usize = 10_000;
+const MAX_JOBS: usize = 256;
+const MAX_MINUTES: f64 = 24.0 * 60.0;
+const MAX_FIT_CANDIDATES: usize = 10_000;
+const MAX_FIT_ROUNDS: usize = 64;
+/// The largest `--params` file (the defaults are about 2 kB of JSON).
+const MAX_PARAMS_BYTES: u64 = 1 << 20;
+
+/// Refuses what cannot make an experiment, naming the flag.
+fn check_args(args: &ExperimentArgs) -> anyhow::Result<()> {
     if args.policies.is_empty() || args.groups == 0 {
         bail!("nothing to run: give at least one policy and one group");
     }
-    if !(args.minutes.is_finite() && args.minutes > 0.0) {
-        bail!("--minutes must be positive");
+    // A policy named twice would run its groups twice, with the same seeds, and count them
+    // twice in the tests.
+    for (i, policy) in args.policies.iter().enumerate() {
+        if args.policies[..i].contains(policy) {
+            bail!("--policies names {} twice", policy.code());
+        }
+    }
+    if !(args.minutes.is_finite() && args.minutes > 0.0 && args.minutes <= MAX_MINUTES) {
+        bail!("--minutes must be positive and at most {MAX_MINUTES}");
+    }
+    for (flag, value, max) in [
+        ("--groups", args.groups, MAX_GROUPS),
+        ("--jobs", args.jobs, MAX_JOBS),
+        ("--fit-groups", args.fit_groups, MAX_GROUPS),
+        ("--fit-candidates", args.fit_candidates, MAX_FIT_CANDIDATES),
+        ("--fit-rounds", args.fit_rounds, MAX_FIT_ROUNDS),
+    ] {
+        if value > max {
+            bail!("{flag} is {value}, more than the {max} an experiment may have");
+        }
     }
     if args.fit && (args.fit_groups < 2 || args.fit_candidates == 0) {
         bail!("--fit needs --fit-groups ≥ 2 and --fit-candidates ≥ 1");
     }
+    Ok(())
+}
+
+/// The `--params` file's text, at most [`MAX_PARAMS_BYTES`].
+fn read_params(path: &Path) -> anyhow::Result<String> {
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|file| file.take(MAX_PARAMS_BYTES + 1).read_to_end(&mut bytes))
+        .with_context(|| format!("reading {}", path.display()))?;
+    if bytes.len() as u64 > MAX_PARAMS_BYTES {
+        bail!(
+            "{}: more than the {MAX_PARAMS_BYTES} bytes a parameters file may have",
+            path.display()
+        );
+    }
+    String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))
+}
+
+/// Runs the experiment and writes its outputs.
+pub async fn run(args: &ExperimentArgs) -> anyhow::Result<ExperimentOutcome> {
+    let started = Instant::now();
+    check_args(args)?;
     let policy_config = PolicyConfig::preset(&args.preset)?;
     let prior = match &args.params {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            SimulationParams::from_json(&text).with_context(|| format!("{}", path.display()))?
-        }
+        Some(path) => SimulationParams::from_json(&read_params(path)?)
+            .with_context(|| format!("{}", path.display()))?,
         None => SimulationParams::default(),
     };
     // Refuse before fitting, not after.
@@ -771,6 +819,47 @@ mod tests {
             session_seed(1, PolicyKind::Neutral, 3, true),
             session_seed(1, PolicyKind::CommunitySoft, 3, true)
         );
+    }
+
+    fn args(extra: &[&str]) -> ExperimentArgs {
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: ExperimentArgs,
+        }
+        let argv = ["experiment", "--out", "unused"].iter().chain(extra);
+        <Cli as clap::Parser>::try_parse_from(argv).unwrap().args
+    }
+
+    /// Absurd counts are refused naming the flag, before anything is built or started: they
+    /// overflowed, exhausted memory or panicked in tokio's semaphore.
+    #[test]
+    fn absurd_counts_and_repeated_policies_are_refused() {
+        check_args(&args(&[])).unwrap();
+        let huge = u64::MAX.to_string();
+        for (flag, value) in [
+            ("--groups", huge.as_str()),
+            ("--groups", "3000000000"),
+            ("--jobs", huge.as_str()),
+            ("--fit-candidates", huge.as_str()),
+            ("--fit-rounds", huge.as_str()),
+            ("--fit-groups", huge.as_str()),
+            ("--minutes", "1e300"),
+        ] {
+            let e = check_args(&args(&[flag, value])).unwrap_err().to_string();
+            assert!(e.contains(flag), "{flag} {value}: {e}");
+        }
+        let e = check_args(&args(&["--policies", "N,BH,N"]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("N twice"), "{e}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_endless_params_file_is_refused_at_the_bound() {
+        let e = read_params(Path::new("/dev/zero")).unwrap_err().to_string();
+        assert!(e.contains("/dev/zero") && e.contains("more than"), "{e}");
     }
 
     #[test]

@@ -183,11 +183,7 @@ pub fn check_path(path: impl AsRef<Path>) -> Result<CheckReport, OntologyError> 
     let format = Format::from_path(path).ok_or_else(|| OntologyError::UnknownFormat {
         path: path.to_owned(),
     })?;
-    let data = std::fs::read(path).map_err(|source| OntologyError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    Ok(check(&data, format))
+    Ok(check(&rdf::read_file(path)?, format))
 }
 
 /// Checks an ontology: syntax, structure, and the content of every topic in both languages.

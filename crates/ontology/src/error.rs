@@ -17,6 +17,14 @@ pub enum OntologyError {
         #[source]
         source: std::io::Error,
     },
+    /// The file is larger than an ontology may be.
+    #[error("{} is larger than {limit} bytes, the most an ontology file may have", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The limit, [`crate::MAX_ONTOLOGY_BYTES`].
+        limit: u64,
+    },
     /// The file extension does not name a supported RDF syntax.
     #[error("cannot tell the RDF syntax of {} from its extension (use .ttl, .owl, .rdf, .xml or .nt, or give the format)", path.display())]
     UnknownFormat {

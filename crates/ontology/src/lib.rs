@@ -88,7 +88,7 @@ pub use error::OntologyError;
 pub use language::{Language, PerLanguage, UnknownLanguage};
 pub use matching::{Polarity, TopicMatch};
 pub use model::{Ontology, Sentence, SentenceKind, Topic};
-pub use rdf::{CAIR_NS, Format};
+pub use rdf::{CAIR_NS, Format, MAX_ENTITY_EXPANSION, MAX_ONTOLOGY_BYTES};
 pub use text::normalize;
 
 /// The ontology shipped with the project (`ontology/cair-topics.ttl`), embedded at build time so a

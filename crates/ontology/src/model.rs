@@ -279,11 +279,7 @@ impl Ontology {
         format: Format,
     ) -> Result<Ontology, OntologyError> {
         let path = path.as_ref();
-        let data = std::fs::read(path).map_err(|source| OntologyError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Ontology::from_bytes(&data, format)
+        Ontology::from_bytes(&rdf::read_file(path)?, format)
     }
 
     /// Builds the model from a (possibly repaired) structure. Never fails: empty values are left

@@ -82,6 +82,7 @@ pub(crate) fn parse(data: &[u8], format: Format) -> Result<Vec<Triple>, Ontology
             }
         }
         Format::RdfXml => {
+            check_entity_expansion(data)?;
             let mut parser = oxrdfxml::RdfXmlParser::new().for_slice(data);
             while let Some(t) = parser.next() {
                 match t {
@@ -104,6 +105,141 @@ pub(crate) fn parse(data: &[u8], format: Format) -> Result<Vec<Triple>, Ontology
         }
     }
     Ok(triples)
+}
+
+/// The largest ontology file read, in bytes (the shipped one is about 160 kB): a larger one,
+/// or an endless one (`/dev/zero`), is refused instead of read into memory whole.
+pub const MAX_ONTOLOGY_BYTES: u64 = 64 << 20;
+
+/// Reads an ontology file of at most [`MAX_ONTOLOGY_BYTES`].
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, OntologyError> {
+    use std::io::Read as _;
+    let io = |source| OntologyError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let mut data = Vec::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_ONTOLOGY_BYTES + 1)
+        .read_to_end(&mut data)
+        .map_err(io)?;
+    if data.len() as u64 > MAX_ONTOLOGY_BYTES {
+        return Err(OntologyError::TooLarge {
+            path: path.to_owned(),
+            limit: MAX_ONTOLOGY_BYTES,
+        });
+    }
+    Ok(data)
+}
+
+/// The most bytes the entities of an RDF/XML document may expand to, declarations and
+/// references together. Protégé declares one entity per namespace (a few dozen bytes, used
+/// thousands of times); nested entities (the "billion laughs") make a kilobyte expand to
+/// gigabytes, which the RDF/XML parser builds in memory.
+pub const MAX_ENTITY_EXPANSION: u64 = 16 << 20;
+
+/// Refuses an RDF/XML document whose `<!ENTITY` declarations would expand beyond
+/// [`MAX_ENTITY_EXPANSION`], before the parser expands them. Declarations are read as the
+/// parser reads them (`<!ENTITY name "value">`, each value's references to earlier entities
+/// expanded); every `&name;` of the document counts, so the sum is an upper bound.
+fn check_entity_expansion(data: &[u8]) -> Result<(), OntologyError> {
+    let too_large = |offset: usize, what: String| {
+        let (line, column) = line_column(&data[..offset]);
+        OntologyError::Syntax {
+            format: Format::RdfXml,
+            line: Some(line),
+            column: Some(column),
+            message: format!("{what}: entities may expand to at most {MAX_ENTITY_EXPANSION} bytes"),
+        }
+    };
+    const DECLARATION: &[u8] = b"<!ENTITY";
+    let mut sizes: HashMap<&[u8], u64> = HashMap::new();
+    let mut total: u64 = 0;
+    let mut at = 0;
+    while let Some(found) = find(&data[at..], DECLARATION) {
+        let start = at + found;
+        at = start + DECLARATION.len();
+        let Some((name, value)) = entity_declaration(&data[at..]) else {
+            continue; // the parser says what is wrong with it
+        };
+        let size = expanded_size(value, &sizes);
+        total = total.saturating_add(size);
+        if size > MAX_ENTITY_EXPANSION || total > MAX_ENTITY_EXPANSION {
+            let name = String::from_utf8_lossy(name);
+            return Err(too_large(
+                start,
+                format!("entity {name:?} expands too much"),
+            ));
+        }
+        sizes.insert(name, size);
+    }
+    if sizes.is_empty() {
+        return Ok(());
+    }
+    let mut at = 0;
+    while let Some(found) = data[at..].iter().position(|&b| b == b'&') {
+        let start = at + found;
+        at = start + 1;
+        let Some((name, _)) = reference(&data[at..]) else {
+            continue;
+        };
+        total = total.saturating_add(sizes.get(name).copied().unwrap_or(0));
+        if total > MAX_ENTITY_EXPANSION {
+            let name = String::from_utf8_lossy(name);
+            return Err(too_large(
+                start,
+                format!("the references to entities up to this &{name}; expand too much"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn find(haystack: &[u8], needle: &[u8]) -> Option<usize> {
+    haystack.windows(needle.len()).position(|w| w == needle)
+}
+
+/// The name and quoted value of a declaration, from after `<!ENTITY` (`None` for an
+/// external one, `SYSTEM "..."`, which the parser refuses).
+fn entity_declaration(rest: &[u8]) -> Option<(&[u8], &[u8])> {
+    let trim = |s: &[u8]| -> usize { s.iter().take_while(|b| b.is_ascii_whitespace()).count() };
+    let mut rest = &rest[trim(rest)..];
+    if let Some(after) = rest.strip_prefix(b"%") {
+        rest = &after[trim(after)..];
+    }
+    let name_len = rest.iter().take_while(|b| !b.is_ascii_whitespace()).count();
+    let (name, rest) = rest.split_at(name_len);
+    // XML quotes a value with either quote character.
+    let rest = &rest[trim(rest)..];
+    let quote = *rest.first().filter(|&&b| b == b'"' || b == b'\'')?;
+    let rest = &rest[1..];
+    let end = rest.iter().position(|&b| b == quote)?;
+    Some((name, &rest[..end]))
+}
+
+/// The name of a reference `&name;`, from after the `&`, and the bytes the reference takes.
+fn reference(rest: &[u8]) -> Option<(&[u8], usize)> {
+    let name_len = rest
+        .iter()
+        .take_while(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.' | b':'))
+        .count();
+    (name_len > 0 && rest.get(name_len) == Some(&b';')).then(|| (&rest[..name_len], name_len + 2))
+}
+
+/// The length of an entity's value with its references to known entities expanded.
+fn expanded_size(value: &[u8], sizes: &HashMap<&[u8], u64>) -> u64 {
+    let mut size = value.len() as u64;
+    let mut at = 0;
+    while let Some(found) = value[at..].iter().position(|&b| b == b'&') {
+        at += found + 1;
+        if let Some((name, taken)) = reference(&value[at..])
+            && let Some(&inner) = sizes.get(name)
+        {
+            size = size.saturating_add(inner).saturating_sub(taken as u64);
+        }
+    }
+    size
 }
 
 /// 1-based line and column (in characters) of the end of `before`.

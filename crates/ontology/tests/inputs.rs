@@ -515,6 +515,87 @@ fn paths_and_formats() {
     );
 }
 
+/// RDF/XML entities: Protégé's namespace entities load; nested ones that would expand to
+/// gigabytes (the "billion laughs") are refused before the parser expands them, naming the
+/// line; an external entity is a syntax error, never a file read.
+#[test]
+fn rdf_xml_entities_are_bounded_and_never_read_files() {
+    let document = |dtd: &str, label: &str| {
+        format!(
+            r#"<?xml version="1.0"?>
+<!DOCTYPE rdf:RDF [
+<!ENTITY cair "{CAIR_NS}" >
+{dtd}
+]>
+<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" xmlns:owl="http://www.w3.org/2002/07/owl#" xmlns:rdfs="http://www.w3.org/2000/01/rdf-schema#">
+<owl:Class rdf:about="&cair;A"><rdfs:label xml:lang="en">{label}</rdfs:label></owl:Class>
+</rdf:RDF>
+"#
+        )
+    };
+    let o = Ontology::from_text(&document("", "a"), Format::RdfXml).expect("entities");
+    assert_eq!(o.topics()[0].id, "A");
+
+    let mut dtd = format!("<!ENTITY l0 \"{}\">\n", "x".repeat(100));
+    for level in 1..=8 {
+        let refs = format!("&l{};", level - 1).repeat(10);
+        dtd.push_str(&format!("<!ENTITY l{level} \"{refs}\">\n"));
+    }
+    let error = Ontology::from_text(&document(&dtd, "&l8;"), Format::RdfXml).unwrap_err();
+    assert!(
+        matches!(error, OntologyError::Syntax { line: Some(l), .. } if l > 4)
+            && error.to_string().contains("expand"),
+        "{error}"
+    );
+    // Each entity small, but referenced a million times.
+    let many = format!("<!ENTITY big \"{}\">", "y".repeat(1000));
+    let error =
+        Ontology::from_text(&document(&many, &"&big;".repeat(20_000)), Format::RdfXml).unwrap_err();
+    assert!(error.to_string().contains("expand"), "{error}");
+    // The same with values in single quotes, which XML allows as well.
+    let single = dtd.replace('"', "'");
+    let error = Ontology::from_text(&document(&single, "&l8;"), Format::RdfXml).unwrap_err();
+    assert!(error.to_string().contains("expand"), "{error}");
+    let report = check(document(&dtd, "&l8;").as_bytes(), Format::RdfXml);
+    assert!(!report.is_ok(), "{report}");
+
+    let secret = std::env::temp_dir().join(format!("cair-ontology-secret-{}", std::process::id()));
+    std::fs::write(&secret, "secret-content").unwrap();
+    let external = format!("<!ENTITY x SYSTEM \"file://{}\">", secret.display());
+    let loaded = Ontology::from_text(&document(&external, "&x;"), Format::RdfXml);
+    let _ = std::fs::remove_file(&secret);
+    match loaded {
+        Err(OntologyError::Syntax { .. }) => {}
+        Err(other) => panic!("{other}"),
+        Ok(o) => panic!(
+            "loaded an external entity: {:?}",
+            o.topics()[0].label(Language::En)
+        ),
+    }
+}
+
+/// A file larger than an ontology may be (here one without an end) is refused, not read
+/// into memory whole.
+#[cfg(unix)]
+#[test]
+fn an_endless_file_is_refused() {
+    let error = Ontology::from_path_with_format("/dev/zero", Format::Turtle).unwrap_err();
+    assert!(
+        matches!(error, OntologyError::TooLarge { limit, .. } if limit == ontology::MAX_ONTOLOGY_BYTES),
+        "{error}"
+    );
+    assert!(error.to_string().contains("/dev/zero"), "{error}");
+    let link = std::env::temp_dir().join(format!("cair-ontology-zero-{}.ttl", std::process::id()));
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let checked = ontology::check_path(&link);
+    let _ = std::fs::remove_file(&link);
+    assert!(
+        matches!(checked, Err(OntologyError::TooLarge { .. })),
+        "{checked:?}"
+    );
+}
+
 #[test]
 fn ontology_can_be_shared_between_threads() {
     fn shareable<T: Send + Sync + 'static>() {}

@@ -14,7 +14,7 @@
 //! pair of BH, BS, CH, CS (which includes BH-BS and CH-CS). A test that needs more sessions
 //! than a policy has is skipped with the reason, never a failure.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -305,7 +305,8 @@ pub fn comparisons() -> Vec<(Policy, Policy)> {
 /// file must not hide every other session of the study.
 ///
 /// # Errors
-/// Unreadable paths ([`StudyError::Io`]), a session id seen twice
+/// A path given that cannot be read ([`StudyError::Io`]; what cannot be read inside a
+/// directory given is skipped like a bad file), a session id seen twice
 /// ([`StudyError::DuplicateSession`]), no session at all ([`StudyError::NoSessions`]), or,
 /// when no file could be read, the first file's problem ([`StudyError::Malformed`]).
 pub fn analyze_paths(paths: &[PathBuf]) -> Result<Analysis, StudyError> {
@@ -348,24 +349,46 @@ fn collect_log_files(path: &Path, out: &mut Vec<PathBuf>) -> Result<(), StudyErr
         out.push(path.to_owned());
         return Ok(());
     }
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(path)
-        .map_err(io)?
+    let mut searched = HashSet::new();
+    search_dir(path, &mut searched, out).map_err(io)
+}
+
+/// The `.jsonl` files under `dir`, sorted, so that the analysis (and the choice of example
+/// sessions) is reproducible. Each directory is searched once (a symbolic link back up the
+/// tree would otherwise be followed for ever); what is found inside but cannot be read, or is
+/// not a regular file (a FIFO would block the analysis), is reported on stderr and skipped, as
+/// a bad log file is. Only `dir` itself failing is an error.
+fn search_dir(
+    dir: &Path,
+    searched: &mut HashSet<PathBuf>,
+    out: &mut Vec<PathBuf>,
+) -> std::io::Result<()> {
+    if !searched.insert(std::fs::canonicalize(dir)?) {
+        eprintln!("skipping {}: a directory already searched", dir.display());
+        return Ok(());
+    }
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?
         .map(|e| e.map(|e| e.path()))
-        .collect::<Result<_, _>>()
-        .map_err(io)?;
-    // Sorted, so that the analysis (and the choice of example sessions) is reproducible.
+        .collect::<Result<_, _>>()?;
     entries.sort();
     for entry in entries {
-        let is_dir = std::fs::metadata(&entry)
-            .map_err(|source| StudyError::Io {
-                path: entry.clone(),
-                source,
-            })?
-            .is_dir();
-        if is_dir {
-            collect_log_files(&entry, out)?;
+        let meta = match std::fs::metadata(&entry) {
+            Ok(meta) => meta,
+            Err(error) => {
+                eprintln!("skipping {}: {error}", entry.display());
+                continue;
+            }
+        };
+        if meta.is_dir() {
+            if let Err(error) = search_dir(&entry, searched, out) {
+                eprintln!("skipping {}: {error}", entry.display());
+            }
         } else if entry.extension().is_some_and(|e| e == "jsonl") {
-            out.push(entry);
+            if meta.is_file() {
+                out.push(entry);
+            } else {
+                eprintln!("skipping {}: not a regular file", entry.display());
+            }
         }
     }
     Ok(())

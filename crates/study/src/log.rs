@@ -8,7 +8,7 @@
 //! **API Boundary:** the field names are the schema agreed for the study (the Hub writes
 //! them, `cair analyze` reads them); change them only together with the Hub.
 
-use std::io::BufRead;
+use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -223,6 +223,11 @@ impl SessionLog {
     }
 }
 
+/// Longest line [`read_log`] reads, in bytes. The Hub's records are a few kilobytes (its turn
+/// limits bound the pieces and speakers); without a bound one line without a newline would be
+/// read into memory whole, whatever its size.
+pub const MAX_LINE_BYTES: usize = 4 << 20;
+
 /// Read every session in a JSON Lines log file (normally exactly one).
 ///
 /// # Errors
@@ -241,21 +246,40 @@ pub fn read_log_file(path: &Path) -> Result<Vec<SessionLog>, StudyError> {
 ///
 /// # Errors
 /// As [`read_log_file`].
-pub fn read_log(reader: impl BufRead, source: &Path) -> Result<Vec<SessionLog>, StudyError> {
+pub fn read_log(mut reader: impl BufRead, source: &Path) -> Result<Vec<SessionLog>, StudyError> {
     let malformed = |line: usize, message: String| StudyError::Malformed {
         path: source.to_owned(),
         line,
         message,
     };
     let mut sessions: Vec<SessionLog> = Vec::new();
-    for (index, line) in reader.lines().enumerate() {
-        let number = index + 1;
-        let line = line.map_err(|e| malformed(number, format!("unreadable line: {e}")))?;
+    let mut buffer = Vec::new();
+    for number in 1.. {
+        buffer.clear();
+        // One byte over the limit tells a line that is too long from one that fits.
+        let limit = MAX_LINE_BYTES as u64 + 1;
+        let read = (&mut reader)
+            .take(limit)
+            .read_until(b'\n', &mut buffer)
+            .map_err(|e| malformed(number, format!("unreadable line: {e}")))?;
+        if read == 0 {
+            break;
+        }
+        let content = buffer.strip_suffix(b"\n").unwrap_or(&buffer);
+        let content = content.strip_suffix(b"\r").unwrap_or(content);
+        if content.len() > MAX_LINE_BYTES {
+            return Err(malformed(
+                number,
+                format!("line longer than {MAX_LINE_BYTES} bytes: not a session log record"),
+            ));
+        }
+        let line = std::str::from_utf8(content)
+            .map_err(|e| malformed(number, format!("not UTF-8: {e}")))?;
         if line.trim().is_empty() {
             continue;
         }
         let value: serde_json::Value =
-            serde_json::from_str(&line).map_err(|e| malformed(number, format!("not JSON: {e}")))?;
+            serde_json::from_str(line).map_err(|e| malformed(number, format!("not JSON: {e}")))?;
         let Some(kind) = value.get("kind") else {
             return Err(malformed(number, "record without a \"kind\" field".into()));
         };

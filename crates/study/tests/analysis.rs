@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
-use study::log::{LogRecord, SessionStart, Speaker, SpeakerAmount, TurnRecord};
+use study::log::{LogRecord, MAX_LINE_BYTES, SessionStart, Speaker, SpeakerAmount, TurnRecord};
 use study::{Analysis, Metric, Policy, StudyError, analyze_paths};
 
 const SPEAKERS: [&str; 4] = ["alice", "bob", "carol", "dave"];
@@ -479,6 +479,54 @@ mod malformed {
         );
         assert_line(&["[1, 2]".to_owned()], 1, "without a \"kind\"");
         assert_line(&[String::new()], 0, "no session_start");
+    }
+
+    /// A directory with a symbolic link back up the tree, a FIFO and a dangling link named
+    /// `.jsonl`: searched once, without blocking on the FIFO, the good session analysed.
+    #[cfg(unix)]
+    #[test]
+    fn links_loops_and_fifos_in_a_directory_are_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = [START.to_owned(), turn_line(1)].join("\n");
+        std::fs::write(dir.path().join("a-good.jsonl"), good).unwrap();
+        std::os::unix::fs::symlink(dir.path(), dir.path().join("loop")).unwrap();
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        std::os::unix::fs::symlink("..", dir.path().join("sub/up")).unwrap();
+        std::os::unix::fs::symlink("/nonexistent/x", dir.path().join("dangling.jsonl")).unwrap();
+        let fifo = dir.path().join("pipe.jsonl");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo");
+        let root = dir.path().to_owned();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(analyze_paths(&[root]).map(|a| a.sessions.len()));
+        });
+        let analysed = rx
+            .recv_timeout(std::time::Duration::from_secs(20))
+            .expect("the analysis did not end");
+        // `loop` and `sub/up` lead back to the directory, which is not searched again (its
+        // session would be a duplicate, and the walk would not end).
+        assert_eq!(analysed.unwrap(), 1);
+    }
+
+    #[test]
+    fn an_overlong_line_or_bad_utf8_names_its_line() {
+        let long = format!(
+            "{{\"kind\":\"x\",\"pad\":\"{}\"}}",
+            "a".repeat(MAX_LINE_BYTES)
+        );
+        assert_line(&[START.to_owned(), long], 2, "longer than");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.jsonl");
+        let mut bytes = format!("{START}\n").into_bytes();
+        bytes.extend(b"{\"kind\":\"turn\xff\"}\n");
+        std::fs::write(&path, bytes).unwrap();
+        let err = analyze_paths(std::slice::from_ref(&path)).unwrap_err();
+        assert!(
+            matches!(err, StudyError::Malformed { line: 2, .. })
+                && err.to_string().contains("UTF-8"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -34,7 +34,7 @@ struct File {
     tail: Spanned<String>,
     function_words: Vec<Spanned<String>>,
     groups: HashMap<String, Spanned<String>>,
-    vocabularies: HashMap<String, Spanned<Vec<(String, String)>>>,
+    vocabularies: HashMap<String, Vec<(Spanned<String>, String)>>,
     refuse: RefuseFile,
     rules: Vec<RuleFile>,
 }
@@ -134,14 +134,27 @@ impl LanguageRules {
             .vocabularies
             .into_iter()
             .map(|(kind, phrases)| {
-                let pairs: Vec<(&'static str, &'static str)> = phrases
-                    .into_inner()
+                let pairs = phrases
                     .into_iter()
-                    .map(|(phrase, value)| (keep(phrase), keep(value)))
-                    .collect();
-                (keep(kind), &*Box::leak(pairs.into_boxed_slice()))
+                    .map(|(phrase, value)| {
+                        let span = phrase.span();
+                        let phrase = phrase.into_inner();
+                        // Matched word by word against folded tokens: a phrase not in that
+                        // form would never match, silently.
+                        match phrase.split('_').find(|w| w.is_empty() || !is_folded(w)) {
+                            Some(word) => Err(error(
+                                Some(span),
+                                format!(
+                                    "vocabulary {kind:?}: phrase {phrase:?}: word {word:?} is not in folded form"
+                                ),
+                            )),
+                            None => Ok((keep(phrase), keep(value))),
+                        }
+                    })
+                    .collect::<Result<Vec<(&'static str, &'static str)>, _>>()?;
+                Ok((keep(kind), &*Box::leak(pairs.into_boxed_slice())))
             })
-            .collect();
+            .collect::<Result<_, RulesError>>()?;
         let tail_span = file.tail.span();
         let tail = keep(file.tail.into_inner());
         Pattern::compile(tail, |_| None, |_| None)

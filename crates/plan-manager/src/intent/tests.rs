@@ -544,6 +544,16 @@ fn a_broken_request_file_is_refused_naming_file_and_line() {
         ),
         ("{lang:language}", "{lang:languages}", "unknown vocabulary"),
         ("\"ok\",", "\"Okay\",", "not in folded form"),
+        (
+            "[\"forwards\", \"forward\"]",
+            "[\"Forwards\", \"forward\"]",
+            "not in folded form",
+        ),
+        (
+            "[\"forwards\", \"forward\"]",
+            "[\"for__wards\", \"forward\"]",
+            "\"\"",
+        ),
     ];
     for (from, to, message) in cases {
         let (error, line) = broken(from, to);

@@ -439,6 +439,33 @@ async fn every_error_is_json_with_a_request_id() {
     system.shutdown().await.unwrap();
 }
 
+/// No answer is kept by a cache: dialogue states, names and transcripts pass through them.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn answers_are_marked_for_no_cache() {
+    let (system, _data) = start_system().await;
+    let hub = system.hub_url();
+    let mut urls = vec![
+        format!("{hub}/CAIR_hub"),
+        format!("{hub}/health"),
+        format!("{hub}/nope"),
+        format!("http://{}/health", system.dialogue_manager),
+    ];
+    if let Some(registration) = system.registration {
+        urls.push(format!("http://{registration}/profiles"));
+    }
+    for url in urls {
+        let response = http().get(&url).send().await.unwrap();
+        let cache = response.headers().get("cache-control").cloned();
+        println!("{url}: {} {cache:?}", response.status());
+        assert_eq!(
+            cache.as_ref().and_then(|v| v.to_str().ok()),
+            Some("no-store"),
+            "{url}"
+        );
+    }
+    system.shutdown().await.unwrap();
+}
+
 /// An error that quotes what the client sent quotes a bounded part of it: a megabyte of
 /// language went back whole, or (over the error rewriter's buffer) lost its error name.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

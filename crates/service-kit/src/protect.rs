@@ -11,6 +11,7 @@
 //! - gives a request's body a deadline: a client that trickles its body (slowloris) would
 //!   otherwise hold one of those requests for ever, and a few such clients would lock every
 //!   other client out; past it the request is answered 408 `body_timeout`;
+//! - marks every answer `Cache-Control: no-store` unless its route chose otherwise;
 //! - makes every error answer JSON (`{"error", "detail", "request_id"}`), including axum's
 //!   own plain-text and empty ones (404, 405, 413, query rejections), and hides the detail
 //!   of 5xx answers (it goes to the log under the request id).
@@ -533,6 +534,13 @@ async fn finish(response: Response, id: &str) -> Response {
     if let Ok(value) = HeaderValue::from_str(id) {
         response.headers_mut().insert(REQUEST_ID_HEADER, value);
     }
+    // Answers hold names, transcripts and dialogue states: no cache keeps them unless a route
+    // says otherwise (robots behind a school's proxy; the `/site/TOKEN` form has no
+    // `Authorization` header, which is what keeps shared caches from storing an answer).
+    response
+        .headers_mut()
+        .entry(header::CACHE_CONTROL)
+        .or_insert(HeaderValue::from_static("no-store"));
     response
 }
 

@@ -97,3 +97,29 @@ async fn voice_services_are_required_unless_turned_off() {
     assert_eq!(health.status(), 200);
     system.shutdown().await.unwrap();
 }
+
+/// A file that cannot be read is named with the OS's reason, said once (the message quoted
+/// its cause and the printer added the cause again).
+#[test]
+fn an_unreadable_auth_file_is_named_with_its_reason_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cair.toml");
+    let missing = dir.path().join("sites.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "no-voice = true\nauth = {:?}\n",
+            missing.display().to_string()
+        ),
+    )
+    .unwrap();
+    let (code, stderr) = serve_refused(&file, &[]);
+    assert_eq!(code, Some(1), "{stderr}");
+    let reason = std::io::Error::from(std::io::ErrorKind::NotFound).to_string();
+    assert!(stderr.contains("sites.toml"), "{stderr}");
+    assert_eq!(
+        stderr.matches("No such file").count(),
+        1,
+        "{stderr} ({reason})"
+    );
+}

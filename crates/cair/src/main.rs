@@ -296,7 +296,7 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(error) => {
-            eprintln!("cair: {error:#}");
+            eprintln!("cair: {}", service_kit::error_text(error.as_ref()));
             ExitCode::FAILURE
         }
     }

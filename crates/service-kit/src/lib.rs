@@ -296,17 +296,33 @@ pub async fn bind(host: &str, port: u16, tls: &tls::TlsArgs) -> std::io::Result<
 
 /// A service binary's exit status: `result`'s error, if any, on stderr after the service's
 /// name (`{:#}`, so an `anyhow` error shows its causes).
-pub fn exit_code<E: std::fmt::Display>(
-    service: &str,
-    result: Result<(), E>,
-) -> std::process::ExitCode {
+pub fn exit_code<E>(service: &str, result: Result<(), E>) -> std::process::ExitCode
+where
+    E: AsRef<dyn std::error::Error + Send + Sync + 'static>,
+{
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("{service}: {error:#}");
+            eprintln!("{service}: {}", error_text(error.as_ref()));
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// An error and its causes, `outer: inner: ...`, each said once: many messages quote their
+/// cause already (`cannot read FILE: {source}`), which printed the OS error twice.
+pub fn error_text(error: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(inner) = cause {
+        let part = inner.to_string();
+        if !text.ends_with(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
+        cause = inner.source();
+    }
+    text
 }
 
 /// Serves `router` on an already-bound listener (plain, or TLS) until `shutdown` resolves,
@@ -324,6 +340,32 @@ pub async fn serve(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_error_chain_says_each_cause_once() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("cannot read sites.toml: {source}")]
+        struct Quoting {
+            source: std::io::Error,
+        }
+        #[derive(Debug, thiserror::Error)]
+        #[error("starting the hub")]
+        struct Outer(#[source] Quoting);
+        let missing = || std::io::Error::from(std::io::ErrorKind::NotFound);
+        let text = error_text(&Outer(Quoting { source: missing() }));
+        assert_eq!(
+            text,
+            format!("starting the hub: cannot read sites.toml: {}", missing())
+        );
+        // A cause its message does not quote is added.
+        #[derive(Debug, thiserror::Error)]
+        #[error("cannot read sites.toml")]
+        struct Plain(#[source] std::io::Error);
+        assert_eq!(
+            error_text(&Plain(missing())),
+            format!("cannot read sites.toml: {}", missing())
+        );
+    }
     use axum::body::Body;
     use axum::routing::post;
     use tower::ServiceExt;

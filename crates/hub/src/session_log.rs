@@ -532,7 +532,13 @@ pub fn append(dir: &Path, session_id: &str, records: &[LogRecord]) -> std::io::R
         .create(true)
         .append(true)
         .open(&path)?;
-    file.write_all(&buffer)?;
+    let before = file.metadata()?.len();
+    if let Err(error) = file.write_all(&buffer) {
+        // A part of a record (the disk filled) would run into the next turn's line and make
+        // the file unreadable from there: it is cut off, leaving whole lines as before.
+        let _ = file.set_len(before);
+        return Err(error);
+    }
     Ok(Appended {
         bytes: buffer.len() as u64,
         new_file,

@@ -278,8 +278,19 @@ pub fn read_log(mut reader: impl BufRead, source: &Path) -> Result<Vec<SessionLo
         if line.trim().is_empty() {
             continue;
         }
-        let value: serde_json::Value =
-            serde_json::from_str(line).map_err(|e| malformed(number, format!("not JSON: {e}")))?;
+        let value: serde_json::Value = match serde_json::from_str(line) {
+            Ok(value) => value,
+            // The last line cut off mid-record (the Hub stopped while writing it, or the disk
+            // filled): the session's earlier turns are whole, so they are kept.
+            Err(e) if !buffer.ends_with(b"\n") && e.is_eof() => {
+                eprintln!(
+                    "{}:{number}: the last line is cut off (a record the Hub did not finish writing); read without it",
+                    source.display()
+                );
+                break;
+            }
+            Err(e) => return Err(malformed(number, format!("not JSON: {e}"))),
+        };
         let Some(kind) = value.get("kind") else {
             return Err(malformed(number, "record without a \"kind\" field".into()));
         };

@@ -383,6 +383,24 @@ mod malformed {
         assert!(analysis.is_ok(), "{:?}", analysis.err());
     }
 
+    /// The Hub stopped while writing its last record: the turns before it are kept. The same
+    /// cut line with more after it is damage, and the file is refused naming it.
+    #[test]
+    fn a_cut_off_last_line_loses_only_itself() {
+        let cut: String = turn_line(3).chars().take(120).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cut.jsonl");
+        let text = [START.to_owned(), turn_line(1), turn_line(2), cut.clone()].join("\n");
+        std::fs::write(&path, text).unwrap();
+        let logs = study::log::read_log_file(&path).unwrap();
+        assert_eq!(logs[0].turns.len(), 2);
+        assert_line(
+            &[START.to_owned(), turn_line(1), cut, turn_line(2)],
+            3,
+            "not JSON",
+        );
+    }
+
     #[test]
     fn unknown_kinds_and_fields_are_ignored() {
         let extra = turn_line(2).replace(r#""topic":null"#, r#""topic":null,"new_field":[1,2]"#);

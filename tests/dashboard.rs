@@ -81,6 +81,23 @@ async fn browser(profile: &std::path::Path) -> (Driver, Client) {
 }
 
 /// What the page shows of each participant: id, speaking time, addressed, community.
+/// The whole system on free loopback ports with session logs on, and its data directory.
+async fn start_logging() -> (cair::system::System, tempfile::TempDir) {
+    start_with(PolicyKind::Neutral).await
+}
+
+async fn start_with(policy: PolicyKind) -> (cair::system::System, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let system = cair::system::start(SystemConfig {
+        session_logs: true,
+        policy,
+        ..SystemConfig::on_free_ports(dir.path())
+    })
+    .await
+    .unwrap();
+    (system, dir)
+}
+
 async fn shown(client: &Client) -> Vec<(String, String, String, String)> {
     let value = client
         .execute(
@@ -95,14 +112,7 @@ async fn shown(client: &Client) -> Vec<(String, String, String, String)> {
 
 #[tokio::test]
 async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
-    let dir = tempfile::tempdir().unwrap();
-    let system = cair::system::start(SystemConfig {
-        session_logs: true,
-        policy: PolicyKind::CommunitySoft,
-        ..SystemConfig::on_free_ports(dir.path())
-    })
-    .await
-    .unwrap();
+    let (system, _dir) = start_with(PolicyKind::CommunitySoft).await;
     let hub = system.hub_url();
     let mut session = common::Session::start(&hub, "CS", 3).await;
     // A fifth participant registered with the Registration service: the page names them and
@@ -291,13 +301,7 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
 
 #[tokio::test]
 async fn the_session_list_and_bad_ids() {
-    let dir = tempfile::tempdir().unwrap();
-    let system = cair::system::start(SystemConfig {
-        session_logs: true,
-        ..SystemConfig::on_free_ports(dir.path())
-    })
-    .await
-    .unwrap();
+    let (system, _dir) = start_logging().await;
     let hub = system.hub_url();
     let config = ClientConfig::new(&hub);
     let (mut client, _) = PepperClient::connect(config).await.unwrap();
@@ -332,13 +336,7 @@ async fn the_session_list_and_bad_ids() {
 /// kept by no cache; a log too large for the page is refused, not read into memory.
 #[tokio::test]
 async fn the_page_is_locked_down_and_its_data_is_never_cached() {
-    let dir = tempfile::tempdir().unwrap();
-    let system = cair::system::start(SystemConfig {
-        session_logs: true,
-        ..SystemConfig::on_free_ports(dir.path())
-    })
-    .await
-    .unwrap();
+    let (system, dir) = start_logging().await;
     let hub = system.hub_url();
     let (mut client, _) = PepperClient::connect(ClientConfig::new(&hub))
         .await
@@ -406,13 +404,7 @@ async fn the_page_is_locked_down_and_its_data_is_never_cached() {
 /// speakers' names (not logged, so not shown) and in transcripts runs nowhere.
 #[tokio::test]
 async fn markup_in_names_and_transcripts_is_shown_as_text_in_chromium() {
-    let dir = tempfile::tempdir().unwrap();
-    let system = cair::system::start(SystemConfig {
-        session_logs: true,
-        ..SystemConfig::on_free_ports(dir.path())
-    })
-    .await
-    .unwrap();
+    let (system, _dir) = start_logging().await;
     let hub = system.hub_url();
     let registration = system
         .registration

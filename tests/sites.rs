@@ -158,6 +158,21 @@ fn logs(dir: &Path) -> Vec<PathBuf> {
     hub::session_log::log_files(dir).unwrap_or_default()
 }
 
+/// `cair ARGS --data-dir DATA`: its exit code, stdout and stderr.
+fn cair_on(data: &Path, args: &[&str]) -> (Option<i32>, String, String) {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_cair"))
+        .args(args)
+        .arg("--data-dir")
+        .arg(data)
+        .output()
+        .unwrap();
+    (
+        output.status.code(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
 fn wav(speaker: &str, indices: std::ops::Range<usize>) -> Vec<u8> {
     test_support::voice::wav(
         &test_support::fsdd::digits(speaker, indices, 16_000),
@@ -538,18 +553,9 @@ async fn a_data_subject_is_exported_and_erased_with_the_cli() {
     system.shutdown().await.unwrap();
 
     let cair = |args: &[&str]| {
-        let output = std::process::Command::new(env!("CARGO_BIN_EXE_cair"))
-            .args(args)
-            .arg("--data-dir")
-            .arg(data.path())
-            .output()
-            .unwrap();
-        assert!(
-            output.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        String::from_utf8(output.stdout).unwrap()
+        let (code, stdout, stderr) = cair_on(data.path(), args);
+        assert_eq!(code, Some(0), "{args:?}: {stderr}");
+        stdout
     };
     let export: Value = serde_json::from_str(&cair(&[
         "profiles",
@@ -779,19 +785,7 @@ fn cli_deletion_with_a_wrong_site_or_id_erases_nothing_and_says_so() {
     let log = a_dir.join("s1.jsonl");
     let text = format!("{{\"kind\":\"turn\",\"pieces\":[{{\"profile_id\":\"{ada}\"}}]}}\n");
     std::fs::write(&log, &text).unwrap();
-    let cair = |args: &[&str]| {
-        let output = std::process::Command::new(env!("CARGO_BIN_EXE_cair"))
-            .args(args)
-            .arg("--data-dir")
-            .arg(data.path())
-            .output()
-            .unwrap();
-        (
-            output.status.code(),
-            String::from_utf8_lossy(&output.stdout).into_owned(),
-            String::from_utf8_lossy(&output.stderr).into_owned(),
-        )
-    };
+    let cair = |args: &[&str]| cair_on(data.path(), args);
     let (ada, eve) = (ada.to_string(), eve.to_string());
     let unknown = uuid::Uuid::new_v4().to_string();
     let refused: [(&[&str], &str); 5] = [

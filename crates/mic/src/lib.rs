@@ -66,8 +66,8 @@ pub use words::{Gender, Language, age_from_words, gender_from_words};
 /// The most bytes one command read takes (the original clients' `recv(1024)`).
 pub const MAX_COMMAND_BYTES: usize = 1024;
 /// Connections served at once per port (one robot needs one each), so idle or stuck clients
-/// cannot use up the file descriptors; at the cap the connection idle the longest is closed to
-/// make room, or the newcomer when every one is busy.
+/// cannot use up the file descriptors; at the cap the connection silent the longest (its client
+/// never sent anything) is closed to make room, or the newcomer when there is none such.
 pub const MAX_CONNECTIONS_PER_PORT: usize = 32;
 
 /// Why the bridge failed.
@@ -199,7 +199,9 @@ pub(crate) fn command_text(bytes: &[u8]) -> Result<String, MicError> {
 /// What a connection closed to make room for a newcomer ([`Slot::idle_until`]) read: nothing,
 /// as if the client had closed it.
 pub(crate) fn closed_to_make_room<T>() -> Result<Option<T>, MicError> {
-    tracing::warn!("connection idle the longest at the cap; closed to make room for a new one");
+    tracing::warn!(
+        "connection whose client never spoke, the longest waiting at the cap; closed to make room for a new one"
+    );
     Ok(None)
 }
 
@@ -297,7 +299,7 @@ fn admitted(config: &MicConfig, peer: std::net::SocketAddr, which: &str) -> bool
 }
 
 /// A connection slot, or `None` (the connection is dropped, i.e. closed) when the port is full
-/// of busy connections.
+/// of connections whose clients have spoken.
 fn slot_or_refuse(
     slots: &Arc<slots::PortSlots>,
     peer: std::net::SocketAddr,
@@ -305,7 +307,7 @@ fn slot_or_refuse(
 ) -> Option<Slot> {
     let slot = slots.admit();
     if slot.is_none() {
-        tracing::warn!(%peer, listener = which, limit = MAX_CONNECTIONS_PER_PORT, "too many busy connections; closed");
+        tracing::warn!(%peer, listener = which, limit = MAX_CONNECTIONS_PER_PORT, "too many connections, none of them silent; closed");
     }
     slot
 }

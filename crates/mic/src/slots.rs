@@ -1,14 +1,17 @@
 //! The connection slots of one port: at most [`MAX_CONNECTIONS_PER_PORT`] connections, and at
-//! the cap the one idle the longest makes room for a newcomer.
+//! the cap the one that has waited longest without its client ever saying anything makes room
+//! for a newcomer.
 //!
 //! The robot protocol has no authentication. Refusing newcomers at the cap let 32 silent
 //! connections from anyone keep the robot out for as long as they stayed open; a deadline on
 //! the first message would break the robot, which may stay silent as long as it likes (its log
-//! connection sends only after a turn). A connection is idle while it waits for the client's
-//! next message, busy while it works for the client (recording a turn, enrolling); only idle
-//! ones are closed, so a turn in progress is never cut. The robot's own connections are idle
-//! for the seconds between its turns, so an attacker must open 32 connections within one such
-//! pause to close one of them: `--allow-peer` is the way to serve the robot alone.
+//! connection sends only after a turn). Only a connection that is waiting for its client and
+//! has never heard from it may be closed: a robot's connection, once it has sent its first
+//! `sentence_type`, command or log line, is never closed to make room (closing any idle one
+//! would let 32 new connections kick the robot out while it speaks; the 2024 client exits when
+//! its microphone or log socket goes away). A robot's connection that has not spoken yet is
+//! closed only after every older silent one, and `--allow-peer` is the way to serve the robot
+//! alone.
 
 use std::collections::HashMap;
 use std::future::Future;
@@ -32,6 +35,8 @@ pub(crate) struct PortSlots {
 struct Entry {
     /// `Some` while the connection waits for its client.
     idle_since: Option<Instant>,
+    /// Whether the client has sent anything.
+    heard: bool,
     close: Arc<Notify>,
 }
 
@@ -48,13 +53,15 @@ impl PortSlots {
         })
     }
 
-    /// A slot for a new connection (idle until it is read from), closing the longest-idle
-    /// connection at the cap; `None` when every connection is busy.
+    /// A slot for a new connection (idle until it is read from), closing at the cap the
+    /// connection that has waited longest without ever hearing from its client; `None` when
+    /// there is none such.
     pub(crate) fn admit(self: &Arc<Self>) -> Option<Slot> {
         let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
         if open.len() >= self.limit {
             let longest_idle = open
                 .iter()
+                .filter(|(_, entry)| !entry.heard)
                 .filter_map(|(id, entry)| entry.idle_since.map(|since| (since, *id)))
                 .min()
                 .map(|(_, id)| id)?;
@@ -69,6 +76,7 @@ impl PortSlots {
             id,
             Entry {
                 idle_since: Some(Instant::now()),
+                heard: false,
                 close: close.clone(),
             },
         );
@@ -94,8 +102,9 @@ pub struct Slot {
 }
 
 impl Slot {
-    /// `wait` (a read of the client's next message) with the connection marked idle: `None`
-    /// when the connection was closed to make room before the client said anything.
+    /// `wait` (a read of the client's next message) with the connection marked idle, and
+    /// heard from once it is done: `None` when the connection was closed to make room before
+    /// the client said anything.
     pub(crate) async fn idle_until<T>(&self, wait: impl Future<Output = T>) -> Option<T> {
         if !self.set_idle(true) {
             return None;
@@ -111,12 +120,14 @@ impl Slot {
             .flatten()
     }
 
-    /// Marks the connection idle or busy; false when it was closed to make room.
+    /// Marks the connection idle (waiting for its client) or busy (it has heard from it);
+    /// false when it was closed to make room.
     fn set_idle(&self, idle: bool) -> bool {
         let mut open = self.port.open.lock().unwrap_or_else(|e| e.into_inner());
         match open.get_mut(&self.id) {
             Some(entry) => {
                 entry.idle_since = idle.then(Instant::now);
+                entry.heard |= !idle;
                 true
             }
             None => false,
@@ -136,26 +147,28 @@ mod tests {
     use super::*;
 
     #[tokio::test]
-    async fn at_the_cap_the_longest_idle_goes_and_busy_ones_stay() {
-        let port = PortSlots::with_limit(2);
+    async fn at_the_cap_the_longest_silent_goes_and_those_heard_from_stay() {
+        let port = PortSlots::with_limit(3);
         let a = port.admit().unwrap();
         let b = port.admit().unwrap();
-        // a is busy (working for its client): b, idle, goes.
-        assert!(a.set_idle(false));
         let c = port.admit().unwrap();
-        assert_eq!(port.len(), 2);
-        assert_eq!(b.idle_until(std::future::pending::<()>()).await, None);
-        // Both idle, a since before c: a goes.
-        assert!(a.set_idle(true));
-        assert!(c.set_idle(false) && c.set_idle(true));
+        // a has heard from its client (and waits again): it is never closed. b, silent since
+        // before c, goes.
+        assert!(a.set_idle(false) && a.set_idle(true));
         let d = port.admit().unwrap();
-        assert_eq!(a.idle_until(std::future::pending::<()>()).await, None);
-        assert!(c.set_idle(true), "c stays");
-        // Every connection busy: a newcomer is refused and nobody is closed.
-        assert!(c.set_idle(false) && d.set_idle(false));
+        assert_eq!(port.len(), 3);
+        assert_eq!(b.idle_until(std::future::pending::<()>()).await, None);
+        let e = port.admit().unwrap();
+        assert_eq!(c.idle_until(std::future::pending::<()>()).await, None);
+        // d busy, then waiting again: heard from. e, silent, goes next.
+        assert!(d.set_idle(false) && d.set_idle(true));
+        let f = port.admit().unwrap();
+        assert_eq!(e.idle_until(std::future::pending::<()>()).await, None);
+        // Every connection heard from: a newcomer is refused and nobody is closed.
+        assert!(f.set_idle(false) && f.set_idle(true));
         assert!(port.admit().is_none());
-        assert_eq!(port.len(), 2);
-        assert!(c.set_idle(true) && d.set_idle(true));
+        assert_eq!(port.len(), 3);
+        assert!(a.set_idle(true) && d.set_idle(true) && f.set_idle(true));
     }
 
     #[tokio::test]

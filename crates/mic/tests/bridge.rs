@@ -844,9 +844,10 @@ async fn only_allowed_peers_are_served() {
 }
 
 /// Silent connections from anyone used to fill a port's 32 slots and keep the robot out for as
-/// long as they stayed open; now the robot's connection closes the one idle the longest.
+/// long as they stayed open; now a newcomer closes the one silent the longest, and a connection
+/// whose client has spoken is never closed (else 32 new ones would kick the robot out).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn at_the_cap_the_longest_idle_connection_makes_room() {
+async fn at_the_cap_a_silent_connection_makes_room_and_one_heard_from_stays() {
     let dir = tempfile::tempdir().unwrap();
     let bridge = start_bridge(MicConfig::default(), &noise(0.5, 22), dir.path()).await;
     for port in [bridge.recorder, bridge.registration] {
@@ -859,11 +860,15 @@ async fn at_the_cap_the_longest_idle_connection_makes_room() {
         assert!(until_closed(&mut squatters[0]).await.is_empty(), "{port}");
         if port == bridge.registration {
             assert_unknown_command_answered(&mut robot).await;
-            // The squatter that spoke since is idle for less time than the others.
-            assert_unknown_command_answered(&mut squatters[1]).await;
-            let _second_robot = TcpStream::connect(port).await.unwrap();
-            assert!(until_closed(&mut squatters[2]).await.is_empty());
-            assert_unknown_command_answered(&mut squatters[1]).await;
+            // Heard from now: more newcomers than slots close the squatters, never the robot.
+            let mut newcomers = Vec::new();
+            for _ in 0..mic::MAX_CONNECTIONS_PER_PORT + 8 {
+                newcomers.push(TcpStream::connect(port).await.unwrap());
+            }
+            for squatter in &mut squatters[1..] {
+                assert!(until_closed(squatter).await.is_empty());
+            }
+            assert_unknown_command_answered(&mut robot).await;
         }
         let mut b = [0u8; 16];
         let still_open = tokio::time::timeout(Duration::from_millis(300), robot.read(&mut b)).await;

@@ -98,6 +98,25 @@ async fn start_with(policy: PolicyKind) -> (cair::system::System, tempfile::Temp
     (system, dir)
 }
 
+/// The id of the session a client is in.
+fn session_id(client: &PepperClient) -> String {
+    client.dialogue_state().extra["session"]["id"]
+        .as_str()
+        .expect("the Hub names the session")
+        .to_owned()
+}
+
+/// Chromium showing the session's page (in English), with its profile directory.
+async fn show_session(hub: &str, session_id: &str) -> (tempfile::TempDir, Driver, Client) {
+    let profile = tempfile::tempdir().unwrap();
+    let (driver, client) = browser(profile.path()).await;
+    client
+        .goto(&format!("{hub}/dashboard?session={session_id}&lang=en"))
+        .await
+        .unwrap();
+    (profile, driver, client)
+}
+
 async fn shown(client: &Client) -> Vec<(String, String, String, String)> {
     let value = client
         .execute(
@@ -144,17 +163,9 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
     let ids = session.ids.clone();
     // The first turn opens the session's log; the page then follows it live.
     session.say(&[(&ids[0], "i love football", 2.0)]).await;
-    let session_id = session.client.dialogue_state().extra["session"]["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let session_id = session_id(&session.client);
 
-    let profile = tempfile::tempdir().unwrap();
-    let (_driver, client) = browser(profile.path()).await;
-    client
-        .goto(&format!("{hub}/dashboard?session={session_id}&lang=en"))
-        .await
-        .unwrap();
+    let (_profile, _driver, client) = show_session(&hub, &session_id).await;
     // Live once the page's event stream is open (the badge shows).
     let opened = Instant::now();
     loop {
@@ -348,10 +359,7 @@ async fn the_page_is_locked_down_and_its_data_is_never_cached() {
         .say(&turn(&[(&id, "hello there", 1.0)]))
         .await
         .unwrap();
-    let session_id = client.dialogue_state().extra["session"]["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let session_id = session_id(&client);
     for asset in ["/dashboard", "/dashboard/app.js", "/dashboard/style.css"] {
         let response = reqwest::get(format!("{hub}{asset}")).await.unwrap();
         assert_eq!(response.status(), 200, "{asset}");
@@ -453,17 +461,9 @@ async fn markup_in_names_and_transcripts_is_shown_as_text_in_chromium() {
             ),
         ])
         .await;
-    let session_id = session.client.dialogue_state().extra["session"]["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let session_id = session_id(&session.client);
 
-    let profile = tempfile::tempdir().unwrap();
-    let (_driver, client) = browser(profile.path()).await;
-    client
-        .goto(&format!("{hub}/dashboard?session={session_id}&lang=en"))
-        .await
-        .unwrap();
+    let (_profile, _driver, client) = show_session(&hub, &session_id).await;
     let started = Instant::now();
     let names = loop {
         let names = client

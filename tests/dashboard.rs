@@ -98,6 +98,23 @@ async fn start_with(policy: PolicyKind) -> (cair::system::System, tempfile::Temp
     (system, dir)
 }
 
+/// A profile made through the Registration service; its id.
+async fn create_profile(registration: std::net::SocketAddr, profile: Value) -> String {
+    let created: Value = reqwest::Client::new()
+        .post(format!("http://{registration}/profiles"))
+        .json(&profile)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    created["profile_id"]
+        .as_str()
+        .expect("a profile id")
+        .to_owned()
+}
+
 /// The id of the session a client is in.
 fn session_id(client: &PepperClient) -> String {
     client.dialogue_state().extra["session"]["id"]
@@ -139,19 +156,11 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
     let registration = system
         .registration
         .expect("the voice services run (scripts/setup.sh)");
-    let created: Value = reqwest::Client::new()
-        .post(format!("http://{registration}/profiles"))
-        .json(&json!({"name": "Elena", "gender": "f", "age": 12}))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let elena = created["profile_id"]
-        .as_str()
-        .expect("a profile id")
-        .to_owned();
+    let elena = create_profile(
+        registration,
+        json!({"name": "Elena", "gender": "f", "age": 12}),
+    )
+    .await;
     session
         .client
         .register(pepper_client::Speaker {
@@ -418,19 +427,7 @@ async fn markup_in_names_and_transcripts_is_shown_as_text_in_chromium() {
         .registration
         .expect("the voice services run (scripts/setup.sh)");
     let hostile = "<img src=x onerror=\"window.__xss=1\">";
-    let created: Value = reqwest::Client::new()
-        .post(format!("http://{registration}/profiles"))
-        .json(&json!({"name": hostile, "gender": "f"}))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let registered = created["profile_id"]
-        .as_str()
-        .expect("a profile id")
-        .to_owned();
+    let registered = create_profile(registration, json!({"name": hostile, "gender": "f"})).await;
     let mut session = common::Session::start(&hub, "BS", 1).await;
     session
         .client

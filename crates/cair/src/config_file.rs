@@ -61,19 +61,14 @@ pub fn expand_serve_args(
 }
 
 fn read_bounded(path: &Path) -> Result<String, String> {
-    use std::io::Read as _;
+    use service_kit::files::{CappedReadError, read_text_capped};
     let name = path.display();
-    // Read with the bound rather than trusting the size: a FIFO or `/dev/zero` says 0 bytes.
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|file| file.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes))
-        .map_err(|e| format!("config file {name}: {e}"))?;
-    if bytes.len() as u64 > MAX_CONFIG_BYTES {
-        return Err(format!(
+    read_text_capped(path, MAX_CONFIG_BYTES).map_err(|e| match e {
+        CappedReadError::TooLarge { .. } => format!(
             "config file {name}: more than the {MAX_CONFIG_BYTES} bytes a configuration may have"
-        ));
-    }
-    String::from_utf8(bytes).map_err(|e| format!("config file {name}: not UTF-8 text: {e}"))
+        ),
+        other => format!("config file {name}: {other}"),
+    })
 }
 
 /// The flags a configuration file's text stands for, by key (each key is one flag, so the order

@@ -471,18 +471,14 @@ fn check_args(args: &ExperimentArgs) -> anyhow::Result<()> {
 
 /// The `--params` file's text, at most [`MAX_PARAMS_BYTES`].
 fn read_params(path: &Path) -> anyhow::Result<String> {
-    use std::io::Read as _;
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|file| file.take(MAX_PARAMS_BYTES + 1).read_to_end(&mut bytes))
-        .with_context(|| format!("reading {}", path.display()))?;
-    if bytes.len() as u64 > MAX_PARAMS_BYTES {
-        bail!(
+    use service_kit::files::{CappedReadError, read_text_capped};
+    read_text_capped(path, MAX_PARAMS_BYTES).map_err(|e| match e {
+        CappedReadError::TooLarge { .. } => anyhow::anyhow!(
             "{}: more than the {MAX_PARAMS_BYTES} bytes a parameters file may have",
             path.display()
-        );
-    }
-    String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))
+        ),
+        other => anyhow::Error::new(other).context(format!("reading {}", path.display())),
+    })
 }
 
 /// Runs the experiment and writes its outputs.

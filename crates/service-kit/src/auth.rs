@@ -217,32 +217,18 @@ fn plausible_token(token: &str) -> bool {
 impl Auth {
     /// Reads and checks an auth file.
     pub fn load(path: &Path) -> Result<Self, AuthFileError> {
-        use std::io::Read;
+        use crate::files::{CappedReadError, read_text_capped};
         let origin = path.display().to_string();
-        let read = |source| AuthFileError::Read {
-            path: origin.clone(),
-            source,
-        };
-        // Bounded: a wrong path (a disk image, `/dev/zero`) would otherwise be read whole, and
-        // TOML's error quotes the offending line, however long.
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .and_then(|file| file.take(MAX_AUTH_FILE_BYTES + 1).read_to_end(&mut bytes))
-            .map_err(read)?;
-        let invalid = |message: String| AuthFileError::Invalid {
-            path: origin.clone(),
-            message,
-        };
-        if bytes.len() as u64 > MAX_AUTH_FILE_BYTES {
-            return Err(invalid(format!(
-                "is over {MAX_AUTH_FILE_BYTES} bytes: not an auth file"
-            )));
-        }
-        let text = String::from_utf8(bytes).map_err(|e| {
-            invalid(format!(
-                "is not UTF-8 text (byte {}): not an auth file",
-                e.utf8_error().valid_up_to()
-            ))
+        // Bounded: TOML's error quotes the offending line, however long.
+        let text = read_text_capped(path, MAX_AUTH_FILE_BYTES).map_err(|e| match e {
+            CappedReadError::Io(source) => AuthFileError::Read {
+                path: origin.clone(),
+                source,
+            },
+            other => AuthFileError::Invalid {
+                path: origin.clone(),
+                message: format!("is {other}: not an auth file"),
+            },
         })?;
         Self::parse(&text, &origin)
     }

@@ -16,12 +16,14 @@
 //! - [`ListenArgs`]: `--host`, `--insecure`, TLS and `--log-format`, flattened by every service
 //!   binary, whose `bind` refuses a non-loopback address without authentication or `--insecure`.
 //! - [`openapi`]: the OpenAPI document of a service, from its handlers, at `GET /openapi.json`.
+//! - [`files::read_text_capped`]: an operator's text file, read to a bound.
 //!
 //! It owns no service logic.
 
 use std::future::Future;
 
 pub mod auth;
+pub mod files;
 pub mod openapi;
 pub mod protect;
 pub mod ready;

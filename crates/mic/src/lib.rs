@@ -196,7 +196,7 @@ pub(crate) fn command_text(bytes: &[u8]) -> Result<String, MicError> {
     Ok(text.to_owned())
 }
 
-/// What a connection closed to make room for a newcomer ([`Slot::idle_until`]) read: nothing,
+/// What a connection closed to make room for a newcomer ([`Slot::waiting_for_client`]) read: nothing,
 /// as if the client had closed it.
 pub(crate) fn closed_to_make_room<T>() -> Result<Option<T>, MicError> {
     tracing::warn!(

@@ -106,7 +106,7 @@ pub async fn serve(
     };
     let mut buf = vec![0u8; 8192];
     loop {
-        let Some(read) = slot.idle_until(stream.read(&mut buf)).await else {
+        let Some(read) = slot.waiting_for_client(stream.read(&mut buf)).await else {
             tracing::warn!(%peer, "client log: closed to make room for a new connection");
             break;
         };

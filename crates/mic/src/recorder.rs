@@ -28,7 +28,7 @@ pub async fn serve(
 ) -> Result<(), MicError> {
     stream.set_nodelay(true)?;
     while let Some(bytes) = slot
-        .idle_until(read_some(&mut stream))
+        .waiting_for_client(read_some(&mut stream))
         .await
         .unwrap_or_else(closed_to_make_room)?
     {

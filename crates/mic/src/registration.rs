@@ -43,7 +43,7 @@ pub async fn serve(
     let mut profile: Option<String> = None;
     loop {
         let Some(command) = slot
-            .idle_until(read_command(&mut stream, idle))
+            .waiting_for_client(read_command(&mut stream, idle))
             .await
             .unwrap_or_else(closed_to_make_room)?
         else {

@@ -17,13 +17,12 @@ use std::collections::HashMap;
 use std::future::Future;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
 
 use tokio::sync::Notify;
 
 use crate::MAX_CONNECTIONS_PER_PORT;
 
-/// The open connections of one port.
+/// The open connections of one port, by id; ids grow, so the smallest is the oldest.
 #[derive(Debug)]
 pub(crate) struct PortSlots {
     limit: usize,
@@ -33,9 +32,8 @@ pub(crate) struct PortSlots {
 
 #[derive(Debug)]
 struct Entry {
-    /// `Some` while the connection waits for its client.
-    idle_since: Option<Instant>,
-    /// Whether the client has sent anything.
+    /// Whether the client has sent anything. One that has not is still waiting for its first
+    /// message, since it has had nothing to work on.
     heard: bool,
     close: Arc<Notify>,
 }
@@ -53,33 +51,28 @@ impl PortSlots {
         })
     }
 
-    /// A slot for a new connection (idle until it is read from), closing at the cap the
-    /// connection that has waited longest without ever hearing from its client; `None` when
-    /// there is none such.
+    /// A slot for a new connection, closing at the cap the oldest connection that has never
+    /// heard from its client; `None` when there is none such.
     pub(crate) fn admit(self: &Arc<Self>) -> Option<Slot> {
-        let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
+        let mut open = self.lock();
         if open.len() >= self.limit {
-            let longest_idle = open
+            let oldest_silent = open
                 .iter()
                 .filter(|(_, entry)| !entry.heard)
-                .filter_map(|(id, entry)| entry.idle_since.map(|since| (since, *id)))
-                .min()
-                .map(|(_, id)| id)?;
-            if let Some(evicted) = open.remove(&longest_idle) {
+                .map(|(id, _)| *id)
+                .min()?;
+            if let Some(evicted) = open.remove(&oldest_silent) {
                 // Stored if the connection is not waiting at this instant: it sees it next.
                 evicted.close.notify_one();
             }
         }
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
         let close = Arc::new(Notify::new());
-        open.insert(
-            id,
-            Entry {
-                idle_since: Some(Instant::now()),
-                heard: false,
-                close: close.clone(),
-            },
-        );
+        let entry = Entry {
+            heard: false,
+            close: close.clone(),
+        };
+        open.insert(id, entry);
         Some(Slot {
             id,
             port: self.clone(),
@@ -87,9 +80,13 @@ impl PortSlots {
         })
     }
 
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<u64, Entry>> {
+        self.open.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     #[cfg(test)]
     fn len(&self) -> usize {
-        self.open.lock().unwrap().len()
+        self.lock().len()
     }
 }
 
@@ -102,43 +99,31 @@ pub struct Slot {
 }
 
 impl Slot {
-    /// `wait` (a read of the client's next message) with the connection marked idle, and
-    /// heard from once it is done: `None` when the connection was closed to make room before
-    /// the client said anything.
-    pub(crate) async fn idle_until<T>(&self, wait: impl Future<Output = T>) -> Option<T> {
-        if !self.set_idle(true) {
+    /// `read` (of the client's next message), the client then counted as heard from: `None`
+    /// when the connection was closed to make room before the client said anything.
+    pub(crate) async fn waiting_for_client<T>(&self, read: impl Future<Output = T>) -> Option<T> {
+        if !self.port.lock().contains_key(&self.id) {
             return None;
         }
         let result = tokio::select! {
             biased;
             () = self.close.notified() => None,
-            result = wait => Some(result),
+            result = read => Some(result),
         };
-        // Evicted just as the message came: the connection is no longer counted, so it ends.
-        (self.set_idle(false) && result.is_some())
-            .then_some(result)
-            .flatten()
-    }
-
-    /// Marks the connection idle (waiting for its client) or busy (it has heard from it);
-    /// false when it was closed to make room.
-    fn set_idle(&self, idle: bool) -> bool {
-        let mut open = self.port.open.lock().unwrap_or_else(|e| e.into_inner());
-        match open.get_mut(&self.id) {
+        // Closed just as the message came: the connection is no longer counted, so it ends.
+        match self.port.lock().get_mut(&self.id) {
             Some(entry) => {
-                entry.idle_since = idle.then(Instant::now);
-                entry.heard |= !idle;
-                true
+                entry.heard = true;
+                result
             }
-            None => false,
+            None => None,
         }
     }
 }
 
 impl Drop for Slot {
     fn drop(&mut self) {
-        let mut open = self.port.open.lock().unwrap_or_else(|e| e.into_inner());
-        open.remove(&self.id);
+        self.port.lock().remove(&self.id);
     }
 }
 
@@ -146,46 +131,53 @@ impl Drop for Slot {
 mod tests {
     use super::*;
 
+    /// The client of `slot` says something; false if the connection was closed.
+    async fn speaks(slot: &Slot) -> bool {
+        slot.waiting_for_client(std::future::ready(()))
+            .await
+            .is_some()
+    }
+
+    async fn was_closed(slot: &Slot) -> bool {
+        slot.waiting_for_client(std::future::pending::<()>())
+            .await
+            .is_none()
+    }
+
     #[tokio::test]
     async fn at_the_cap_the_longest_silent_goes_and_those_heard_from_stay() {
         let port = PortSlots::with_limit(3);
         let a = port.admit().unwrap();
         let b = port.admit().unwrap();
         let c = port.admit().unwrap();
-        // a has heard from its client (and waits again): it is never closed. b, silent since
-        // before c, goes.
-        assert!(a.set_idle(false) && a.set_idle(true));
+        // a has heard from its client: it is never closed. b, silent since before c, goes.
+        assert!(speaks(&a).await);
         let d = port.admit().unwrap();
         assert_eq!(port.len(), 3);
-        assert_eq!(b.idle_until(std::future::pending::<()>()).await, None);
+        assert!(was_closed(&b).await);
         let e = port.admit().unwrap();
-        assert_eq!(c.idle_until(std::future::pending::<()>()).await, None);
-        // d busy, then waiting again: heard from. e, silent, goes next.
-        assert!(d.set_idle(false) && d.set_idle(true));
+        assert!(was_closed(&c).await);
+        // d heard from: e, silent, goes next.
+        assert!(speaks(&d).await);
         let f = port.admit().unwrap();
-        assert_eq!(e.idle_until(std::future::pending::<()>()).await, None);
+        assert!(was_closed(&e).await);
         // Every connection heard from: a newcomer is refused and nobody is closed.
-        assert!(f.set_idle(false) && f.set_idle(true));
+        assert!(speaks(&f).await);
         assert!(port.admit().is_none());
         assert_eq!(port.len(), 3);
-        assert!(a.set_idle(true) && d.set_idle(true) && f.set_idle(true));
+        assert!(speaks(&a).await && speaks(&d).await && speaks(&f).await);
     }
 
     #[tokio::test]
     async fn a_waiting_connection_is_woken_to_close() {
         let port = PortSlots::with_limit(1);
         let waiting = port.admit().unwrap();
-        let task = tokio::spawn(async move {
-            waiting
-                .idle_until(std::future::pending::<()>())
-                .await
-                .is_none()
-        });
+        let task = tokio::spawn(async move { was_closed(&waiting).await });
         tokio::task::yield_now().await;
-        let _newcomer = port.admit().unwrap();
+        let newcomer = port.admit().unwrap();
         assert!(task.await.unwrap(), "the waiting connection ended");
         assert_eq!(port.len(), 1);
-        drop(_newcomer);
+        drop(newcomer);
         assert_eq!(port.len(), 0);
     }
 }

@@ -89,18 +89,18 @@ impl LiveFeed {
     }
 }
 
+/// The page and its data. No answer is cached: `service_kit::protect` marks every answer
+/// `Cache-Control: no-store` (names, transcripts and logs; in the `/site/TOKEN` form the request
+/// has no `Authorization` header to keep shared caches off).
 pub fn router() -> OpenApiRouter<AppState> {
-    let data = OpenApiRouter::new()
-        .routes(routes!(list_sessions))
-        .routes(routes!(session))
-        .routes(routes!(session_log_file))
-        .routes(routes!(live))
-        .layer(map_response(no_store));
     OpenApiRouter::new()
         .routes(routes!(page))
         .routes(routes!(script))
         .routes(routes!(style))
-        .merge(data)
+        .routes(routes!(list_sessions))
+        .routes(routes!(session))
+        .routes(routes!(session_log_file))
+        .routes(routes!(live))
         .layer(map_response(page_headers))
 }
 
@@ -122,16 +122,6 @@ async fn page_headers(mut response: Response) -> Response {
     headers.insert(
         header::REFERRER_POLICY,
         HeaderValue::from_static("no-referrer"),
-    );
-    response
-}
-
-/// Names, transcripts and logs are kept by no cache: in the path form the request has no
-/// `Authorization` header, which is what keeps shared caches from storing an answer.
-async fn no_store(mut response: Response) -> Response {
-    response.headers_mut().insert(
-        header::CACHE_CONTROL,
-        HeaderValue::from_static("no-store, private"),
     );
     response
 }

@@ -599,6 +599,11 @@ mod tests {
 
     /// WAVE_FORMAT_EXTENSIBLE, one channel at 16 kHz, 32-bit containers of 24 valid bits.
     fn extensible_24_in_32(words: &[u32]) -> Vec<u8> {
+        extensible_in_32(words, 24)
+    }
+
+    /// The same with `valid_bits` valid bits.
+    fn extensible_in_32(words: &[u32], valid_bits: u16) -> Vec<u8> {
         let data: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
         let mut v = b"RIFF\0\0\0\0WAVEfmt ".to_vec();
         v.extend_from_slice(&40u32.to_le_bytes());
@@ -609,7 +614,7 @@ mod tests {
         v.extend_from_slice(&4u16.to_le_bytes());
         v.extend_from_slice(&32u16.to_le_bytes());
         v.extend_from_slice(&22u16.to_le_bytes());
-        v.extend_from_slice(&24u16.to_le_bytes());
+        v.extend_from_slice(&valid_bits.to_le_bytes());
         v.extend_from_slice(&4u32.to_le_bytes());
         // KSDATAFORMAT_SUBTYPE_PCM
         v.extend_from_slice(&[
@@ -637,6 +642,16 @@ mod tests {
         let a = load_wav(&extensible_24_in_32(&[0x0040_0001, 0xFFC0_0000])).expect("decodes");
         assert!((a.samples[0] - 0.5).abs() < 1e-6, "{:?}", a.samples);
         assert!((a.samples[1] + 0.5).abs() < 1e-6, "{:?}", a.samples);
+    }
+
+    #[test]
+    fn any_declared_valid_bits_decode_or_are_refused() {
+        // The shifts of the left-justified read must not overflow, whatever a header declares.
+        for bits in 0..=40u16 {
+            if let Ok(a) = load_wav(&extensible_in_32(&[0x4000_0000, 0], bits)) {
+                assert_eq!(a.samples, vec![0.5, 0.0], "{bits} valid bits");
+            }
+        }
     }
 
     #[test]

@@ -6,22 +6,24 @@
 //! Run: `scripts/setup/voice-encoder.sh && cargo bench -p speech --bench speaker_id`
 //! (recordings from the repository's FSDD subset, indices 0-12; `CAIR_FSDD_DIR` names a folder
 //! holding the whole dataset's `recordings/`, for enrolment from indices 5-49;
+//! `SPEAKER_ID_SPEAKERS` the speakers, comma-separated, default every speaker of the dataset in use
+//! with the ten digits of indices 0-4 and of at least one of 5-49 (four here; at least four);
 //! `SPEAKER_ID_UTTERANCES` the utterances per speaker and condition, default 24;
 //! `SPEAKER_ID_SEED` the seed of the utterances and perturbations, default 2026;
 //! `SPEAKER_ID_DENOISE=0` runs without the denoiser; `SPEAKER_ID_DUMP=FILE` writes every trial's
 //! embedding and the profiles' as JSON, for studying other rules offline).
 //!
 //! Protocol (leave two speakers out): the recordings here hold four speakers (george, jackson,
-//! nicolas, theo). Each of the six rotations calibrates the rule's three SNR anchors and its offset
-//! for 1-2 s segments (`IdentifierConfig::threshold_for`) on two speakers and evaluates on the other
-//! two. The calibration pair's utterances are scored against all four profiles, as in a room where
-//! everyone is enrolled (so the evaluation pair's profiles, never their utterances, take part in
-//! calibration as distractors). "All enrolled":
-//! the four are enrolled, the calibration pair only as distractor profiles (none of their utterances
+//! nicolas, theo). Each rotation (every pair of speakers: six with four) calibrates the rule's
+//! three SNR anchors and its offset for 1-2 s segments (`IdentifierConfig::threshold_for`) on two
+//! speakers and evaluates on the others. The calibration pair's utterances are scored against
+//! every profile, as in a room where everyone is enrolled (so the evaluation speakers' profiles,
+//! never their utterances, take part in calibration as distractors). "All enrolled":
+//! everyone is enrolled, the calibration pair only as distractor profiles (none of their utterances
 //! is scored); an unenrolled trial scores an evaluation speaker's utterance with his own profile
-//! removed. "Pair only": only the evaluation pair is enrolled (so an unenrolled trial faces one
-//! profile). Enrollment uses FSDD's training split (index 5-12 here, 5-49 with the whole set), tests its
-//! test split (0-4).
+//! removed. "Evaluation speakers only": only they are enrolled (with four speakers an unenrolled
+//! trial faces one profile). Enrollment uses FSDD's training split (index 5-12 here, 5-49 with the
+//! whole set), tests its test split (0-4); babble is made of the other speakers' test recordings.
 //! Enrollment reads the training recordings in the dataset's order (one session); with
 //! `SPEAKER_ID_ENROLL=mixed` it draws them from all training indices (FSDD's sessions differ: theo's
 //! later indices match his test recordings much less). Prints tables; asserts nothing.
@@ -39,18 +41,75 @@ use speech::audio::Audio;
 use speech::identify::{IdentifierConfig, Query, SpeakerIdentifier, SpeakerProfile};
 use speech::perturb::{NoiseKind, Perturbation, Rng};
 
-const SPEAKERS: [&str; 4] = ["george", "jackson", "nicolas", "theo"];
+/// The speakers of the repository's subset, the default.
+const DEFAULT_SPEAKERS: [&str; 4] = ["george", "jackson", "nicolas", "theo"];
 const RATE: u32 = 8000;
 const ENROLL_SPEECH: f64 = 20.0;
+/// FSDD's test split: indices 0-4 of each digit.
+const TEST_INDICES: std::ops::Range<usize> = 0..5;
+/// The training split used: indices 5-49 where a speaker has all ten digits.
+const TRAINING_INDICES: std::ops::Range<usize> = 5..50;
 
-/// Training indices: 5-12 from the repository's subset (about 35 s of speech per speaker), or
-/// 5-49 when `CAIR_FSDD_DIR` names the whole dataset.
-fn training_indices() -> std::ops::Range<usize> {
-    if std::env::var_os(test_support::fsdd::DIR_VARIABLE).is_some() {
-        5..50
-    } else {
-        5..13
+/// The speakers to enroll and evaluate: `SPEAKER_ID_SPEAKERS` (comma-separated), else every
+/// speaker of the dataset in use with all ten digits of the test split and of at least one
+/// training index (the four of the repository's subset, or those of `CAIR_FSDD_DIR`).
+fn speakers() -> Vec<String> {
+    let chosen: Vec<String> = match std::env::var("SPEAKER_ID_SPEAKERS") {
+        Ok(list) => list
+            .split(',')
+            .map(|s| s.trim().to_owned())
+            .filter(|s| !s.is_empty())
+            .collect(),
+        Err(_) => {
+            let dir = test_support::fsdd::dir().join("recordings");
+            let mut names: Vec<String> = std::fs::read_dir(&dir)
+                .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+                .filter_map(|e| {
+                    let name = e.ok()?.file_name().into_string().ok()?;
+                    Some(name.split('_').nth(1)?.to_owned())
+                })
+                .collect();
+            names.sort();
+            names.dedup();
+            names.retain(|s| {
+                TEST_INDICES.clone().all(|i| has_all_digits(s, i))
+                    && !training_indices(s).is_empty()
+            });
+            if names.is_empty() {
+                DEFAULT_SPEAKERS.iter().map(|s| (*s).to_owned()).collect()
+            } else {
+                names
+            }
+        }
+    };
+    // Leave two out: two to calibrate, at least two to evaluate.
+    assert!(
+        chosen.len() >= 4,
+        "the benchmark needs at least 4 speakers (two calibrate, the others are evaluated), got {chosen:?}"
+    );
+    for s in &chosen {
+        assert!(
+            TEST_INDICES.clone().all(|i| has_all_digits(s, i)),
+            "{s}: the dataset lacks some of digits 0-9 at indices 0-4 (the test split)"
+        );
+        assert!(
+            !training_indices(s).is_empty(),
+            "{s}: the dataset has no training index (5-49) with all ten digits"
+        );
     }
+    chosen
+}
+
+fn has_all_digits(speaker: &str, index: usize) -> bool {
+    (0..10).all(|d| test_support::fsdd::path(&format!("{d}_{speaker}_{index}")).is_file())
+}
+
+/// The training indices of `speaker` with all ten digits: 5-12 in the repository's subset (about
+/// 35 s of speech per speaker), up to 5-49 with the whole dataset.
+fn training_indices(speaker: &str) -> Vec<usize> {
+    TRAINING_INDICES
+        .filter(|&i| has_all_digits(speaker, i))
+        .collect()
 }
 
 fn recording(digit: usize, speaker: &str, index: usize) -> Vec<f32> {
@@ -297,18 +356,23 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(2026);
     let mut rng = Rng::new(seed);
-    let pool = |indices: std::ops::Range<usize>, s: &str| -> Vec<Vec<f32>> {
+    let pool = |indices: &[usize], s: &str| -> Vec<Vec<f32>> {
         indices
-            .flat_map(|i| (0..10).map(move |d| (d, i)))
+            .iter()
+            .flat_map(|&i| (0..10).map(move |d| (d, i)))
             .map(|(d, i)| recording(d, s, i))
             .collect()
     };
     // Index-major (index 5 digits 0-9, index 6, ...), so that `in_order` reads one session.
-    let train: Vec<Vec<Vec<f32>>> = SPEAKERS
+    let speakers = speakers();
+    let n = speakers.len();
+    let train: Vec<Vec<Vec<f32>>> = speakers
         .iter()
-        .map(|s| pool(training_indices(), s))
+        .map(|s| pool(&training_indices(s), s))
         .collect();
-    let test: Vec<Vec<Vec<f32>>> = SPEAKERS.iter().map(|s| pool(0..5, s)).collect();
+    let test_indices: Vec<usize> = TEST_INDICES.collect();
+    let test: Vec<Vec<Vec<f32>>> = speakers.iter().map(|s| pool(&test_indices, s)).collect();
+    println!("speakers: {} ({n})\n", speakers.join(", "));
 
     println!(
         "## Enrollment: 20 s of speech ({}) with pauses, gain -12..+6 dB, pink noise at 30 dB\n",
@@ -324,7 +388,7 @@ fn main() {
     println!("|---|---|---|---|---|---|---|");
     let mut profiles = Vec::new();
     let (mut enroll_audio, mut enroll_cpu) = (0.0, 0.0);
-    for (s, speaker) in SPEAKERS.iter().enumerate() {
+    for (s, speaker) in speakers.iter().enumerate() {
         let (clean, speech) = if mixed_enrollment {
             utterance(&train[s], &mut rng, ENROLL_SPEECH, ENROLL_SPEECH + 1.0)
         } else {
@@ -358,8 +422,8 @@ fn main() {
     let mut trials = Vec::new();
     let (mut query_audio, mut query_cpu, mut pre_audio, mut pre_cpu) = (0.0, 0.0, 0.0, 0.0);
     let mut est_snr: Vec<Vec<f64>> = vec![Vec::new(); conds.len()];
-    for s in 0..SPEAKERS.len() {
-        let others: Vec<&[f32]> = (0..SPEAKERS.len())
+    for s in 0..n {
+        let others: Vec<&[f32]> = (0..n)
             .filter(|&o| o != s)
             .flat_map(|o| test[o].iter().map(Vec::as_slice))
             .collect();
@@ -401,7 +465,7 @@ fn main() {
     // For studying other open-set rules offline: every trial's embedding and the profiles'.
     if let Some(path) = std::env::var_os("SPEAKER_ID_DUMP") {
         let dump = serde_json::json!({
-            "speakers": SPEAKERS,
+            "speakers": speakers,
             "conditions": conds.iter().map(|c| c.0).collect::<Vec<_>>(),
             "profiles": profiles.iter().map(|p| p.condition_embeddings()).collect::<Vec<_>>(),
             "short_profiles": profiles.iter().map(|p| p.short_embedding()).collect::<Vec<_>>(),
@@ -421,9 +485,9 @@ fn main() {
     // pair's open-set scores in the 30 dB, 20 dB and 10 dB groups (queries of at least
     // `brief_seconds` of speech, which the anchors judge), the brief offset that of the 1-2 s group's
     // queries the offset applies to (brief, not short clips) less the mean of the first two.
-    let all: Vec<usize> = (0..SPEAKERS.len()).collect();
-    let rotations: Vec<(Vec<usize>, Vec<usize>)> = (0..4)
-        .flat_map(|a| (a + 1..4).map(move |b| (a, b)))
+    let all: Vec<usize> = (0..n).collect();
+    let rotations: Vec<(Vec<usize>, Vec<usize>)> = (0..n)
+        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
         .map(|(a, b)| {
             let cal = vec![a, b];
             let eval = all.iter().copied().filter(|s| !cal.contains(s)).collect();
@@ -452,7 +516,7 @@ fn main() {
         let brief_offset = brief - (high + mid) / 2.0;
         let names = |v: &[usize]| {
             v.iter()
-                .map(|&s| SPEAKERS[s])
+                .map(|&s| speakers[s].as_str())
                 .collect::<Vec<_>>()
                 .join(", ")
         };
@@ -485,11 +549,12 @@ fn main() {
         shipped.brief_offset
     );
 
+    let rotation_count = rotations.len();
     for (label, enrolled_all) in [
-        ("all four enrolled", true),
-        ("evaluation pair only enrolled", false),
+        (format!("all {n} enrolled"), true),
+        ("evaluation speakers only enrolled".to_owned(), false),
     ] {
-        println!("\n## Evaluation, {label} (summed over the six rotations)\n");
+        println!("\n## Evaluation, {label} (summed over the {rotation_count} rotations)\n");
         println!(
             "| condition | est. SNR dB (median) | trials | top-1 % | accepted and right % | unenrolled falsely accepted % |"
         );
@@ -549,13 +614,13 @@ fn main() {
     }
 
     println!(
-        "\n## Per speaker, all four enrolled, each rotation's thresholds where he is evaluated\n"
+        "\n## Per speaker, all {n} enrolled, each rotation's thresholds where he is evaluated\n"
     );
     println!(
         "| speaker | trials | top-1 % | accepted and right % | falsely accepted when unenrolled % |"
     );
     println!("|---|---|---|---|---|");
-    for (s, name) in SPEAKERS.iter().enumerate() {
+    for (s, name) in speakers.iter().enumerate() {
         let mut tally = Tally::default();
         for ((_, eval), config) in rotations.iter().zip(&configs) {
             if eval.contains(&s) {

@@ -7,10 +7,20 @@ use cair::system::{SystemConfig, VoiceServices};
 
 /// Runs `cair serve --config FILE ARGS...`, which must fail; its exit code and stderr.
 fn serve_refused(file: &std::path::Path, args: &[&str]) -> (Option<i32>, String) {
+    serve_refused_with_env(file, args, &[])
+}
+
+/// The same with environment variables set.
+fn serve_refused_with_env(
+    file: &std::path::Path,
+    args: &[&str],
+    env: &[(&str, &str)],
+) -> (Option<i32>, String) {
     let output = Command::new(env!("CARGO_BIN_EXE_cair"))
         .args(["serve", "--config"])
         .arg(file)
         .args(args)
+        .envs(env.iter().copied())
         .output()
         .unwrap();
     assert!(!output.status.success(), "cair serve started");
@@ -33,6 +43,18 @@ fn a_config_file_sets_flags_and_the_command_line_wins() {
     let (_, stderr) = serve_refused(&file, &["--policy", "XX"]);
     assert!(
         stderr.contains("--policy") && stderr.contains("XX"),
+        "{stderr}"
+    );
+    // The file's `false` beats a variable saying true (file > environment): still refused.
+    std::fs::write(&file, "host = \"0.0.0.0\"\ninsecure = false\n").unwrap();
+    let (_, stderr) = serve_refused_with_env(&file, &[], &[("CAIR_INSECURE", "true")]);
+    assert!(stderr.contains("refusing to listen on 0.0.0.0"), "{stderr}");
+    // A switch's variable that is neither true nor false is named, not taken as true.
+    std::fs::write(&file, "host = \"0.0.0.0\"\n").unwrap();
+    let (code, stderr) = serve_refused_with_env(&file, &[], &[("CAIR_INSECURE", "maybe")]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--insecure") && stderr.contains("maybe"),
         "{stderr}"
     );
 }

@@ -2,7 +2,7 @@
 //!
 //! A key is a `cair serve` flag without its leading `--` (`hub-port = 5000`, `no-voice = true`,
 //! `policy = "BS"`; `_` may stand for `-`). A string or number is the flag's value, `true` sets a
-//! switch (`false` leaves it off), an array is one value with its items comma-separated. The file's settings come first on
+//! switch on and `false` off (`--no-voice=false`, which also overrides its variable), an array is one value with its items comma-separated. The file's settings come first on
 //! the command line, so a flag given there (or its `CAIR_*` environment variable, which clap reads
 //! only when the flag is absent) is overridden by the command line: command line > file >
 //! environment > default.
@@ -115,8 +115,8 @@ pub fn flags_from_toml(text: &str, known_flags: &[&str]) -> Result<Vec<String>, 
             _ => None,
         };
         match value {
-            toml::Value::Boolean(true) => flags.push(format!("--{flag}")),
-            toml::Value::Boolean(false) => {}
+            // `=false` too, so that the file's `false` beats a `CAIR_*` variable saying true.
+            toml::Value::Boolean(on) => flags.push(format!("--{flag}={on}")),
             // One flag with the items comma-separated (`hub-extra-ports = [5005, 5006]`): a
             // repeated flag would keep only its last value.
             // `--flag=value`, so that clap takes a value starting with `-` (`hub-port = -1`) as
@@ -166,7 +166,8 @@ mod tests {
             flags,
             [
                 "--hub-port=5100",
-                "--no-voice",
+                "--insecure=false",
+                "--no-voice=true",
                 "--policy=BS",
                 "--speaker=a,b"
             ]

@@ -147,7 +147,17 @@ struct ServeArgs {
     host: String,
     /// Listen on a non-loopback address although no authentication protects the services
     /// (voice profiles and conversation logs are then open to the whole network).
-    #[arg(long, env = "CAIR_INSECURE")]
+    #[arg(
+        long,
+        env = "CAIR_INSECURE",
+        action = clap::ArgAction::Set,
+        num_args = 0..=1,
+        require_equals = true,
+        default_value_t = false,
+        default_missing_value = "true",
+        value_name = "BOOL",
+        value_parser = clap::builder::BoolishValueParser::new()
+    )]
     insecure: bool,
     /// Sites and tokens (`--auth`: the Hub, Registration and the Audio Recorder check them),
     /// and the session logs' retention and caps.
@@ -188,7 +198,17 @@ struct ServeArgs {
     #[arg(long, env = "CAIR_ONTOLOGY")]
     ontology: Option<PathBuf>,
     /// Do not write session logs.
-    #[arg(long, env = "CAIR_NO_SESSION_LOGS")]
+    #[arg(
+        long,
+        env = "CAIR_NO_SESSION_LOGS",
+        action = clap::ArgAction::Set,
+        num_args = 0..=1,
+        require_equals = true,
+        default_value_t = false,
+        default_missing_value = "true",
+        value_name = "BOOL",
+        value_parser = clap::builder::BoolishValueParser::new()
+    )]
     no_session_logs: bool,
     /// More ports the Hub answers on (comma-separated; empty for none): the 2024 client
     /// calls 5005 when its shipped `openai = True` is on.
@@ -205,7 +225,17 @@ struct ServeArgs {
     stt: speech_to_text::SttConfig,
     /// Start without the voice services (Registration, Audio Recorder): text turns only.
     /// Without it a missing voice model stops `cair serve` with a message naming it.
-    #[arg(long, env = "CAIR_NO_VOICE")]
+    #[arg(
+        long,
+        env = "CAIR_NO_VOICE",
+        action = clap::ArgAction::Set,
+        num_args = 0..=1,
+        require_equals = true,
+        default_value_t = false,
+        default_missing_value = "true",
+        value_name = "BOOL",
+        value_parser = clap::builder::BoolishValueParser::new()
+    )]
     no_voice: bool,
     /// The voice encoder's weights (default: models/voice-encoder/pretrained.pt).
     #[arg(long, env = "CAIR_VOICE_ENCODER")]

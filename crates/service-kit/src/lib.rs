@@ -257,7 +257,17 @@ pub struct ListenArgs {
     #[arg(long, env = "CAIR_HOST", default_value = "127.0.0.1")]
     pub host: String,
     /// Listen on a non-loopback address although no authentication protects the service.
-    #[arg(long, env = "CAIR_INSECURE")]
+    #[arg(
+        long,
+        env = "CAIR_INSECURE",
+        action = clap::ArgAction::Set,
+        num_args = 0..=1,
+        require_equals = true,
+        default_value_t = false,
+        default_missing_value = "true",
+        value_name = "BOOL",
+        value_parser = clap::builder::BoolishValueParser::new()
+    )]
     pub insecure: bool,
     /// Optional TLS on this service's port.
     #[command(flatten)]

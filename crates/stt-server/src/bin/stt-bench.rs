@@ -5,6 +5,9 @@
 //! the repository's subset in `crates/test-support/fixtures/fsdd` (one digit word per recording;
 //! `--fsdd` for the whole dataset).
 //!
+//! Other sentences and voices: `--fixtures DIR,...` (directories in the espeak fixtures' layout;
+//! `scripts/bench/festival-set.sh DIR` writes 48 utterances by four festival voices).
+//!
 //! Run: `cargo run --release -p stt-server --bin stt-bench -- [--engines whisper,pocketsphinx,http]
 //! [--whisper-variants int8,float32,int8-speech] [--faster-whisper PYTHON] [--fsdd-per-speaker-digit 2]
 //! [--detect-language] [--verbose]`. The `http` engine is measured against `openai_compatible_router` serving
@@ -46,9 +49,11 @@ struct Args {
     /// A Python with faster-whisper installed: adds its rows (int8 and float32) on the same audio.
     #[arg(long)]
     faster_whisper: Option<PathBuf>,
-    /// The fixtures' directory (holding sentences.tsv).
-    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../test-support/fixtures/espeak"))]
-    fixtures: PathBuf,
+    /// Sets of sentences, comma-separated: directories holding a sentences.tsv and its WAVs (the
+    /// repository's espeak-ng fixtures by default; `scripts/bench/festival-set.sh` writes another).
+    /// Each is measured per language, named by its directory.
+    #[arg(long, value_delimiter = ',', default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../test-support/fixtures/espeak"))]
+    fixtures: Vec<PathBuf>,
     /// The FSDD recordings' directory (the repository's subset holds indices 0-12).
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../test-support/fixtures/fsdd/recordings"))]
     fsdd: PathBuf,
@@ -368,19 +373,28 @@ fn faster_whisper(python: &Path, sets: &[(String, Vec<Utterance>)], threads: usi
 fn main() -> Result<()> {
     let args = Args::parse();
     let mut sets: Vec<(String, Vec<Utterance>)> = Vec::new();
-    let all = fixtures(&args.fixtures)?;
-    for lang in [Language::En, Language::It] {
-        let utts: Vec<Utterance> = all
-            .iter()
-            .filter(|u| u.language == lang)
-            .map(|u| Utterance {
-                name: u.name.clone(),
-                language: u.language,
-                reference: u.reference.clone(),
-                audio: u.audio.clone(),
-            })
-            .collect();
-        sets.push((format!("espeak-ng {lang}"), utts));
+    for dir in &args.fixtures {
+        let all = fixtures(dir).with_context(|| format!("the set in {}", dir.display()))?;
+        let set_name = match dir.file_name().and_then(|n| n.to_str()) {
+            Some("espeak") => "espeak-ng".to_owned(),
+            Some(name) => name.to_owned(),
+            None => dir.display().to_string(),
+        };
+        for lang in [Language::En, Language::It] {
+            let utts: Vec<Utterance> = all
+                .iter()
+                .filter(|u| u.language == lang)
+                .map(|u| Utterance {
+                    name: u.name.clone(),
+                    language: u.language,
+                    reference: u.reference.clone(),
+                    audio: u.audio.clone(),
+                })
+                .collect();
+            if !utts.is_empty() {
+                sets.push((format!("{set_name} {lang}"), utts));
+            }
+        }
     }
     if args.fsdd_per_speaker_digit > 0 {
         sets.push((

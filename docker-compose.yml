@@ -1,6 +1,6 @@
 # Each CAIR-rs service in its own container, wired by the services' environment
 # variables. `cair serve` runs the same services in one process without any of this.
-#   docker compose up --build        # the robot clients call port 5000
+#   docker compose up --build        # the robot clients call port 5000 (5005: the 2024 client with openai = True)
 #
 # Only the Hub is published. The other services sit on an internal network with no route
 # out and no published port: nothing outside the compose project reaches the voice
@@ -48,11 +48,13 @@ services:
   hub:
     <<: *cair
     command: hub
-    ports: ["${CAIR_HUB_BIND:-127.0.0.1}:5000:5000"]
+    # 5005: the 2024 client's port with its shipped `openai = True` (reply, then the rest).
+    ports: ["${CAIR_HUB_BIND:-127.0.0.1}:5000:5000", "${CAIR_HUB_BIND:-127.0.0.1}:5005:5005"]
     networks: [internal, public]
     environment:
       <<: *env
       CAIR_HUB_PORT: "5000"
+      CAIR_HUB_EXTRA_PORTS: "5005"
       CAIR_HEALTH_PORT: "5000"
       CAIR_ALLOWED_HOSTS: ${CAIR_ALLOWED_HOSTS:-localhost,hub}
       CAIR_DIALOGUE_MANAGER_URL: http://dialogue-manager:5001

@@ -23,17 +23,26 @@ async fn start(policy: PolicyKind, language: Option<Language>, data_dir: &Path) 
         session_logs: true,
         policy,
         language,
+        // The 2024 client's `openai` port (5005 in a deployment).
+        hub_extra_ports: vec![0],
         ..SystemConfig::on_free_ports(data_dir)
     })
     .await
     .expect("the system starts")
 }
 
-fn client_2024(hub_url: &str, openai: bool) -> ClientConfig {
+/// The 2024 client as shipped: with `openai` it calls the Hub's `openai` port (5005 in a
+/// deployment, an extra port here), without it the main one (5000).
+fn client_2024(system: &System, openai: bool) -> ClientConfig {
+    let hub_url = if openai {
+        system.hub_extra_urls()[0].clone()
+    } else {
+        system.hub_url()
+    };
     ClientConfig {
         protocol: Protocol::Client2024 { openai },
         language: "it".into(),
-        ..ClientConfig::new(hub_url)
+        ..ClientConfig::new(&hub_url)
     }
 }
 
@@ -99,7 +108,7 @@ fn turn_records(dir: &Path) -> Vec<Value> {
 async fn forty_turns(policy: PolicyKind) {
     let dir = tempfile::tempdir().unwrap();
     let system = start(policy, Some(Language::It), dir.path()).await;
-    let (mut client, first) = PepperClient::connect(client_2024(&system.hub_url(), true))
+    let (mut client, first) = PepperClient::connect(client_2024(&system, true))
         .await
         .expect("the 2024 client starts");
     assert_eq!(detect_language(&first), Some(Language::It), "{first}");
@@ -207,7 +216,7 @@ async fn the_first_state_has_every_field_the_client_touches() {
 async fn stop_talking_and_repeat_are_the_clients_own() {
     let dir = tempfile::tempdir().unwrap();
     let system = start(PolicyKind::Neutral, None, dir.path()).await;
-    let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), true))
+    let (mut client, _) = PepperClient::connect(client_2024(&system, true))
         .await
         .unwrap();
     let ids = register_four(&mut client);
@@ -234,13 +243,22 @@ async fn stop_talking_and_repeat_are_the_clients_own() {
 async fn without_openai_one_request_a_turn() {
     let dir = tempfile::tempdir().unwrap();
     let system = start(PolicyKind::BalancingHard, Some(Language::It), dir.path()).await;
-    let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), false))
+    let (mut client, _) = PepperClient::connect(client_2024(&system, false))
         .await
         .unwrap();
     let ids = register_four(&mut client);
     for line in &ITALIAN_LINES[..5] {
         let answer = client.say(&turn(&[(&ids[0], line, 3.0)])).await.unwrap();
         assert_eq!(answer.requests, 1);
+        // The one answer holds the whole turn: Balancing asks someone a question every turn
+        // (the reply alone would leave the robot never asking), in at least two pieces (the
+        // client's "ripeti" reads piece 1).
+        assert!(
+            answer.pieces.iter().any(|p| p.sentence_type() == "q"),
+            "{:?}",
+            answer.pieces
+        );
+        assert!(answer.pieces.len() >= 2, "{:?}", answer.pieces);
     }
     assert_eq!(turn_records(dir.path()).len(), 5);
     system.shutdown().await.unwrap();
@@ -252,7 +270,7 @@ async fn a_server_without_a_language_follows_the_groups_words() {
     // Unset: Italian until an English group's words say otherwise.
     let dir = tempfile::tempdir().unwrap();
     let system = start(PolicyKind::Neutral, None, dir.path()).await;
-    let (mut client, first) = PepperClient::connect(client_2024(&system.hub_url(), true))
+    let (mut client, first) = PepperClient::connect(client_2024(&system, true))
         .await
         .unwrap();
     assert_eq!(detect_language(&first), Some(Language::It), "{first}");
@@ -266,7 +284,7 @@ async fn a_server_without_a_language_follows_the_groups_words() {
     // Set by the operator: the session keeps it whatever the words.
     let dir = tempfile::tempdir().unwrap();
     let system = start(PolicyKind::Neutral, Some(Language::It), dir.path()).await;
-    let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), true))
+    let (mut client, _) = PepperClient::connect(client_2024(&system, true))
         .await
         .unwrap();
     let ids = register_four(&mut client);
@@ -361,6 +379,7 @@ async fn start_with_llm(url: String, timeout: Duration, dir: &Path) -> System {
             api_key: None,
             timeout,
         }),
+        hub_extra_ports: vec![0],
         ..SystemConfig::on_free_ports(dir)
     })
     .await
@@ -372,7 +391,7 @@ async fn the_llm_phrases_reply_and_question_fed_the_history() {
     let dir = tempfile::tempdir().unwrap();
     let (url, server) = chat_server(Duration::ZERO, false).await;
     let system = start_with_llm(url, Duration::from_secs(5), dir.path()).await;
-    let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), true))
+    let (mut client, _) = PepperClient::connect(client_2024(&system, true))
         .await
         .unwrap();
     let ids = register_four(&mut client);
@@ -415,7 +434,7 @@ async fn a_slow_or_failing_llm_falls_back_to_the_ontology() {
         let dir = tempfile::tempdir().unwrap();
         let (url, server) = chat_server(delay, fail).await;
         let system = start_with_llm(url, Duration::from_millis(300), dir.path()).await;
-        let (mut client, _) = PepperClient::connect(client_2024(&system.hub_url(), true))
+        let (mut client, _) = PepperClient::connect(client_2024(&system, true))
             .await
             .unwrap();
         let ids = register_four(&mut client);
@@ -456,7 +475,7 @@ async fn put(hub: &str, body: &Value) -> Value {
 async fn the_second_request_decides_counts_and_logs_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let system = start(PolicyKind::BalancingHard, Some(Language::It), dir.path()).await;
-    let hub = system.hub_url();
+    let hub = system.hub_extra_urls()[0].clone();
     let first: Value = reqwest::get(format!("{hub}/CAIR_hub"))
         .await
         .unwrap()

@@ -142,6 +142,15 @@ impl System {
         format!("http://{}", self.hub)
     }
 
+    /// The base URLs of the Hub's extra ports (`hub_extra_ports`: reply first, the rest on
+    /// `req_type` 2, as the 2024 client with `openai = True` asks).
+    pub fn hub_extra_urls(&self) -> Vec<String> {
+        self.hub_extra
+            .iter()
+            .map(|address| format!("http://{address}"))
+            .collect()
+    }
+
     /// Stops every service gracefully and waits for them.
     pub async fn shutdown(mut self) -> anyhow::Result<()> {
         let _ = self.stop.send(true);
@@ -272,10 +281,13 @@ pub async fn start(config: SystemConfig) -> anyhow::Result<System> {
             stopped(stop_rx.clone()),
         ));
     }
+    // The extra ports are the 2024 client's `openai` port (5005): reply first, the rest on
+    // `req_type` 2. The main port answers a `req_type` 1 whole, as its `openai = False` asks once.
     for listener in hub_extra_listeners {
-        tasks.spawn(hub::run(
+        tasks.spawn(hub::run_with(
             service_kit::Listener::new(listener, hub_tls.clone()),
             hub_state.clone(),
+            hub::compat::ReplyMode::ReplyThenRest,
             stopped(stop_rx.clone()),
         ));
     }

@@ -1,5 +1,6 @@
 //! The compatible API of `shared/protocol.md`, exactly as the existing clients call it.
 
+use axum::Extension;
 use axum::body::Bytes;
 use axum::extract::{Query, State};
 use axum::http::HeaderMap;
@@ -95,6 +96,18 @@ fn request_kind<'de, D: Deserializer<'de>>(
         }
     };
     Ok(Some(kind))
+}
+
+/// What a `req_type` 1 gets on a port. The 2024 client picks its port by its `openai` flag
+/// (5005 when on, 5000 when off) and sends `req_type: 1` either way, but asks for the rest of
+/// the turn (`req_type: 2`) only with `openai` on; with it off it says answer 1 alone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReplyMode {
+    /// The whole turn, reply and question (the main port: a client there asks once).
+    #[default]
+    WholeTurn,
+    /// The reply alone; the question waits for `req_type` 2 (the 2024 client's `openai` port).
+    ReplyThenRest,
 }
 
 /// The body of `PUT /CAIR_hub` (zlib-compressed JSON as the robot clients send it, or plain
@@ -240,6 +253,7 @@ async fn start_with_language(
 async fn put_turn(
     State(state): State<AppState>,
     Caller(caller): Caller,
+    mode: Option<Extension<ReplyMode>>,
     headers: HeaderMap,
     body: Bytes,
 ) -> Result<Response, HubError> {
@@ -258,7 +272,8 @@ async fn put_turn(
         })
         .into_response());
     }
-    let two_part = request.req_type == Some(RequestKind::Reply);
+    let mode = mode.map(|Extension(mode)| mode).unwrap_or_default();
+    let two_part = request.req_type == Some(RequestKind::Reply) && mode == ReplyMode::ReplyThenRest;
     let prev = request.prev_speaker_info.unwrap_or_default();
     match ClientSentence::parse(&request.client_sentence)? {
         ClientSentence::PlainText(text) => {
@@ -305,12 +320,24 @@ async fn put_turn(
                 speakers,
             };
             let output = turn::process(&state, &caller, input).await?;
+            let mut dialogue_sentence = output.dialogue_sentence;
+            if request.req_type.is_some() && !two_part {
+                // The 2024 client without `openai` repeats a turn ("ripeti") by saying
+                // `previous_sentence[1]`, which raises on an answer of fewer than two pieces.
+                while dialogue_sentence.len() < 2 {
+                    dialogue_sentence.push(service_api::SentencePiece::new(
+                        "s",
+                        "",
+                        GENERIC_SPEAKER,
+                    ));
+                }
+            }
             Ok(axum::Json(MultiPartyAnswer {
                 dialogue_state: output.dialogue_state,
                 dialogue_statistics: output.statistics,
                 plan_sentence: output.plan_sentence,
                 plan: output.plan,
-                dialogue_sentence: output.dialogue_sentence,
+                dialogue_sentence,
             })
             .into_response())
         }

@@ -251,13 +251,25 @@ pub fn app(state: AppState) -> Router {
     service_kit::auth::require(router, auth, access)
 }
 
-/// Serves the Hub on an already-bound listener until `shutdown` resolves.
+/// Serves the Hub on an already-bound listener until `shutdown` resolves; a `req_type` 1 gets
+/// the whole turn (the main port).
 pub async fn run(
     listener: impl Into<service_kit::Listener>,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
+    run_with(listener, state, compat::ReplyMode::WholeTurn, shutdown).await
+}
+
+/// The same, with what a `req_type` 1 gets on this listener (`ReplyThenRest` on the 2024
+/// client's `openai` port, 5005).
+pub async fn run_with(
+    listener: impl Into<service_kit::Listener>,
+    state: AppState,
+    mode: compat::ReplyMode,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
     let listener = listener.into();
-    tracing::info!(address = ?listener.local_addr().ok(), tls = listener.is_tls(), "hub listening");
-    service_kit::serve(listener, app(state), shutdown).await
+    tracing::info!(address = ?listener.local_addr().ok(), tls = listener.is_tls(), ?mode, "hub listening");
+    service_kit::serve(listener, app(state).layer(axum::Extension(mode)), shutdown).await
 }

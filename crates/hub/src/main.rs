@@ -16,6 +16,10 @@ struct Args {
     /// Port to listen on (0: any free port).
     #[arg(long, env = "CAIR_HUB_PORT", default_value_t = 5000)]
     port: u16,
+    /// More ports, comma-separated, where a `req_type` 1 gets the reply alone and the rest
+    /// comes with `req_type` 2: the 2024 client's port with its shipped `openai = True` (5005).
+    #[arg(long, env = "CAIR_HUB_EXTRA_PORTS", value_delimiter = ',')]
+    extra_ports: Vec<u16>,
     /// Base URL of the Dialogue Manager.
     #[arg(
         long,
@@ -62,7 +66,20 @@ async fn main() -> ExitCode {
         let state = hub::AppState::new(config)?;
         tokio::spawn(hub::retention(state.clone(), std::future::pending()));
         let listener = args.listen.bind(args.port, authenticated).await?;
-        hub::run(listener, state, service_kit::shutdown_signal()).await?;
+        let mut servers = tokio::task::JoinSet::new();
+        for port in args.extra_ports {
+            let extra = args.listen.bind(port, authenticated).await?;
+            servers.spawn(hub::run_with(
+                extra,
+                state.clone(),
+                hub::compat::ReplyMode::ReplyThenRest,
+                service_kit::shutdown_signal(),
+            ));
+        }
+        servers.spawn(hub::run(listener, state, service_kit::shutdown_signal()));
+        while let Some(served) = servers.join_next().await {
+            served??;
+        }
         anyhow::Ok(())
     }
     .await;

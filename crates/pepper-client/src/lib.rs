@@ -634,9 +634,13 @@ impl PepperClient {
             self.dialogue_state = second.dialogue_state;
             current = second.dialogue_sentence;
         }
-        // `dialogue_sentence[1:]` of the latest answer (the first one's again without openai,
-        // exactly as the shipped client does).
-        let rest: Vec<SentencePiece> = current.iter().skip(1).cloned().collect();
+        // With openai, `dialogue_sentence[1:]` of the second answer; without it the client says
+        // the first answer alone (its `dialogue_sentence2_history = ""`).
+        let rest: Vec<SentencePiece> = if openai {
+            current.iter().skip(1).cloned().collect()
+        } else {
+            Vec::new()
+        };
         let sentence2 = self.render_pieces(&rest);
         let history = self
             .dialogue_state

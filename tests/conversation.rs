@@ -249,7 +249,7 @@ async fn plans_come_with_their_parameters() {
     assert_eq!(answer.plan[0].action, "volume");
     assert_eq!(
         answer.plan[0].parameter("level", false).as_deref(),
-        Some("up")
+        Some("louder")
     );
     assert!(!answer.plan_sentence.is_empty());
     let answer = session

@@ -388,6 +388,11 @@ fn plan_item(action: Action, parameters: &[(&'static str, String)]) -> String {
         plan.push('=');
         plan.push_str(value);
     }
+    // The 2024 client reads `what=` of every `showinstructions` (and raises without it); empty,
+    // the robot's behaviour asks which instructions.
+    if action == Action::ShowInstructions && parameters.iter().all(|(key, _)| *key != "what") {
+        plan.push_str(" what=");
+    }
     plan
 }
 

@@ -13,38 +13,40 @@
 //!
 //! # API (internal, called by the Hub)
 //! `POST /plan` `{"language": "en-US", "utterances": [{"profile_id": "...", "text": "..."}]}`
-//! → `{"plan": "#action=volume level=up", "plan_sentence": "Sure, I'm turning the volume
-//! up.", "action": "volume", "parameters": {"level": "up"}, "profile_id": "..."}`; nothing
+//! → `{"plan": "#action=volume level=louder", "plan_sentence": "Sure, I'm turning the volume
+//! up.", "action": "volume", "parameters": {"level": "louder"}, "profile_id": "..."}`; nothing
 //! requested → `{"plan": "", "plan_sentence": "", "action": null, "parameters": {},
 //! "profile_id": null}`. Refusals (4xx) are `{"error", "detail"}`: bad JSON (400), wrong
 //! or missing fields (422), not JSON (415), body over [`MAX_BODY_BYTES`] (413), unknown
 //! language, empty `utterances` or an empty `profile_id` (422).
 //!
 //! # Actions and parameters
-//! Plan items are `#action=NAME key=value ...`; the client reads parameters with
-//! `key=(\w+)` or `key=(.*)`, so the free-text one (marked *text*) is always last and the
-//! others are single words. Parameters keep the words as said (lower case).
+//! Plan items are `#action=NAME key=value ...`, with the keys and values the 2024 client
+//! (`CAIRclient_SoftBank_actions.perform_action`) and the robot's behaviours read: it reads
+//! each key with `key=(\w+)` or `key=(.*)` and raises when one is missing, so every key it
+//! reads is there, the free-text one (marked *text*) is last and the others are single words
+//! from the lists the behaviours accept. Free text keeps the words as said (lower case).
 //!
 //! | action | parameters | e.g. (en / it) |
 //! |---|---|---|
-//! | `volume` | `level=up\|down\|0-100` | "turn the volume up", "set the volume to 50" / "alza il volume" |
-//! | `voicespeed` | `level=up\|down\|50-400` (percent of normal, NAOqi's range) | "speak faster" / "parla più lentamente" |
+//! | `volume` | `level=louder\|quieter\|high\|normal\|low` (a number of percent as the nearest setting: high 100, normal 60, low 45) | "turn the volume up", "set the volume to 50" / "alza il volume" |
+//! | `voicespeed` | `level=faster\|slower\|high\|normal\|low` (percent of normal: over 100 high, 100 normal, under low) | "speak faster" / "parla più lentamente" |
 //! | `hello` | — | "say hello to everyone", "wave" / "saluta tutti" |
 //! | `namaste` | — | "say namaste" / "saluta all'indiana" |
 //! | `konnichiwa` | — | "greet us in japanese" / "fai konnichiwa" |
 //! | `time` | — | "what time is it" / "che ore sono" |
 //! | `date` | — | "what day is it today" / "che giorno è oggi" |
-//! | `weather` | `city=` *text*, absent when none is named | "what's the weather in genoa" / "che tempo fa a genova" |
+//! | `weather` | `city=` *text* (no city named, no plan: the behaviour has no default) | "what's the weather in genoa" / "che tempo fa a genova" |
 //! | `playsong` | `title=` *text* | "play let it be" / "metti la canzone let it be" |
 //! | `playkaraoke` | `title=` *text* | "let's sing let it be" / "facciamo il karaoke di volare" |
-//! | `wikisearch` | `query=` *text* | "search leonardo da vinci on wikipedia" / "cerca su wikipedia dante" |
-//! | `translate` | `language=` ISO 639-1 code, `text=` *text* | "how do you say thank you in french" / "traduci buongiorno in inglese" |
-//! | `dictionary` | `word=` *text* | "what does serendipity mean" / "cosa significa effimero" |
-//! | `move` | `direction=forward\|backward\|left\|right` (a step) | "move to the left" / "spostati a destra" |
-//! | `go` | `direction=forward\|backward\|left\|right\|around` (walk or turn) | "go forward", "turn around" / "vai dritto", "girati" |
-//! | `learnplace` | `place=` *text* | "remember this place as the kitchen" / "memorizza questo posto come cucina" |
-//! | `setposition` | `place=` *text* | "set your position to the kitchen" / "imposta la tua posizione in cucina" |
-//! | `goto` | `place=` *text* | "go to the kitchen" / "vai in cucina" |
+//! | `wikisearch` | `what=` *text* | "search leonardo da vinci on wikipedia" / "cerca su wikipedia dante" |
+//! | `translate` | `language=` English name in lower case (`french`; the translator capitalises it into NAOqi's name), `what=` *text* | "how do you say thank you in french" / "traduci buongiorno in inglese" |
+//! | `dictionary` | `what=` *text* | "what does serendipity mean" / "cosa significa effimero" |
+//! | `move` | `where=forward\|back\|left\|right` (a step) | "move to the left" / "spostati a destra" |
+//! | `go` | `where=forward\|back\|left\|right` (walk; the behaviour cannot turn round) | "go forward", "turn left" / "vai dritto", "gira a destra" |
+//! | `learnplace` | `where=` *text* | "remember this place as the kitchen" / "memorizza questo posto come cucina" |
+//! | `setposition` | `where=` *text* | "set your position to the kitchen" / "imposta la tua posizione in cucina" |
+//! | `goto` | `where=` *text* | "go to the kitchen" / "vai in cucina" |
 //! | `rest` | — | "go to sleep" / "riposati" |
 //! | `wakeup` | — | "wake up" / "svegliati" |
 //! | `forgetmap` | — | "forget the map" / "cancella la mappa" |
@@ -53,8 +55,8 @@
 //! | `privacy` | — (the robot explains how it handles personal data) | "tell me about your privacy policy" / "parlami della privacy" |
 //! | `followme` | — | "follow me" / "seguimi" |
 //! | `playmovie` | `title=` *text* | "play the movie the lion king" / "metti il film la vita è bella" |
-//! | `showinstructions` | — | "show me the instructions" / "mostrami le istruzioni" |
-//! | `showexercise` | `name=` *text* | "show me an exercise for the arms" / "mostrami l'esercizio per le gambe" |
+//! | `showinstructions` | `what=`, empty (the behaviour asks which) | "show me the instructions" / "mostrami le istruzioni" |
+//! | `showexercise` | `what=` *text* | "show me an exercise for the arms" / "mostrami l'esercizio per le gambe" |
 //! | `registration` | — | "i want to register", "can you register me" / "registrami", "voglio registrarmi" |
 //!
 //! Decisions on what is *not* a request:

@@ -139,10 +139,10 @@ mod tests {
             ],
         }))
         .await;
-        assert_eq!(got.plan, "#action=volume level=up");
+        assert_eq!(got.plan, "#action=volume level=louder");
         assert_eq!(got.plan_sentence, "Sure, I'm turning the volume up.");
         assert_eq!(got.action.as_deref(), Some("volume"));
-        assert_eq!(got.parameters.get("level"), Some(&json!("up")));
+        assert_eq!(got.parameters.get("level"), Some(&json!("louder")));
         assert_eq!(got.profile_id.as_deref(), Some("bob"));
     }
 

@@ -8,8 +8,10 @@ use super::{Action, Build, Found, Language, Params, Token};
 pub(super) fn builder(name: &str) -> Option<Build> {
     let build: Build = match name {
         "none" => none,
-        "up" => up,
-        "down" => down,
+        "louder" => louder,
+        "quieter" => quieter,
+        "faster" => faster,
+        "slower" => slower,
         "volume_level" => volume_level,
         "speed_level" => speed_level,
         "weather" => weather,
@@ -19,7 +21,6 @@ pub(super) fn builder(name: &str) -> Option<Build> {
         "query" => query,
         "word" => word,
         "translate" => translate,
-        "around" => around,
         "direction" => direction,
         "place" => place,
         "exercise" => exercise,
@@ -39,40 +40,60 @@ fn none(_: &Found<'_>) -> Option<Params> {
     Some(Vec::new())
 }
 
-fn up(_: &Found<'_>) -> Option<Params> {
-    Some(p("level", "up"))
+// The levels are the words the robot's `utility/volume` and `utility/voice_speed` behaviours
+// accept (they take no numbers): a step (`louder`, `quieter`; `faster`, `slower`) or a
+// setting (`high`, `normal`, `low`).
+
+fn louder(_: &Found<'_>) -> Option<Params> {
+    Some(p("level", "louder"))
 }
 
-fn down(_: &Found<'_>) -> Option<Params> {
-    Some(p("level", "down"))
+fn quieter(_: &Found<'_>) -> Option<Params> {
+    Some(p("level", "quieter"))
 }
 
-fn number(found: &Found<'_>, range: std::ops::RangeInclusive<u32>) -> Option<Params> {
+fn faster(_: &Found<'_>) -> Option<Params> {
+    Some(p("level", "faster"))
+}
+
+fn slower(_: &Found<'_>) -> Option<Params> {
+    Some(p("level", "slower"))
+}
+
+fn number(found: &Found<'_>, range: std::ops::RangeInclusive<u32>) -> Option<u32> {
     let tokens = found.tokens("n")?;
     let n: u32 = tokens.first()?.key.parse().ok()?;
-    range.contains(&n).then(|| p("level", n.to_string()))
+    range.contains(&n).then_some(n)
 }
 
-/// Volume in percent.
+/// Volume in percent, as the nearest of the behaviour's settings (high 100, normal 60, low 45).
 fn volume_level(found: &Found<'_>) -> Option<Params> {
-    number(found, 0..=100)
+    let level = match number(found, 0..=100)? {
+        80.. => "high",
+        53..80 => "normal",
+        _ => "low",
+    };
+    Some(p("level", level))
 }
 
-/// Voice speed in percent of normal, the range NAOqi's text-to-speech accepts.
+/// Voice speed in percent of normal (NAOqi's range 50-400), as the behaviour's settings.
 fn speed_level(found: &Found<'_>) -> Option<Params> {
-    number(found, 50..=400)
+    let level = match number(found, 50..=400)? {
+        101.. => "high",
+        100 => "normal",
+        _ => "low",
+    };
+    Some(p("level", level))
 }
 
+/// The city is required: the client reads `city=` for every weather plan (and raises without
+/// it), and its behaviour knows no default city, so a request naming none is no plan.
 fn weather(found: &Found<'_>) -> Option<Params> {
-    match found.tokens("city") {
-        None => Some(Vec::new()),
-        Some(city) => {
-            if starts_with_any(city, &found.rules.refuse.not_cities) {
-                return None;
-            }
-            Some(p("city", super::join_raw(city)))
-        }
+    let city = found.tokens("city")?;
+    if starts_with_any(city, &found.rules.refuse.not_cities) {
+        return None;
     }
+    Some(p("city", super::join_raw(city)))
 }
 
 /// Whether the keys of `tokens` start with one of `phrases` (`_` joins words).
@@ -125,26 +146,25 @@ fn free_text(found: &Found<'_>, slot: &str, key: &'static str) -> Option<Params>
 }
 
 fn query(found: &Found<'_>) -> Option<Params> {
-    free_text(found, "query", "query")
+    free_text(found, "query", "what")
 }
 
 fn word(found: &Found<'_>) -> Option<Params> {
-    free_text(found, "word", "word")
+    free_text(found, "word", "what")
 }
 
-/// `language=` (a code) first, then the free `text=`.
+/// `language=` first (one word: the client reads `language=(\w+)`; its translator wants the
+/// language's English name), then the free `what=`.
 fn translate(found: &Found<'_>) -> Option<Params> {
-    let language = found.value("lang")?;
+    let code = found.value("lang")?;
+    let name = LANGUAGES.iter().find(|(c, _, _)| *c == code)?.1;
     let text = found.text("text")?;
-    Some(vec![("language", language.to_owned()), ("text", text)])
+    Some(vec![("language", name.to_lowercase()), ("what", text)])
 }
 
-fn around(_: &Found<'_>) -> Option<Params> {
-    Some(p("direction", "around"))
-}
-
+/// `forward`, `back`, `left` or `right`: the words the robot's move and go behaviours know.
 fn direction(found: &Found<'_>) -> Option<Params> {
-    Some(p("direction", found.value("dir")?))
+    Some(p("where", found.value("dir")?))
 }
 
 /// Whether an Italian word looks like an infinitive ("prendere", "dormire"), so "vai a
@@ -167,7 +187,7 @@ fn place(found: &Found<'_>) -> Option<Params> {
     {
         return None;
     }
-    Some(p("place", super::join_raw(tokens)))
+    Some(p("where", super::join_raw(tokens)))
 }
 
 fn exercise(found: &Found<'_>) -> Option<Params> {
@@ -175,7 +195,7 @@ fn exercise(found: &Found<'_>) -> Option<Params> {
     if is_any(tokens, &found.rules.refuse.generic_exercises) {
         return None;
     }
-    Some(p("name", super::join_raw(tokens)))
+    Some(p("what", super::join_raw(tokens)))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -188,30 +208,34 @@ fn param<'a>(parameters: &'a [(&'static str, String)], key: &str) -> &'a str {
         .map_or("", |(_, v)| v.as_str())
 }
 
-fn language_name(code: &str, language: Language) -> &str {
-    const NAMES: &[(&str, &str, &str)] = &[
-        ("en", "English", "inglese"),
-        ("it", "Italian", "italiano"),
-        ("fr", "French", "francese"),
-        ("es", "Spanish", "spagnolo"),
-        ("de", "German", "tedesco"),
-        ("ja", "Japanese", "giapponese"),
-        ("zh", "Chinese", "cinese"),
-        ("pt", "Portuguese", "portoghese"),
-        ("ru", "Russian", "russo"),
-        ("ar", "Arabic", "arabo"),
-        ("hi", "Hindi", "hindi"),
-        ("nl", "Dutch", "olandese"),
-        ("el", "Greek", "greco"),
-        ("ko", "Korean", "coreano"),
-        ("tr", "Turkish", "turco"),
-        ("pl", "Polish", "polacco"),
-        ("sv", "Swedish", "svedese"),
-    ];
-    NAMES
+/// The languages a translation may be asked into: code (the request files' vocabulary), English
+/// name, Italian name.
+const LANGUAGES: &[(&str, &str, &str)] = &[
+    ("en", "English", "inglese"),
+    ("it", "Italian", "italiano"),
+    ("fr", "French", "francese"),
+    ("es", "Spanish", "spagnolo"),
+    ("de", "German", "tedesco"),
+    ("ja", "Japanese", "giapponese"),
+    ("zh", "Chinese", "cinese"),
+    ("pt", "Portuguese", "portoghese"),
+    ("ru", "Russian", "russo"),
+    ("ar", "Arabic", "arabo"),
+    ("hi", "Hindi", "hindi"),
+    ("nl", "Dutch", "olandese"),
+    ("el", "Greek", "greco"),
+    ("ko", "Korean", "coreano"),
+    ("tr", "Turkish", "turco"),
+    ("pl", "Polish", "polacco"),
+    ("sv", "Swedish", "svedese"),
+];
+
+/// A language's name in `language`, from its English name in lower case (the plan's value).
+fn language_name(english: &str, language: Language) -> &str {
+    LANGUAGES
         .iter()
-        .find(|(c, _, _)| *c == code)
-        .map_or(code, |(_, en, it)| match language {
+        .find(|(_, en, _)| en.eq_ignore_ascii_case(english))
+        .map_or(english, |(_, en, it)| match language {
             Language::En => en,
             Language::It => it,
         })
@@ -220,11 +244,11 @@ fn language_name(code: &str, language: Language) -> &str {
 fn direction_words(direction: &str, language: Language) -> &'static str {
     match (language, direction) {
         (Language::En, "forward") => "forward",
-        (Language::En, "backward") => "back",
+        (Language::En, "back") => "back",
         (Language::En, "left") => "to the left",
         (Language::En, "right") => "to the right",
         (Language::It, "forward") => "in avanti",
-        (Language::It, "backward") => "indietro",
+        (Language::It, "back") => "indietro",
         (Language::It, "left") => "a sinistra",
         (Language::It, "right") => "a destra",
         _ => "",
@@ -242,24 +266,28 @@ pub(super) fn sentence(
     let get = |key| param(parameters, key);
     match (action, language) {
         (Volume, En) => match get("level") {
-            "up" => "Sure, I'm turning the volume up.".to_owned(),
-            "down" => "Sure, I'm turning the volume down.".to_owned(),
-            n => format!("Sure, I'm setting the volume to {n}."),
+            "louder" => "Sure, I'm turning the volume up.".to_owned(),
+            "quieter" => "Sure, I'm turning the volume down.".to_owned(),
+            level => format!("Sure, I'm setting the volume to {level}."),
         },
         (Volume, It) => match get("level") {
-            "up" => "Certo, alzo il volume.".to_owned(),
-            "down" => "Certo, abbasso il volume.".to_owned(),
-            n => format!("Certo, imposto il volume a {n}."),
+            "louder" => "Certo, alzo il volume.".to_owned(),
+            "quieter" => "Certo, abbasso il volume.".to_owned(),
+            "high" => "Certo, imposto il volume alto.".to_owned(),
+            "low" => "Certo, imposto il volume basso.".to_owned(),
+            _ => "Certo, imposto il volume normale.".to_owned(),
         },
         (VoiceSpeed, En) => match get("level") {
-            "up" => "Sure, I'll speak faster.".to_owned(),
-            "down" => "Sure, I'll speak more slowly.".to_owned(),
-            n => format!("Sure, I'm setting my voice speed to {n}."),
+            "faster" => "Sure, I'll speak faster.".to_owned(),
+            "slower" => "Sure, I'll speak more slowly.".to_owned(),
+            level => format!("Sure, I'm setting my voice speed to {level}."),
         },
         (VoiceSpeed, It) => match get("level") {
-            "up" => "Certo, parlerò più velocemente.".to_owned(),
-            "down" => "Certo, parlerò più lentamente.".to_owned(),
-            n => format!("Certo, imposto la velocità della mia voce a {n}."),
+            "faster" => "Certo, parlerò più velocemente.".to_owned(),
+            "slower" => "Certo, parlerò più lentamente.".to_owned(),
+            "high" => "Certo, imposto la velocità della mia voce alta.".to_owned(),
+            "low" => "Certo, imposto la velocità della mia voce bassa.".to_owned(),
+            _ => "Certo, imposto la velocità della mia voce normale.".to_owned(),
         },
         (Hello, En) => "Sure, hello everyone!".to_owned(),
         (Hello, It) => "Certo, ciao a tutti!".to_owned(),
@@ -271,56 +299,36 @@ pub(super) fn sentence(
         (Time, It) => "Vediamo che ore sono.".to_owned(),
         (Date, En) => "Let me check today's date.".to_owned(),
         (Date, It) => "Vediamo che giorno è oggi.".to_owned(),
-        (Weather, En) => match get("city") {
-            "" => "Let me check the weather.".to_owned(),
-            city => format!("Let me check the weather in {city}."),
-        },
-        (Weather, It) => match get("city") {
-            "" => "Vediamo che tempo fa.".to_owned(),
-            city => format!("Vediamo che tempo fa a {city}."),
-        },
+        (Weather, En) => format!("Let me check the weather in {}.", get("city")),
+        (Weather, It) => format!("Vediamo che tempo fa a {}.", get("city")),
         (PlaySong, En) => format!("Sure, I'm playing {}.", get("title")),
         (PlaySong, It) => format!("Certo, metto {}.", get("title")),
         (PlayKaraoke, En) => format!("Sure, let's sing {} together.", get("title")),
         (PlayKaraoke, It) => format!("Certo, cantiamo insieme {}.", get("title")),
-        (WikiSearch, En) => format!("Let me look up {} on Wikipedia.", get("query")),
-        (WikiSearch, It) => format!("Cerco {} su Wikipedia.", get("query")),
+        (WikiSearch, En) => format!("Let me look up {} on Wikipedia.", get("what")),
+        (WikiSearch, It) => format!("Cerco {} su Wikipedia.", get("what")),
         (Translate, En) => format!(
             "Let me translate {} into {}.",
-            get("text"),
+            get("what"),
             language_name(get("language"), En)
         ),
         (Translate, It) => format!(
             "Traduco {} in {}.",
-            get("text"),
+            get("what"),
             language_name(get("language"), It)
         ),
-        (Dictionary, En) => format!("Let me look up the meaning of {}.", get("word")),
-        (Dictionary, It) => format!("Cerco il significato di {}.", get("word")),
-        (Move, En) => format!(
-            "Sure, I'm moving {}.",
-            direction_words(get("direction"), En)
-        ),
-        (Move, It) => format!(
-            "Certo, mi sposto {}.",
-            direction_words(get("direction"), It)
-        ),
-        (Go, En) => match get("direction") {
-            "around" => "Sure, I'm turning around.".to_owned(),
-            "left" => "Sure, I'm turning left.".to_owned(),
-            "right" => "Sure, I'm turning right.".to_owned(),
-            d => format!("Sure, I'm going {}.", direction_words(d, En)),
-        },
-        (Go, It) => match get("direction") {
-            "around" => "Certo, mi giro.".to_owned(),
-            d => format!("Certo, vado {}.", direction_words(d, It)),
-        },
-        (LearnPlace, En) => format!("Sure, I'll remember this place as {}.", get("place")),
-        (LearnPlace, It) => format!("Certo, memorizzo questo posto come {}.", get("place")),
-        (SetPosition, En) => format!("Sure, I'm setting my position to {}.", get("place")),
-        (SetPosition, It) => format!("Certo, imposto la mia posizione su {}.", get("place")),
-        (GoTo, En) => format!("Sure, I'm going to {}.", get("place")),
-        (GoTo, It) => format!("Certo, raggiungo il posto {}.", get("place")),
+        (Dictionary, En) => format!("Let me look up the meaning of {}.", get("what")),
+        (Dictionary, It) => format!("Cerco il significato di {}.", get("what")),
+        (Move, En) => format!("Sure, I'm moving {}.", direction_words(get("where"), En)),
+        (Move, It) => format!("Certo, mi sposto {}.", direction_words(get("where"), It)),
+        (Go, En) => format!("Sure, I'm going {}.", direction_words(get("where"), En)),
+        (Go, It) => format!("Certo, vado {}.", direction_words(get("where"), It)),
+        (LearnPlace, En) => format!("Sure, I'll remember this place as {}.", get("where")),
+        (LearnPlace, It) => format!("Certo, memorizzo questo posto come {}.", get("where")),
+        (SetPosition, En) => format!("Sure, I'm setting my position to {}.", get("where")),
+        (SetPosition, It) => format!("Certo, imposto la mia posizione su {}.", get("where")),
+        (GoTo, En) => format!("Sure, I'm going to {}.", get("where")),
+        (GoTo, It) => format!("Certo, raggiungo il posto {}.", get("where")),
         (Rest, En) => "Sure, I'll take a rest.".to_owned(),
         (Rest, It) => "Certo, mi riposo un po'.".to_owned(),
         (WakeUp, En) => "Here I am, I'm awake!".to_owned(),
@@ -339,8 +347,8 @@ pub(super) fn sentence(
         (PlayMovie, It) => format!("Certo, metto il film {}.", get("title")),
         (ShowInstructions, En) => "Sure, here are the instructions.".to_owned(),
         (ShowInstructions, It) => "Certo, ecco le istruzioni.".to_owned(),
-        (ShowExercise, En) => format!("Sure, here is the exercise {}.", get("name")),
-        (ShowExercise, It) => format!("Certo, ecco l'esercizio {}.", get("name")),
+        (ShowExercise, En) => format!("Sure, here is the exercise {}.", get("what")),
+        (ShowExercise, It) => format!("Certo, ecco l'esercizio {}.", get("what")),
         (Registration, En) => "Sure, let's register you.".to_owned(),
         (Registration, It) => "Certo, procediamo con la registrazione.".to_owned(),
     }

@@ -21,6 +21,9 @@ fn check(input: (&str, Language), expected: Option<&str>) {
         for (key, value) in &request.parameters {
             rebuilt.push_str(&format!(" {key}={value}"));
         }
+        if request.action == Action::ShowInstructions {
+            rebuilt.push_str(" what=");
+        }
         assert_eq!(rebuilt, request.plan);
     }
 }
@@ -82,7 +85,8 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
         En,
         Some("#action=weather city=new york"),
     ),
-    ("how is the weather", En, Some("#action=weather")),
+    // No city, no plan: the client needs `city=` and its behaviour has no default.
+    ("how is the weather", En, None),
     (
         "will it rain tomorrow in london",
         En,
@@ -105,7 +109,7 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
         It,
         Some("#action=weather city=milano"),
     ),
-    ("pioverà domani", It, Some("#action=weather")),
+    ("pioverà domani", It, None),
     ("il tempo era bello in vacanza", It, None),
     ("che tempo fa in estate", It, None),
     ("what's the weather like in summer", En, None),
@@ -115,52 +119,60 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
         Some("#action=weather city=torino"),
     ),
     // volume
-    ("turn the volume up", En, Some("#action=volume level=up")),
+    (
+        "turn the volume up",
+        En,
+        Some("#action=volume level=louder"),
+    ),
     (
         "turn up the volume please",
         En,
-        Some("#action=volume level=up"),
+        Some("#action=volume level=louder"),
     ),
-    ("lower the volume", En, Some("#action=volume level=down")),
-    ("speak louder", En, Some("#action=volume level=up")),
-    ("set the volume to 50", En, Some("#action=volume level=50")),
-    ("set the volume to 50%", En, Some("#action=volume level=50")),
+    ("lower the volume", En, Some("#action=volume level=quieter")),
+    ("speak louder", En, Some("#action=volume level=louder")),
+    ("set the volume to 50", En, Some("#action=volume level=low")),
+    (
+        "set the volume to 50%",
+        En,
+        Some("#action=volume level=low"),
+    ),
     ("set the volume to 150", En, None),
-    ("alza il volume", It, Some("#action=volume level=up")),
+    ("alza il volume", It, Some("#action=volume level=louder")),
     (
         "abbassa un po' il volume",
         It,
-        Some("#action=volume level=down"),
+        Some("#action=volume level=quieter"),
     ),
-    ("metti il volume a 30", It, Some("#action=volume level=30")),
-    ("parla più forte", It, Some("#action=volume level=up")),
+    ("metti il volume a 30", It, Some("#action=volume level=low")),
+    ("parla più forte", It, Some("#action=volume level=louder")),
     ("il volume del libro è pesante", It, None),
     // voice speed
-    ("speak faster", En, Some("#action=voicespeed level=up")),
+    ("speak faster", En, Some("#action=voicespeed level=faster")),
     (
         "could you talk a bit more slowly",
         En,
-        Some("#action=voicespeed level=down"),
+        Some("#action=voicespeed level=slower"),
     ),
     (
         "set your voice speed to 120",
         En,
-        Some("#action=voicespeed level=120"),
+        Some("#action=voicespeed level=high"),
     ),
     (
         "parla più lentamente",
         It,
-        Some("#action=voicespeed level=down"),
+        Some("#action=voicespeed level=slower"),
     ),
     (
         "parla più veloce per favore",
         It,
-        Some("#action=voicespeed level=up"),
+        Some("#action=voicespeed level=faster"),
     ),
     (
         "imposta la velocità della voce a 80",
         It,
-        Some("#action=voicespeed level=80"),
+        Some("#action=voicespeed level=low"),
     ),
     // greetings
     ("say hello to everyone", En, Some("#action=hello")),
@@ -259,135 +271,128 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     (
         "search leonardo da vinci on wikipedia",
         En,
-        Some("#action=wikisearch query=leonardo da vinci"),
+        Some("#action=wikisearch what=leonardo da vinci"),
     ),
     (
         "what does wikipedia say about the moon",
         En,
-        Some("#action=wikisearch query=the moon"),
+        Some("#action=wikisearch what=the moon"),
     ),
     (
         "cerca su wikipedia dante alighieri",
         It,
-        Some("#action=wikisearch query=dante alighieri"),
+        Some("#action=wikisearch what=dante alighieri"),
     ),
     (
         "cerca informazioni su garibaldi",
         It,
-        Some("#action=wikisearch query=garibaldi"),
+        Some("#action=wikisearch what=garibaldi"),
     ),
     ("cerca di calmarti", It, None),
     (
         "how do you say thank you in french",
         En,
-        Some("#action=translate language=fr text=thank you"),
+        Some("#action=translate language=french what=thank you"),
     ),
     (
         "translate good morning into japanese",
         En,
-        Some("#action=translate language=ja text=good morning"),
+        Some("#action=translate language=japanese what=good morning"),
     ),
     (
         "traduci buongiorno in inglese",
         It,
-        Some("#action=translate language=en text=buongiorno"),
+        Some("#action=translate language=english what=buongiorno"),
     ),
     (
         "come si dice gatto in tedesco",
         It,
-        Some("#action=translate language=de text=gatto"),
+        Some("#action=translate language=german what=gatto"),
     ),
     (
         "what does serendipity mean",
         En,
-        Some("#action=dictionary word=serendipity"),
+        Some("#action=dictionary what=serendipity"),
     ),
     (
         "what is the meaning of the word ephemeral",
         En,
-        Some("#action=dictionary word=ephemeral"),
+        Some("#action=dictionary what=ephemeral"),
     ),
     ("what does that mean", En, None),
     (
         "cosa significa effimero",
         It,
-        Some("#action=dictionary word=effimero"),
+        Some("#action=dictionary what=effimero"),
     ),
     (
         "che cosa vuol dire resilienza",
         It,
-        Some("#action=dictionary word=resilienza"),
+        Some("#action=dictionary what=resilienza"),
     ),
     ("cosa vuol dire questo", It, None),
     // moving
-    ("move forward", En, Some("#action=move direction=forward")),
+    ("move forward", En, Some("#action=move where=forward")),
     (
         "step a bit to the left",
         En,
-        Some("#action=move direction=left"),
+        Some("#action=move where=left"),
     ),
-    (
-        "spostati a destra",
-        It,
-        Some("#action=move direction=right"),
-    ),
-    (
-        "fai un passo indietro",
-        It,
-        Some("#action=move direction=backward"),
-    ),
-    ("go back", En, Some("#action=go direction=backward")),
-    ("turn around", En, Some("#action=go direction=around")),
+    ("spostati a destra", It, Some("#action=move where=right")),
+    ("fai un passo indietro", It, Some("#action=move where=back")),
+    ("go back", En, Some("#action=go where=back")),
+    // The robot's go behaviour walks forward, back, left or right: no turning round.
+    ("turn around", En, None),
     ("go ahead", En, None),
-    ("vai dritto", It, Some("#action=go direction=forward")),
-    ("girati", It, Some("#action=go direction=around")),
+    ("vai dritto", It, Some("#action=go where=forward")),
+    ("girati", It, None),
     ("vai avanti", It, None),
-    ("go to the kitchen", En, Some("#action=goto place=kitchen")),
+    ("go to the kitchen", En, Some("#action=goto where=kitchen")),
     (
         "can you go to the living room",
         En,
-        Some("#action=goto place=living room"),
+        Some("#action=goto where=living room"),
     ),
     (
         "take me to the entrance",
         En,
-        Some("#action=goto place=entrance"),
+        Some("#action=goto where=entrance"),
     ),
     ("i'd like to go to the sea", En, None),
     ("go to hell", En, None),
-    ("vai in cucina", It, Some("#action=goto place=cucina")),
-    ("portami alla porta", It, Some("#action=goto place=porta")),
+    ("vai in cucina", It, Some("#action=goto where=cucina")),
+    ("portami alla porta", It, Some("#action=goto where=porta")),
     ("vai a prendere il caffè", It, None),
     ("vorrei andare al mare", It, None),
     (
         "remember this place as the kitchen",
         En,
-        Some("#action=learnplace place=kitchen"),
+        Some("#action=learnplace where=kitchen"),
     ),
     (
         "this room is called the library",
         En,
-        Some("#action=learnplace place=library"),
+        Some("#action=learnplace where=library"),
     ),
     (
         "memorizza questo posto come cucina",
         It,
-        Some("#action=learnplace place=cucina"),
+        Some("#action=learnplace where=cucina"),
     ),
     (
         "questo posto si chiama sala riunioni",
         It,
-        Some("#action=learnplace place=sala riunioni"),
+        Some("#action=learnplace where=sala riunioni"),
     ),
     (
         "set your position to the kitchen",
         En,
-        Some("#action=setposition place=kitchen"),
+        Some("#action=setposition where=kitchen"),
     ),
     (
         "imposta la tua posizione in cucina",
         It,
-        Some("#action=setposition place=cucina"),
+        Some("#action=setposition where=cucina"),
     ),
     ("forget the map", En, Some("#action=forgetmap")),
     ("forget all the places", En, Some("#action=forgetmap")),
@@ -430,34 +435,38 @@ const TABLE: &[(&str, Language, Option<&str>)] = &[
     (
         "show me the instructions",
         En,
-        Some("#action=showinstructions"),
+        Some("#action=showinstructions what="),
     ),
-    ("how do i use you", En, Some("#action=showinstructions")),
+    (
+        "how do i use you",
+        En,
+        Some("#action=showinstructions what="),
+    ),
     (
         "mostrami le istruzioni",
         It,
-        Some("#action=showinstructions"),
+        Some("#action=showinstructions what="),
     ),
     (
         "show me an exercise for the arms",
         En,
-        Some("#action=showexercise name=arms"),
+        Some("#action=showexercise what=arms"),
     ),
     (
         "show me the squat exercise",
         En,
-        Some("#action=showexercise name=squat"),
+        Some("#action=showexercise what=squat"),
     ),
     ("show me an exercise", En, None),
     (
         "mostrami l'esercizio per le gambe",
         It,
-        Some("#action=showexercise name=gambe"),
+        Some("#action=showexercise what=gambe"),
     ),
     (
         "facciamo un esercizio di respirazione",
         It,
-        Some("#action=showexercise name=respirazione"),
+        Some("#action=showexercise what=respirazione"),
     ),
     // ordinary conversation
     ("can you play", En, None),
@@ -591,11 +600,11 @@ fn free_text_comes_last_and_single_words_are_single() {
     assert_eq!(
         r.parameters,
         vec![
-            ("language", "ja".to_owned()),
-            ("text", "good morning".to_owned())
+            ("language", "japanese".to_owned()),
+            ("what", "good morning".to_owned())
         ]
     );
-    assert!(r.plan.ends_with("text=good morning"));
+    assert!(r.plan.ends_with("what=good morning"));
 }
 
 #[test]
@@ -689,3 +698,99 @@ fn slots_of_articles_only_are_empty() {
     check(("mostrami l'esercizio", It), None);
     check(("vai alla", It), None);
 }
+
+/// What the 2024 client (`CAIRclient_SoftBank_actions.perform_action`) reads of each plan
+/// item: every key with `key=(\w+)` (a word) or `key=(.*)` (the rest of the item), each
+/// mandatory (`re.findall(...)[0]` raises without it), and the values the robot's behaviours
+/// accept where they keep a list.
+#[test]
+fn every_plan_item_reads_as_the_2024_client_reads_it() {
+    const WORD: bool = true;
+    const REST: bool = false;
+    let reads = |action: &str| -> &[(&str, bool)] {
+        match action {
+            "volume" | "voicespeed" => &[("level", WORD)],
+            "weather" => &[("city", REST)],
+            "playsong" | "playkaraoke" | "playmovie" => &[("title", REST)],
+            "wikisearch" | "dictionary" | "showinstructions" | "showexercise" => &[("what", REST)],
+            "translate" => &[("language", WORD), ("what", REST)],
+            "move" | "go" => &[("where", WORD)],
+            "learnplace" | "setposition" | "goto" => &[("where", REST)],
+            _ => &[],
+        }
+    };
+    let accepted = |action: &str, key: &str| -> Option<&[&str]> {
+        match (action, key) {
+            ("volume", "level") => Some(&["louder", "quieter", "high", "normal", "low"]),
+            ("voicespeed", "level") => Some(&["faster", "slower", "high", "normal", "low"]),
+            ("move" | "go", "where") => Some(&["forward", "back", "left", "right"]),
+            _ => None,
+        }
+    };
+    let mut checked = 0;
+    for (text, language, expected) in TABLE {
+        let Some(request) = recognize(text, *language) else {
+            continue;
+        };
+        assert!(expected.is_some(), "{text:?}");
+        let item = request.plan.strip_prefix("#action=").unwrap();
+        let action: String = item.chars().take_while(|c| c.is_alphanumeric()).collect();
+        assert_eq!(action, request.action.name());
+        for &(key, word) in reads(&action) {
+            let at = item
+                .find(&format!(" {key}="))
+                .unwrap_or_else(|| panic!("{text:?}: the client reads {key}= of {item:?}"));
+            let rest = &item[at + key.len() + 2..];
+            let value: String = if word {
+                rest.chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect()
+            } else {
+                // Greedy to the end: nothing may follow it.
+                assert!(
+                    !rest.contains('='),
+                    "{text:?}: {key}= is not last in {item:?}"
+                );
+                rest.to_owned()
+            };
+            if word {
+                // The whole value is one word (`\w+` would cut "zh-tw" or "living room").
+                let after = &rest[value.len()..];
+                assert!(
+                    !value.is_empty() && (after.is_empty() || after.starts_with(' ')),
+                    "{text:?}: {key}= {rest:?}"
+                );
+            }
+            if let Some(list) = accepted(&action, key) {
+                assert!(list.contains(&value.as_str()), "{text:?}: {key}={value}");
+            }
+            if action == "translate" && key == "language" {
+                // The translator capitalises it and looks it up among NAOqi's English names.
+                assert!(LANGUAGES_FOR_TEST.contains(&value.as_str()), "{value}");
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked > 100, "{checked}");
+}
+
+/// English names of the languages the request files know (the translator's NAOqi names, lower case).
+const LANGUAGES_FOR_TEST: &[&str] = &[
+    "english",
+    "italian",
+    "french",
+    "spanish",
+    "german",
+    "japanese",
+    "chinese",
+    "portuguese",
+    "russian",
+    "arabic",
+    "hindi",
+    "dutch",
+    "greek",
+    "korean",
+    "turkish",
+    "polish",
+    "swedish",
+];

@@ -112,8 +112,9 @@ async fn answer_one_turn(bridge: &Bridge, stream: &mut TcpStream) -> Result<bool
                 }
             }
         }
-        tracing::info!(xml_bytes = turn.xml().len(), "recorder: turn answered");
-        writer.write_all(turn.xml().as_bytes()).await?;
+        let xml = ascii_xml(turn.xml());
+        tracing::info!(xml_bytes = xml.len(), "recorder: turn answered");
+        writer.write_all(xml.as_bytes()).await?;
         writer.flush().await?;
         return Ok(true);
     }
@@ -123,5 +124,52 @@ async fn sleep_until(deadline: Option<tokio::time::Instant>) {
     match deadline {
         Some(at) => tokio::time::sleep_until(at).await,
         None => std::future::pending().await,
+    }
+}
+
+/// `xml` with every character beyond ASCII as a character reference (`è` as `&#232;`). The
+/// clients read a turn in `recv(1024)` chunks and decode each on its own, so a character cut
+/// by a chunk's end raised `UnicodeDecodeError` (an accented turn over 1 KiB); their XML
+/// parsers read the references back as the characters.
+pub fn ascii_xml(xml: &str) -> std::borrow::Cow<'_, str> {
+    if xml.is_ascii() {
+        return std::borrow::Cow::Borrowed(xml);
+    }
+    let mut out = String::with_capacity(xml.len() + xml.len() / 2);
+    for c in xml.chars() {
+        if c.is_ascii() {
+            out.push(c);
+        } else {
+            use std::fmt::Write;
+            let _ = write!(out, "&#{};", u32::from(c));
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ascii_xml;
+    use dialogue_state::{Piece, Turn};
+
+    #[test]
+    fn the_turn_goes_out_in_ascii_and_reads_back_the_same() {
+        let turn = Turn {
+            pieces: vec![
+                Piece::new("a1", "la città è bella perché sì", "2.5"),
+                Piece::new("b2", "日本語 🙂 ok", "1.0"),
+            ],
+        };
+        let xml = turn.to_xml();
+        let wire = ascii_xml(&xml);
+        assert!(wire.is_ascii(), "{wire}");
+        assert!(wire.contains("citt&#224; &#232;"), "{wire}");
+        assert_eq!(Turn::from_xml(&wire).unwrap(), turn);
+        // Any cut of the ASCII bytes decodes on its own.
+        assert!(std::str::from_utf8(&wire.as_bytes()[..wire.len() / 2]).is_ok());
+        assert!(matches!(
+            ascii_xml("<response/>"),
+            std::borrow::Cow::Borrowed(_)
+        ));
     }
 }

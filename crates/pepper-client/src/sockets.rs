@@ -38,15 +38,19 @@ pub enum SocketError {
     /// The XML never parsed.
     #[error("the XML is not complete after {0} bytes")]
     Incomplete(usize),
+    /// A chunk was not UTF-8 on its own (a character cut at the chunk's end): the client's
+    /// `.decode('utf-8')` raises `UnicodeDecodeError`.
+    #[error("a {0}-byte chunk is not UTF-8 on its own: the client would raise UnicodeDecodeError")]
+    NotUtf8(usize),
 }
 
 /// Python's `socket.recv(n).decode('utf-8')`: one read of at most `n` bytes.
 fn recv(stream: &mut TcpStream, n: usize) -> Result<String, SocketError> {
     let mut buf = vec![0u8; n];
     let got = stream.read(&mut buf)?;
-    // The client decodes each chunk on its own; a chunk cut inside a character would raise
-    // there too, so report it as the bytes that came.
-    Ok(String::from_utf8_lossy(&buf[..got]).into_owned())
+    // The client decodes each chunk on its own, strictly.
+    buf.truncate(got);
+    String::from_utf8(buf).map_err(|_| SocketError::NotUtf8(got))
 }
 
 fn send(stream: &mut TcpStream, text: &str) -> Result<(), SocketError> {

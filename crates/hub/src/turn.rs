@@ -135,50 +135,78 @@ fn settle_language(state: &AppState, dialogue_state: &mut DialogueState, turn: &
 }
 
 /// Puts the Italian gender endings in where the client told the speaker's gender (`ə` →
-/// `a` for f, `o` for m); a piece for someone else keeps `ə` for the client. A piece for
-/// a speaker the client does not know goes to the generic speaker: the 2024 client looks
-/// every piece's speaker up and would stop on an unknown one.
+/// `a` for f, `o` for m), and both forms for anyone else (`bravə` → `bravo o brava`: a
+/// non-binary speaker, or the group): the 2024 client would drop the `ə` of those ("brav").
+/// A piece for a speaker the client does not know goes to the generic speaker: the 2024
+/// client looks every piece's speaker up and would stop on an unknown one. A client that
+/// tells no speakers (2023) puts the endings in itself.
 fn fit_to_speakers(pieces: &mut [SentencePiece], speakers: &BTreeMap<String, SpeakerTraits>) {
     if speakers.is_empty() {
         return;
     }
     for piece in pieces {
-        match speakers.get(piece.profile_id()) {
-            Some(traits) => {
-                let ending = match traits.gender.as_str() {
-                    "f" => Some("a"),
-                    "m" => Some("o"),
-                    _ => None,
-                };
-                if let Some(ending) = ending {
-                    piece.1 = piece.1.replace('ə', ending);
-                }
-            }
-            None if piece.profile_id() != GENERIC_SPEAKER => piece.2 = GENERIC_SPEAKER.into(),
-            None => {}
+        let known = speakers.get(piece.profile_id());
+        if known.is_none() && piece.profile_id() != GENERIC_SPEAKER {
+            piece.2 = GENERIC_SPEAKER.into();
         }
+        piece.1 = with_endings(&piece.1, known.map(|t| t.gender.as_str()));
     }
 }
 
+/// `text` with each `ə` ending for `gender`: `a` (f), `o` (m), else both forms of the word.
+fn with_endings(text: &str, gender: Option<&str>) -> String {
+    if !text.contains('ə') {
+        return text.to_owned();
+    }
+    match gender {
+        Some("f") => text.replace('ə', "a"),
+        Some("m") => text.replace('ə', "o"),
+        _ => both_endings(text),
+    }
+}
+
+/// Every word with `ə` said in both forms, masculine first: `Sei bravə?` → `Sei bravo o brava?`.
+fn both_endings(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 16);
+    let mut word = String::new();
+    let flush = |word: &mut String, out: &mut String| {
+        if word.contains('ə') {
+            out.push_str(&word.replace('ə', "o"));
+            out.push_str(" o ");
+            // The second form is mid-sentence: "Bravə!" → "Bravo o brava!".
+            let mut chars = word.chars();
+            if let Some(first) = chars.next() {
+                out.extend(first.to_lowercase());
+                out.push_str(&chars.as_str().replace('ə', "a"));
+            }
+        } else {
+            out.push_str(word);
+        }
+        word.clear();
+    };
+    for c in text.chars() {
+        if c.is_alphabetic() {
+            word.push(c);
+        } else {
+            flush(&mut word, &mut out);
+            out.push(c);
+        }
+    }
+    flush(&mut word, &mut out);
+    out
+}
+
 /// `plan_sentence` must never hold `ə`: the 2024 client would look up the gender of an
-/// XML element and stop. The requester's gender decides, else the neutral form is dropped.
+/// XML element and stop. The requester's gender decides, else both forms are said.
 fn fit_plan_sentence(
     sentence: &str,
     speaker: Option<&str>,
     speakers: &BTreeMap<String, SpeakerTraits>,
 ) -> String {
-    if !sentence.contains('ə') {
-        return sentence.to_owned();
-    }
-    let ending = match speaker
+    let gender = speaker
         .and_then(|s| speakers.get(s))
-        .map(|t| t.gender.as_str())
-    {
-        Some("f") => "a",
-        Some("m") => "o",
-        _ => "",
-    };
-    sentence.replace('ə', ending)
+        .map(|t| t.gender.as_str());
+    with_endings(sentence, gender)
 }
 
 fn triples(pieces: &[SentencePiece]) -> Vec<Vec<String>> {
@@ -451,4 +479,56 @@ pub async fn process(
         plan: plan.plan,
         plan_sentence,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn traits(gender: &str) -> SpeakerTraits {
+        SpeakerTraits {
+            gender: gender.into(),
+            ..SpeakerTraits::default()
+        }
+    }
+
+    #[test]
+    fn each_speaker_gets_the_ending_the_client_would_not_drop() {
+        let speakers: BTreeMap<String, SpeakerTraits> = [
+            ("anna".to_owned(), traits("f")),
+            ("bruno".to_owned(), traits("m")),
+            ("alex".to_owned(), traits("nb")),
+        ]
+        .into();
+        let question = "Sei mai statə all'estero?";
+        let mut pieces: Vec<SentencePiece> = ["anna", "bruno", "alex", GENERIC_SPEAKER, "stranger"]
+            .iter()
+            .map(|id| SentencePiece::new("q", question, *id))
+            .collect();
+        fit_to_speakers(&mut pieces, &speakers);
+        let texts: Vec<&str> = pieces.iter().map(|p| p.1.as_str()).collect();
+        assert_eq!(
+            texts,
+            [
+                "Sei mai stata all'estero?",
+                "Sei mai stato all'estero?",
+                "Sei mai stato o stata all'estero?",
+                "Sei mai stato o stata all'estero?",
+                "Sei mai stato o stata all'estero?",
+            ]
+        );
+        assert_eq!(pieces[4].profile_id(), GENERIC_SPEAKER);
+        assert_eq!(
+            both_endings("Bravə! Sei golosə?"),
+            "Bravo o brava! Sei goloso o golosa?"
+        );
+        assert_eq!(
+            fit_plan_sentence("Certo, sei bravə.", Some("alex"), &speakers),
+            "Certo, sei bravo o brava."
+        );
+        assert_eq!(
+            fit_plan_sentence("Certo, sei bravə.", Some("anna"), &speakers),
+            "Certo, sei brava."
+        );
+    }
 }

@@ -182,9 +182,11 @@ async fn hard_repeats_the_question_and_soft_replies_first() {
             answer.addressed_speaker, intended,
             "{policy}: the question goes back to the intended person"
         );
+        // The same question again, said as a repeat.
+        let (_, asked) = question.split_once(", ").unwrap();
         assert_eq!(
             answer.pieces.last().unwrap().text(),
-            question,
+            format!("${intended}, I was asking you: {asked}"),
             "{policy}: the same question again"
         );
         let replied = answer.pieces.iter().any(|p| p.sentence_type() == "s");

@@ -285,13 +285,22 @@ impl DialogueEngine {
                 community,
                 question,
             }) => {
-                let question = match question {
-                    QuestionChoice::RepeatPending(pending) => pending,
-                    QuestionChoice::New => self.new_question(&mut topic, language, &mut said),
+                let (question, text) = match question {
+                    QuestionChoice::RepeatPending(pending) => {
+                        // Said again word for word it sounded broken: "I was asking you: ...".
+                        let lead = self.phrases.repeat_lead(language);
+                        let text = format!("{lead} {}", lower_first(&pending.text));
+                        (pending, text)
+                    }
+                    QuestionChoice::New => {
+                        let question = self.new_question(&mut topic, language, &mut said);
+                        let text = question.text.clone();
+                        (question, text)
+                    }
                 };
                 out.push(SentencePiece::new(
                     "q",
-                    addressed_to(&speaker, &question.text),
+                    addressed_to(&speaker, &text),
                     speaker.clone(),
                 ));
                 moderation = moderation.ask(&speaker, question);
@@ -446,15 +455,21 @@ impl DialogueEngine {
 /// `$<profile_id>, question`: the client says the name, then the question, whose first
 /// letter is lowered unless it starts a name or "I" (a second capital, or a one-letter word).
 fn addressed_to(speaker: &str, question: &str) -> String {
-    let mut chars = question.chars();
-    let lowered = match (chars.next(), chars.next()) {
-        (Some(first), Some(second)) if first.is_uppercase() && second.is_lowercase() => first
-            .to_lowercase()
-            .chain(question.chars().skip(1))
-            .collect(),
-        _ => question.to_owned(),
-    };
-    format!("${speaker}, {lowered}")
+    format!("${speaker}, {}", lower_first(question))
+}
+
+/// `text` with its first letter in lower case when it starts a sentence ("Ti piace" → "ti
+/// piace", "D'estate" → "d'estate"), not when it is a word in capitals ("I", "TV").
+fn lower_first(text: &str) -> String {
+    let mut chars = text.chars();
+    match (chars.next(), chars.next()) {
+        (Some(first), Some(second))
+            if first.is_uppercase() && (second.is_lowercase() || second == '\'') =>
+        {
+            first.to_lowercase().chain(text.chars().skip(1)).collect()
+        }
+        _ => text.to_owned(),
+    }
 }
 
 /// The words a speaker said in this turn, joined; `None` when they said nothing.
@@ -522,5 +537,14 @@ mod tests {
             addressed_to("abc", "Ti piace il calcio?"),
             "$abc, ti piace il calcio?"
         );
+        assert_eq!(
+            addressed_to("abc", "D'estate fai il bagno al mare?"),
+            "$abc, d'estate fai il bagno al mare?"
+        );
+        assert_eq!(
+            addressed_to("abc", "I was asking you: do you?"),
+            "$abc, I was asking you: do you?"
+        );
+        assert_eq!(addressed_to("abc", "TV or books?"), "$abc, TV or books?");
     }
 }

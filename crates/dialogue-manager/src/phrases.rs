@@ -39,6 +39,7 @@ struct File {
 struct SpokenFile {
     greeting: Spanned<String>,
     exhausted: Spanned<String>,
+    repeat_lead: Spanned<String>,
 }
 
 #[derive(Deserialize)]
@@ -55,6 +56,7 @@ struct PromptsFile {
 struct Spoken {
     greeting: String,
     exhausted: String,
+    repeat_lead: String,
 }
 
 /// The Dialogue Manager's phrases and prompts, checked.
@@ -132,6 +134,7 @@ impl Phrases {
             Ok(Spoken {
                 greeting: spoken(file.greeting, &format!("{name}.greeting"))?,
                 exhausted: spoken(file.exhausted, &format!("{name}.exhausted"))?,
+                repeat_lead: spoken(file.repeat_lead, &format!("{name}.repeat_lead"))?,
             })
         };
         Ok(Self {
@@ -159,6 +162,11 @@ impl Phrases {
     /// Said when every sentence of the ontology has been used in the session.
     pub fn exhausted(&self, language: Language) -> &str {
         &self.spoken(language).exhausted
+    }
+
+    /// Said before a question asked again of the same person ("I was asking you:").
+    pub fn repeat_lead(&self, language: Language) -> &str {
+        &self.spoken(language).repeat_lead
     }
 
     /// The LLM's system message for a session in `language` about `topic`.

@@ -366,6 +366,19 @@ impl Recognizer {
     }
 }
 
+impl Recognizer {
+    /// The request `text` makes in a session in `session`: by that language's rules, else by
+    /// the other language's (an English speaker in an Italian group still gets registered),
+    /// the robot's sentence in the session's language either way.
+    pub fn recognize_in_session(&self, text: &str, session: Language) -> Option<PlanRequest> {
+        self.recognize(text, session).or_else(|| {
+            let mut request = self.recognize(text, session.other())?;
+            request.plan_sentence = rules::sentence(request.action, session, &request.parameters);
+            Some(request)
+        })
+    }
+}
+
 impl Default for Recognizer {
     fn default() -> Self {
         Self::new()

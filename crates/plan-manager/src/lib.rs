@@ -59,6 +59,9 @@
 //! | `showexercise` | `what=` *text* | "show me an exercise for the arms" / "mostrami l'esercizio per le gambe" |
 //! | `registration` | — | "i want to register", "can you register me" / "registrami", "voglio registrarmi" |
 //!
+//! An utterance is read by the session language's rules, else by the other language's (a
+//! group may mix Italian and English); the robot's sentence is in the session's language.
+//!
 //! Decisions on what is *not* a request:
 //! - a request must be the whole utterance, around polite and addressing words
 //!   ("pepper can you … please"); requests inside longer sentences are not taken;

@@ -46,7 +46,7 @@ async fn plan(
     let found = body.utterances.iter().rev().find_map(|utterance| {
         state
             .recognizer
-            .recognize(&utterance.text, language)
+            .recognize_in_session(&utterance.text, language)
             .map(|request| (utterance, request))
     });
     let Some((utterance, request)) = found else {

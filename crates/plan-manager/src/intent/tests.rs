@@ -794,3 +794,34 @@ const LANGUAGES_FOR_TEST: &[&str] = &[
     "polish",
     "swedish",
 ];
+
+#[test]
+fn a_request_in_the_other_language_is_taken_and_answered_in_the_sessions() {
+    let recognizer = Recognizer::new();
+    let english = recognizer
+        .recognize_in_session("i want to register", It)
+        .unwrap();
+    assert_eq!(english.plan, "#action=registration");
+    assert_eq!(
+        english.plan_sentence,
+        "Certo, procediamo con la registrazione."
+    );
+    let italian = recognizer
+        .recognize_in_session("che tempo fa a genova", En)
+        .unwrap();
+    assert_eq!(italian.plan, "#action=weather city=genova");
+    assert_eq!(italian.plan_sentence, "Let me check the weather in genova.");
+    // The session's own rules come first, and talk stays talk in either.
+    assert_eq!(
+        recognizer
+            .recognize_in_session("registrami", It)
+            .unwrap()
+            .plan_sentence,
+        "Certo, procediamo con la registrazione."
+    );
+    assert_eq!(recognizer.recognize_in_session("i like pizza", It), None);
+    assert_eq!(
+        recognizer.recognize_in_session("mi piace la pizza", En),
+        None
+    );
+}

@@ -259,6 +259,7 @@ async fn without_openai_one_request_a_turn() {
             answer.pieces
         );
         assert!(answer.pieces.len() >= 2, "{:?}", answer.pieces);
+        assert_eq!(answer.pieces[1].sentence_type(), "q", "{:?}", answer.pieces);
     }
     assert_eq!(turn_records(dir.path()).len(), 5);
     system.shutdown().await.unwrap();

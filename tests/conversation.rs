@@ -335,6 +335,41 @@ async fn single_user_clients_get_one_string() {
     let sentence = answer["dialogue_sentence"].as_str().expect("one string");
     assert!(!sentence.is_empty());
     assert_eq!(answer["plan"], "");
+    // In Italian: such a client knows no genders and says what it gets, so no `ə` reaches it
+    // (both forms instead), and it has no registration, so it is promised none.
+    let mut state = answer["dialogue_state"].clone();
+    let mut heard = Vec::new();
+    for text in [
+        "voglio registrarmi",
+        "mi piace la matematica",
+        "sì",
+        "sono stato in gita",
+        "sì molto",
+        "mi piace mangiare i dolci",
+        "no",
+        "mi piace viaggiare",
+        "sì",
+        "sono stato al mare",
+    ] {
+        let body = serde_json::json!({"client_sentence": text, "dialogue_state": state});
+        let answer: serde_json::Value = http
+            .put(format!("{}/CAIR_hub", system.hub_url()))
+            .body(pepper_client::compress(&serde_json::to_vec(&body).unwrap()))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if text == "voglio registrarmi" {
+            assert_eq!(answer["plan"], "", "{answer}");
+            assert_eq!(answer["plan_sentence"], "", "{answer}");
+        }
+        heard.push(answer["dialogue_sentence"].as_str().unwrap().to_owned());
+        state = answer["dialogue_state"].clone();
+    }
+    eprintln!("single-user client heard: {heard:?}");
+    assert!(heard.iter().all(|s| !s.contains('ə')), "{heard:?}");
     system.shutdown().await.unwrap();
 }
 

@@ -291,11 +291,18 @@ async fn put_turn(
                 speakers: BTreeMap::new(),
             };
             let output = turn::process(&state, &caller, input).await?;
+            // A single-user client has no registration, and knows no genders: it would say
+            // the `ə` (both forms instead: "Sei bravo o brava?").
+            let (plan, plan_sentence) = if output.plan.starts_with("#action=registration") {
+                (String::new(), String::new())
+            } else {
+                (output.plan, turn::both_endings(&output.plan_sentence))
+            };
             let mut answer = json!({
                 "dialogue_state": output.dialogue_state,
-                "plan_sentence": output.plan_sentence,
-                "plan": output.plan,
-                "dialogue_sentence": service_api::join_texts(&output.dialogue_sentence),
+                "plan_sentence": plan_sentence,
+                "plan": plan,
+                "dialogue_sentence": turn::both_endings(&service_api::join_texts(&output.dialogue_sentence)),
             });
             if let Some(stats) = output.statistics {
                 answer["dialogue_statistics"] = serde_json::to_value(stats).unwrap_or(Value::Null);
@@ -323,13 +330,17 @@ async fn put_turn(
             let mut dialogue_sentence = output.dialogue_sentence;
             if request.req_type.is_some() && !two_part {
                 // The 2024 client without `openai` repeats a turn ("ripeti") by saying
-                // `previous_sentence[1]`, which raises on an answer of fewer than two pieces.
+                // `previous_sentence[1]`, which raises on an answer of fewer than two pieces:
+                // the shape of a second answer, the reply (empty when there is none) first.
+                let empty = || service_api::SentencePiece::new("s", "", GENERIC_SPEAKER);
+                if dialogue_sentence
+                    .first()
+                    .is_none_or(|p| p.sentence_type() != "s")
+                {
+                    dialogue_sentence.insert(0, empty());
+                }
                 while dialogue_sentence.len() < 2 {
-                    dialogue_sentence.push(service_api::SentencePiece::new(
-                        "s",
-                        "",
-                        GENERIC_SPEAKER,
-                    ));
+                    dialogue_sentence.push(empty());
                 }
             }
             Ok(axum::Json(MultiPartyAnswer {

@@ -166,7 +166,7 @@ fn with_endings(text: &str, gender: Option<&str>) -> String {
 }
 
 /// Every word with `ə` said in both forms, masculine first: `Sei bravə?` → `Sei bravo o brava?`.
-fn both_endings(text: &str) -> String {
+pub(crate) fn both_endings(text: &str) -> String {
     let mut out = String::with_capacity(text.len() + 16);
     let mut word = String::new();
     let flush = |word: &mut String, out: &mut String| {

@@ -16,7 +16,7 @@ use pepper_client::{ClientConfig, Gender, PepperClient, Protocol, Speaker};
 use policies::PolicyKind;
 use serde_json::{Value, json};
 
-use common::turn;
+use common::{put_hub, turn};
 
 async fn start(policy: PolicyKind, language: Option<Language>, data_dir: &Path) -> System {
     cair::system::start(SystemConfig {
@@ -461,17 +461,6 @@ async fn a_slow_or_failing_llm_falls_back_to_the_ontology() {
     }
 }
 
-async fn put(hub: &str, body: &Value) -> Value {
-    let response = reqwest::Client::new()
-        .put(format!("{hub}/CAIR_hub"))
-        .body(pepper_client::compress(&serde_json::to_vec(body).unwrap()))
-        .send()
-        .await
-        .unwrap();
-    assert!(response.status().is_success(), "{}", response.status());
-    response.json().await.unwrap()
-}
-
 #[tokio::test]
 async fn the_second_request_decides_counts_and_logs_nothing() {
     let dir = tempfile::tempdir().unwrap();
@@ -502,7 +491,7 @@ async fn the_second_request_decides_counts_and_logs_nothing() {
         "prev_speaker_info": {"id": "", "topic": ""},
         "dense_cap_result": ["a person sitting at a table"],
     });
-    let one = put(&hub, &body).await;
+    let one = put_hub(&hub, &body).await;
     assert!(
         one["dialogue_state"]["continuation"]
             .as_array()
@@ -512,8 +501,8 @@ async fn the_second_request_decides_counts_and_logs_nothing() {
     );
     body["req_type"] = json!(2);
     body["dialogue_state"] = one["dialogue_state"].clone();
-    let two = put(&hub, &body).await;
-    let three = put(&hub, &body).await; // a retried second request
+    let two = put_hub(&hub, &body).await;
+    let three = put_hub(&hub, &body).await; // a retried second request
     for answer in [&two, &three] {
         let state = &answer["dialogue_state"];
         for key in [

@@ -6,7 +6,7 @@ mod common;
 
 use std::collections::HashSet;
 
-use common::{Session, start_system, turn};
+use common::{Session, put_hub, start_system, turn};
 use dialogue_state::GENERIC_SPEAKER;
 use pepper_client::{ClientConfig, Gender, PepperClient};
 
@@ -324,14 +324,7 @@ async fn single_user_clients_get_one_string() {
             .is_some_and(|s| !s.is_empty())
     );
     let body = serde_json::json!({"client_sentence": "i like pizza", "dialogue_state": start["dialogue_state"]});
-    let response = http
-        .put(format!("{}/CAIR_hub", system.hub_url()))
-        .body(pepper_client::compress(&serde_json::to_vec(&body).unwrap()))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(response.status(), 200);
-    let answer: serde_json::Value = response.json().await.unwrap();
+    let answer = put_hub(&system.hub_url(), &body).await;
     let sentence = answer["dialogue_sentence"].as_str().expect("one string");
     assert!(!sentence.is_empty());
     assert_eq!(answer["plan"], "");
@@ -352,15 +345,7 @@ async fn single_user_clients_get_one_string() {
         "sono stato al mare",
     ] {
         let body = serde_json::json!({"client_sentence": text, "dialogue_state": state});
-        let answer: serde_json::Value = http
-            .put(format!("{}/CAIR_hub", system.hub_url()))
-            .body(pepper_client::compress(&serde_json::to_vec(&body).unwrap()))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let answer = put_hub(&system.hub_url(), &body).await;
         if text == "voglio registrarmi" {
             assert_eq!(answer["plan"], "", "{answer}");
             assert_eq!(answer["plan_sentence"], "", "{answer}");

@@ -13,6 +13,19 @@ use dialogue_state::{DialogueStatistics, Piece, Turn};
 use pepper_client::{ClientConfig, Gender, PepperClient, RobotAnswer};
 use test_support::service::{Service, closed_url, free_port, wait_for_port};
 
+/// `PUT {hub}/CAIR_hub` with `body` zlib-compressed, as the robot clients send it; the answer,
+/// which must be a success.
+pub async fn put_hub(hub: &str, body: &serde_json::Value) -> serde_json::Value {
+    let response = reqwest::Client::new()
+        .put(format!("{hub}/CAIR_hub"))
+        .body(pepper_client::compress(&serde_json::to_vec(body).unwrap()))
+        .send()
+        .await
+        .unwrap();
+    assert!(response.status().is_success(), "{}", response.status());
+    response.json().await.unwrap()
+}
+
 /// The whole system in this process, every port chosen by the OS, its data in a temporary
 /// folder removed when it is dropped.
 pub async fn start_system() -> TestSystem {

@@ -142,6 +142,13 @@ fn keyword_matching() {
         ("I play the guitar", it, Some("PlayingInstruments")),
         ("una partita a carte con il nonno", it, Some("BoardGames")),
         ("tifo per il Genoa", it, Some("Football")),
+        // the robot's name addresses it: no talk about robots
+        (
+            "ciao pepper sì mi piace andare a scuola",
+            it,
+            Some("School"),
+        ),
+        ("pepper what do you think", en, None),
         // no match
         ("i live in genoa", en, None),
         ("hello how are you", en, None),

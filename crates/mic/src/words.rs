@@ -269,6 +269,9 @@ const NAME_LEAD_INS: &[&str] = &[
     "il mio nome e",
     "mi chiamo",
     "io mi chiamo",
+    // as speech-to-text sometimes writes it, in one word
+    "michiamo",
+    "io michiamo",
     "io sono",
     "sono",
     "chiamami",
@@ -455,6 +458,7 @@ mod tests {
             Some("Maria Rossi")
         );
         assert_eq!(name_from_words("mi chiamo"), None);
+        assert_eq!(name_from_words("michiamo alex").as_deref(), Some("Alex"));
         assert_eq!(name_from_words("  "), None);
     }
 

@@ -319,12 +319,9 @@ async fn a_live_session_shows_the_hubs_numbers_in_chromium() {
     system.shutdown().await.unwrap();
 }
 
-#[tokio::test]
-async fn the_session_list_and_bad_ids() {
-    let (system, _dir) = start_logging().await;
-    let hub = system.hub_url();
-    let config = ClientConfig::new(&hub);
-    let (mut client, _) = PepperClient::connect(config).await.unwrap();
+/// A session of one turn ("hello there", by Anna) through the simulated 2023 client.
+async fn session_of_one_turn(hub: &str) -> PepperClient {
+    let (mut client, _) = PepperClient::connect(ClientConfig::new(hub)).await.unwrap();
     let id = client
         .register_new("Anna", pepper_client::Gender::Female)
         .unwrap();
@@ -332,6 +329,14 @@ async fn the_session_list_and_bad_ids() {
         .say(&turn(&[(&id, "hello there", 1.0)]))
         .await
         .unwrap();
+    client
+}
+
+#[tokio::test]
+async fn the_session_list_and_bad_ids() {
+    let (system, _dir) = start_logging().await;
+    let hub = system.hub_url();
+    let _client = session_of_one_turn(&hub).await;
     let list: Value = reqwest::get(format!("{hub}/dashboard/api/sessions"))
         .await
         .unwrap()
@@ -358,16 +363,7 @@ async fn the_session_list_and_bad_ids() {
 async fn the_page_is_locked_down_and_its_data_is_never_cached() {
     let (system, dir) = start_logging().await;
     let hub = system.hub_url();
-    let (mut client, _) = PepperClient::connect(ClientConfig::new(&hub))
-        .await
-        .unwrap();
-    let id = client
-        .register_new("Anna", pepper_client::Gender::Female)
-        .unwrap();
-    client
-        .say(&turn(&[(&id, "hello there", 1.0)]))
-        .await
-        .unwrap();
+    let client = session_of_one_turn(&hub).await;
     let session_id = session_id(&client);
     for asset in ["/dashboard", "/dashboard/app.js", "/dashboard/style.css"] {
         let response = reqwest::get(format!("{hub}{asset}")).await.unwrap();

@@ -291,18 +291,12 @@ async fn put_turn(
                 speakers: BTreeMap::new(),
             };
             let output = turn::process(&state, &caller, input).await?;
-            // A single-user client has no registration, and knows no genders: it would say
-            // the `ə` (both forms instead: "Sei bravo o brava?").
-            let (plan, plan_sentence) = if output.plan.starts_with("#action=registration") {
-                (String::new(), String::new())
-            } else {
-                (output.plan, turn::both_endings(&output.plan_sentence))
-            };
+            let (plan, plan_sentence, sentence) = turn::for_single_user(&output);
             let mut answer = json!({
                 "dialogue_state": output.dialogue_state,
                 "plan_sentence": plan_sentence,
                 "plan": plan,
-                "dialogue_sentence": turn::both_endings(&service_api::join_texts(&output.dialogue_sentence)),
+                "dialogue_sentence": sentence,
             });
             if let Some(stats) = output.statistics {
                 answer["dialogue_statistics"] = serde_json::to_value(stats).unwrap_or(Value::Null);
@@ -329,19 +323,7 @@ async fn put_turn(
             let output = turn::process(&state, &caller, input).await?;
             let mut dialogue_sentence = output.dialogue_sentence;
             if request.req_type.is_some() && !two_part {
-                // The 2024 client without `openai` repeats a turn ("ripeti") by saying
-                // `previous_sentence[1]`, which raises on an answer of fewer than two pieces:
-                // the shape of a second answer, the reply (empty when there is none) first.
-                let empty = || service_api::SentencePiece::new("s", "", GENERIC_SPEAKER);
-                if dialogue_sentence
-                    .first()
-                    .is_none_or(|p| p.sentence_type() != "s")
-                {
-                    dialogue_sentence.insert(0, empty());
-                }
-                while dialogue_sentence.len() < 2 {
-                    dialogue_sentence.push(empty());
-                }
+                turn::shape_as_second_answer(&mut dialogue_sentence);
             }
             Ok(axum::Json(MultiPartyAnswer {
                 dialogue_state: output.dialogue_state,

@@ -166,7 +166,7 @@ fn with_endings(text: &str, gender: Option<&str>) -> String {
 }
 
 /// Every word with `ə` said in both forms, masculine first: `Sei bravə?` → `Sei bravo o brava?`.
-pub(crate) fn both_endings(text: &str) -> String {
+fn both_endings(text: &str) -> String {
     let mut out = String::with_capacity(text.len() + 16);
     let mut word = String::new();
     let flush = |word: &mut String, out: &mut String| {
@@ -194,6 +194,32 @@ pub(crate) fn both_endings(text: &str) -> String {
     }
     flush(&mut word, &mut out);
     out
+}
+
+/// A whole turn in the shape of a second answer, the reply (an empty piece when there is none)
+/// first, at least two pieces: the 2024 client without `openai` repeats a turn ("ripeti") by
+/// saying `previous_sentence[1]`, which raises on an answer of fewer than two pieces.
+pub fn shape_as_second_answer(pieces: &mut Vec<SentencePiece>) {
+    let empty = || SentencePiece::new("s", "", GENERIC_SPEAKER);
+    if pieces.first().is_none_or(|p| p.sentence_type() != "s") {
+        pieces.insert(0, empty());
+    }
+    while pieces.len() < 2 {
+        pieces.push(empty());
+    }
+}
+
+/// What a single-user client (plain text) gets of a turn: the plan, its sentence and the
+/// dialogue as one string. It has no registration, so it is promised none, and it knows no
+/// genders, so it would say the `ə`: both forms instead ("Sei bravo o brava?").
+pub fn for_single_user(output: &TurnOutput) -> (String, String, String) {
+    let (plan, plan_sentence) = if output.plan.starts_with("#action=registration") {
+        (String::new(), String::new())
+    } else {
+        (output.plan.clone(), both_endings(&output.plan_sentence))
+    };
+    let sentence = both_endings(&service_api::join_texts(&output.dialogue_sentence));
+    (plan, plan_sentence, sentence)
 }
 
 /// `plan_sentence` must never hold `ə`: the 2024 client would look up the gender of an
@@ -489,6 +515,22 @@ mod tests {
         SpeakerTraits {
             gender: gender.into(),
             ..SpeakerTraits::default()
+        }
+    }
+
+    #[test]
+    fn a_whole_turn_leads_with_its_reply_in_two_pieces_at_least() {
+        let q = SentencePiece::new("q", "Ti piace?", "anna");
+        let s = SentencePiece::new("s", "Bello!", "anna");
+        let empty = SentencePiece::new("s", "", GENERIC_SPEAKER);
+        for (mut pieces, shaped) in [
+            (vec![q.clone()], vec![empty.clone(), q.clone()]),
+            (vec![s.clone(), q.clone()], vec![s.clone(), q.clone()]),
+            (vec![s.clone()], vec![s.clone(), empty.clone()]),
+            (vec![], vec![empty.clone(), empty.clone()]),
+        ] {
+            shape_as_second_answer(&mut pieces);
+            assert_eq!(pieces, shaped);
         }
     }
 

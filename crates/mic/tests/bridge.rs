@@ -666,11 +666,7 @@ fn a_virtual_alsa_capture_device_reaches_the_audio_recorder() {
         names.iter().any(|n| n.starts_with("cairwav\t")),
         "{names:?}"
     );
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let runtime = two_thread_runtime();
     runtime.block_on(async {
         let voice = voice_services().await;
         let nicolas = voice
@@ -914,11 +910,7 @@ fn a_microphone_that_stops_delivering_ends_the_turn() {
             }
         }
     });
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let runtime = two_thread_runtime();
     runtime.block_on(async {
         let voice = voice_services().await;
         let source = AudioSource::Device(mic::device::Device::new(Some("cairwav".into())));
@@ -942,4 +934,13 @@ fn a_microphone_that_stops_delivering_ends_the_turn() {
         bridge.stop().await;
         voice.stop().await;
     });
+}
+
+/// A runtime for a test that starts in a plain `#[test]` (it forks or feeds a device first).
+fn two_thread_runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
 }

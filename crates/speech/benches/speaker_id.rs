@@ -41,8 +41,6 @@ use speech::audio::Audio;
 use speech::identify::{IdentifierConfig, Query, SpeakerIdentifier, SpeakerProfile};
 use speech::perturb::{NoiseKind, Perturbation, Rng};
 
-/// The speakers of the repository's subset, the default.
-const DEFAULT_SPEAKERS: [&str; 4] = ["george", "jackson", "nicolas", "theo"];
 const RATE: u32 = 8000;
 const ENROLL_SPEECH: f64 = 20.0;
 /// FSDD's test split: indices 0-4 of each digit.
@@ -54,12 +52,24 @@ const TRAINING_INDICES: std::ops::Range<usize> = 5..50;
 /// speaker of the dataset in use with all ten digits of the test split and of at least one
 /// training index (the four of the repository's subset, or those of `CAIR_FSDD_DIR`).
 fn speakers() -> Vec<String> {
+    let usable = |s: &str| {
+        TEST_INDICES.clone().all(|i| has_all_digits(s, i)) && !training_indices(s).is_empty()
+    };
     let chosen: Vec<String> = match std::env::var("SPEAKER_ID_SPEAKERS") {
-        Ok(list) => list
-            .split(',')
-            .map(|s| s.trim().to_owned())
-            .filter(|s| !s.is_empty())
-            .collect(),
+        Ok(list) => {
+            let chosen: Vec<String> = list
+                .split(',')
+                .map(|s| s.trim().to_owned())
+                .filter(|s| !s.is_empty())
+                .collect();
+            for s in &chosen {
+                assert!(
+                    usable(s),
+                    "{s}: the dataset lacks the ten digits of indices 0-4 (the test split) or has no training index (5-49) with all ten"
+                );
+            }
+            chosen
+        }
         Err(_) => {
             let dir = test_support::fsdd::dir().join("recordings");
             let mut names: Vec<String> = std::fs::read_dir(&dir)
@@ -71,15 +81,8 @@ fn speakers() -> Vec<String> {
                 .collect();
             names.sort();
             names.dedup();
-            names.retain(|s| {
-                TEST_INDICES.clone().all(|i| has_all_digits(s, i))
-                    && !training_indices(s).is_empty()
-            });
-            if names.is_empty() {
-                DEFAULT_SPEAKERS.iter().map(|s| (*s).to_owned()).collect()
-            } else {
-                names
-            }
+            names.retain(|s| usable(s));
+            names
         }
     };
     // Leave two out: two to calibrate, at least two to evaluate.
@@ -87,16 +90,6 @@ fn speakers() -> Vec<String> {
         chosen.len() >= 4,
         "the benchmark needs at least 4 speakers (two calibrate, the others are evaluated), got {chosen:?}"
     );
-    for s in &chosen {
-        assert!(
-            TEST_INDICES.clone().all(|i| has_all_digits(s, i)),
-            "{s}: the dataset lacks some of digits 0-9 at indices 0-4 (the test split)"
-        );
-        assert!(
-            !training_indices(s).is_empty(),
-            "{s}: the dataset has no training index (5-49) with all ten digits"
-        );
-    }
     chosen
 }
 

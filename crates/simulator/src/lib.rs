@@ -29,7 +29,7 @@
 //! | addressed responsiveness | Uniform(0.7, 1.0) | rate of answering when named: 1.5/s × it |
 //! | bystander responsiveness | Uniform(0.05, 0.4) | when someone else is named, their rates × it |
 //! | initial shyness | Normal(0.6 − 0.6d, 0.15) in [0, 0.9] | rates × (1 − shyness), pieces × (1 − 0.5 shyness), hesitations; fades as e^(−t/300 s) × 0.85^(pieces said) |
-//! | continuation | `behaviour.continuation_boost` (0; fitted: `simulator::fit`) | the last speaker's open-floor rate × (1 + boost): children talking on with the robot |
+//! | continuation | `behaviour.continuation_boost` (0; fitted: `simulator::fit`) | the last speaker's open-floor rate × (1 + boost), when the robot names nobody: children talking on with the robot |
 //! | pauses | `behaviour.pause_split` (0; fitted) | probability that what one says is cut by a pause into two pieces of the same speaker (the recorder closes a segment after 0.5 s of silence) |
 //! | sub-group, affinity | sizes 1 (30 %), 2 (55 %), 3 (15 %); affinity Uniform(0.4, 1.0) | following a friend: rates × (1 + 2.5 affinity); friends share a favourite subject |
 //! | speaking rate | Normal(2.2, 0.25) words/s in [1.5, 3.2] | words of a piece |
@@ -38,8 +38,9 @@
 //! **A turn** ([`Group::respond`]), after the robot has spoken: every participant starts
 //! speaking after an exponential waiting time with their own rate (a *hazard race*, the
 //! classic model of turn-taking as self-selection): named → `1.5 · responsiveness ·
-//! (1 − shyness/2)`; nobody named → `0.5 · e^(3.5(d−0.5)) · (1 − shyness) · friend factor`;
-//! someone else named → the same times their bystander responsiveness. The first to start
+//! (1 − shyness/2)`; nobody named → `0.5 · e^(3.5(d−0.5)) · (1 − shyness) · friend factor`
+//! (× the continuation for the last speaker); someone else named → the same without the
+//! continuation, times their bystander responsiveness. The first to start
 //! takes the floor (the silence before it counts as conversation time, at most 8 s). After
 //! each piece the others may follow within the recorder's 2 s end-of-turn silence, with
 //! rate `0.06 · e^(3.5(d−0.5)) · (1 − shyness) · restraint · friend factor` (and the named

@@ -31,7 +31,8 @@ pub struct Behaviour {
     /// The participant who spoke last before the robot's answer keeps the exchange going
     /// with the robot: their open-floor rate is multiplied by `1 + continuation_boost`
     /// (children talking *to the robot* rather than to each other; a reaction to the
-    /// conversation, not to the policy).
+    /// conversation, not to the policy). Only when the robot names nobody: once it names
+    /// someone else, the last speaker is one bystander among the others.
     #[serde(default)]
     pub continuation_boost: f64,
     /// Probability that what one participant says is recorded as two pieces: they pause
@@ -303,14 +304,16 @@ impl Group {
             Some(a) if a == i => {
                 b.addressed_rate * t.addressed_responsiveness * (1.0 - 0.5 * self.shyness(i))
             }
-            // Someone else named: only the less restrained speak anyway.
+            // Someone else named: only the less restrained speak anyway. No continuation:
+            // the robot has turned to another child, so whoever spoke last is a bystander
+            // like the others (the boost describes an open floor, the only case the N row,
+            // which fits it, ever shows).
             Some(_) => {
                 b.open_floor_rate
                     * self.dominance_factor(i)
                     * t.bystander_responsiveness
                     * warm
                     * self.friend_factor(i, self.last_speaker)
-                    * self.continuation_factor(i)
             }
             None => {
                 b.open_floor_rate
@@ -696,6 +699,42 @@ mod tests {
         // Without it, one in four by chance; with 1 + 4 against three others, 5/8.
         assert!((0.15..0.35).contains(&none), "{none:.2}");
         assert!(strong > 0.5, "{strong:.2}");
+    }
+
+    #[test]
+    fn the_last_speaker_does_not_talk_on_when_the_robot_names_someone_else() {
+        // The robot names another child each turn: how often does the last speaker start
+        // anyway? The continuation boost (an open-floor habit) must not change it.
+        let share = |boost: f64| {
+            let traits = (0..4).map(|i| person(0.5, 0.0, i, 0.0)).collect();
+            let behaviour = Behaviour {
+                continuation_boost: boost,
+                ..Behaviour::default()
+            };
+            let mut group = Group::new(traits, behaviour).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(9);
+            let (mut again, mut turns) = (0usize, 0usize);
+            let mut last: Option<usize> = None;
+            for _ in 0..800 {
+                let act = RobotAct {
+                    addressed: Some(last.map_or(0, |l| (l + 1) % 4)),
+                    ..open()
+                };
+                group.robot_speaks(&act);
+                let turn = group.respond(&act, &mut rng);
+                if let (Some(l), Some(first)) = (last, turn.first()) {
+                    turns += 1;
+                    again += usize::from(first.speaker == l);
+                }
+                last = turn.last().map(|u| u.speaker);
+            }
+            again as f64 / turns as f64
+        };
+        let (none, strong) = (share(0.0), share(4.0));
+        // A bystander's rate (0.5 × 0.2) against the named child's (1.5 × 0.9) and two other
+        // bystanders': about one turn in sixteen, with or without the boost.
+        assert!(none < 0.12 && strong < 0.12, "{none:.3} {strong:.3}");
+        assert!((none - strong).abs() < 0.04, "{none:.3} {strong:.3}");
     }
 
     #[test]

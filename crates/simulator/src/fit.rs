@@ -33,9 +33,10 @@
 //! needs the server): this module proposes candidates and scores them.
 //!
 //! **What it does not settle.** The search is local. A wider one (more hypercube points,
-//! the recorder's unidentified share as an eighth parameter) fits the N row better and
-//! predicts higher B*/C* communities: the N row alone does not determine the predictions
-//! (`docs/research-fidelity.md`, "The N row does not pin down the predictions").
+//! the recorder's unidentified share as an eighth parameter) fits the N row's three means
+//! better, starts fewer N sessions with every speaker apart (not in the loss), and predicts
+//! B*/C* communities up to about 0.3 higher: the N row alone does not fully determine the
+//! predictions (`docs/research-fidelity.md`, "Stop 23").
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

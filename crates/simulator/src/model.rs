@@ -669,32 +669,41 @@ mod tests {
         );
     }
 
+    /// Four equal participants, no friends, 800 turns: the share of turns that start with the
+    /// last speaker of the previous one, the robot naming `named(last speaker)` each time.
+    fn share_starting_with_the_last_speaker(
+        boost: f64,
+        seed: u64,
+        named: impl Fn(Option<usize>) -> Option<usize>,
+    ) -> f64 {
+        let traits = (0..4).map(|i| person(0.5, 0.0, i, 0.0)).collect();
+        let behaviour = Behaviour {
+            continuation_boost: boost,
+            ..Behaviour::default()
+        };
+        let mut group = Group::new(traits, behaviour).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut again, mut turns) = (0usize, 0usize);
+        let mut last = None;
+        for _ in 0..800 {
+            let act = RobotAct {
+                addressed: named(last),
+                ..open()
+            };
+            group.robot_speaks(&act);
+            let turn = group.respond(&act, &mut rng);
+            if let (Some(l), Some(first)) = (last, turn.first()) {
+                turns += 1;
+                again += usize::from(first.speaker == l);
+            }
+            last = turn.last().map(|u| u.speaker);
+        }
+        again as f64 / turns as f64
+    }
+
     #[test]
     fn the_continuation_boost_makes_the_last_speaker_go_on_talking_to_the_robot() {
-        // Four equal participants, no friends: how often does a turn start with the last
-        // speaker of the previous one?
-        let share = |boost: f64| {
-            let traits = (0..4).map(|i| person(0.5, 0.0, i, 0.0)).collect();
-            let behaviour = Behaviour {
-                continuation_boost: boost,
-                ..Behaviour::default()
-            };
-            let mut group = Group::new(traits, behaviour).unwrap();
-            let mut rng = ChaCha8Rng::seed_from_u64(8);
-            let (mut again, mut turns) = (0usize, 0usize);
-            let mut last = None;
-            for _ in 0..800 {
-                let act = open();
-                group.robot_speaks(&act);
-                let turn = group.respond(&act, &mut rng);
-                if let (Some(l), Some(first)) = (last, turn.first()) {
-                    turns += 1;
-                    again += usize::from(first.speaker == l);
-                }
-                last = turn.last().map(|u| u.speaker);
-            }
-            again as f64 / turns as f64
-        };
+        let share = |boost| share_starting_with_the_last_speaker(boost, 8, |_| None);
         let (none, strong) = (share(0.0), share(4.0));
         // Without it, one in four by chance; with 1 + 4 against three others, 5/8.
         assert!((0.15..0.35).contains(&none), "{none:.2}");
@@ -703,32 +712,12 @@ mod tests {
 
     #[test]
     fn the_last_speaker_does_not_talk_on_when_the_robot_names_someone_else() {
-        // The robot names another child each turn: how often does the last speaker start
-        // anyway? The continuation boost (an open-floor habit) must not change it.
-        let share = |boost: f64| {
-            let traits = (0..4).map(|i| person(0.5, 0.0, i, 0.0)).collect();
-            let behaviour = Behaviour {
-                continuation_boost: boost,
-                ..Behaviour::default()
-            };
-            let mut group = Group::new(traits, behaviour).unwrap();
-            let mut rng = ChaCha8Rng::seed_from_u64(9);
-            let (mut again, mut turns) = (0usize, 0usize);
-            let mut last: Option<usize> = None;
-            for _ in 0..800 {
-                let act = RobotAct {
-                    addressed: Some(last.map_or(0, |l| (l + 1) % 4)),
-                    ..open()
-                };
-                group.robot_speaks(&act);
-                let turn = group.respond(&act, &mut rng);
-                if let (Some(l), Some(first)) = (last, turn.first()) {
-                    turns += 1;
-                    again += usize::from(first.speaker == l);
-                }
-                last = turn.last().map(|u| u.speaker);
-            }
-            again as f64 / turns as f64
+        // The continuation boost (an open-floor habit) must not change how often the last
+        // speaker starts when the robot names another child.
+        let share = |boost| {
+            share_starting_with_the_last_speaker(boost, 9, |last| {
+                Some(last.map_or(0, |l| (l + 1) % 4))
+            })
         };
         let (none, strong) = (share(0.0), share(4.0));
         // A bystander's rate (0.5 × 0.2) against the named child's (1.5 × 0.9) and two other

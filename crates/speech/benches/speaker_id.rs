@@ -28,10 +28,11 @@
 //! `SPEAKER_ID_ENROLL=mixed` it draws them from all training indices (FSDD's sessions differ: theo's
 //! later indices match his test recordings much less). Prints tables; asserts nothing.
 //!
-//! How far the figures move between draws (measured 2026-12-21, all four enrolled, 20 dB + room):
-//! open-set EER 4.4 / 4.7 / 3.6 % and accepted-and-right 94.7 / 95.0 / 95.1 % with
-//! `SPEAKER_ID_SEED` 2026 / 1 / 2. The seeds of the enrollment augmentations alone
-//! (`identify::ENROLLMENT_AUGMENTATIONS`, shifted by 1, 2, 3 and 10) moved that EER over 3.1-4.4 %.
+//! How far the figures move between draws (all four enrolled, 20 dB + room): open-set EER 4.2 /
+//! 4.4 / 3.4 % and accepted-and-right 93.8 / 94.6 / 95.2 % with `SPEAKER_ID_SEED` 2026 / 1 / 2
+//! (four enrollment conditions; with the first three, 4.4 / 4.7 / 3.6 and 94.7 / 95.0 / 95.1). The
+//! seeds of the enrollment augmentations alone (`identify::ENROLLMENT_AUGMENTATIONS`, three
+//! conditions, shifted by 1, 2, 3 and 10) moved that EER over 3.1-4.4 %.
 //! A change that moves a group's figures by less than about a point is within this noise: compare
 //! it on several seeds.
 
@@ -642,7 +643,8 @@ fn main() {
         pre_cpu / pre_audio
     );
     println!(
-        "| enrollment (speech + 3 augmented copies, 2.5 s chunks, 0.5 s windows) | {enroll_audio:.0} | {:.4} |",
+        "| enrollment (speech + {} augmented copies, 2.5 s chunks, 0.5 s windows) | {enroll_audio:.0} | {:.4} |",
+        speech::identify::ENROLLMENT_AUGMENTATIONS.len(),
         enroll_cpu / enroll_audio
     );
     println!("\ntotal wall time {:.1} s", start.elapsed().as_secs_f64());

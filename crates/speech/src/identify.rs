@@ -21,9 +21,13 @@
 //! was not measured).
 //!
 //! **Enrollment** (multi-condition): the kept speech is cut into whole 2.5 s chunks, the length of
-//! a typical query, each embedded as one sequence; the same is done for three copies of it with
-//! white and pink noise at 15 dB and a reverberant room ([`ENROLLMENT_AUGMENTATIONS`]), each
-//! denoised as a query would be. The profile keeps one model (mean embedding) per condition, and a
+//! a typical query, each embedded as one sequence; the same is done for four copies of it with
+//! white and pink noise at 15 dB, a reverberant room, and babble at 15 dB
+//! ([`ENROLLMENT_AUGMENTATIONS`]), each denoised as a query would be. Enrollment has no other
+//! voices, so its babble is the speaker's own speech from 3-5 random offsets: a voice model that
+//! has heard talk over talk. It lowered the 10 dB equal error rate from 16.3 / 16.3 / 15.3 % to
+//! 13.5 / 12.5 / 11.5 % (benchmark seeds 2026 / 1 / 2), and at 20 dB and the room from 4.4 / 4.7 /
+//! 3.6 to 4.2 / 4.4 / 3.4 %, with 1-2 s segments 0.5-1.1 points worse. The profile keeps one model (mean embedding) per condition, and a
 //! query's score is its best cosine over them: one mean over all conditions blurred the clean
 //! voice with the reverberant one (EER 2.1 / 6.8 / 14.6 % with the mean, 1.3 / 4.4 / 16.0 % with
 //! the best). Uploads with less than 1 s of speech or an estimated SNR under 12 dB are refused
@@ -37,8 +41,8 @@
 //! through anchors at 10, 20 and 30 dB, each the equal-error threshold of speakers held out of the
 //! evaluation (`benches/speaker_id.rs`, leave two speakers out, six rotations, the calibration
 //! speakers' utterances scored against every enrolled profile as in use; the defaults are their
-//! mean). With denoising the anchors are nearly equal (0.801 / 0.798 / 0.789): the scores no
-//! longer drift with the noise. Segments of 1-2 s of speech are judged 0.059 lower (`brief_offset`).
+//! mean). With denoising the anchors are nearly equal (0.801 / 0.802 / 0.795): the scores no
+//! longer drift with the noise. Segments of 1-2 s of speech are judged 0.056 lower (`brief_offset`).
 //! Why not cohort score normalisation (T-norm / AS-norm): the only human voices here are the four
 //! FSDD speakers, which any check also enrolls, so a shipped cohort would contain the targets; a
 //! cohort of 80 espeak-ng voices was tried (before denoising) and barely moved the equal error rate
@@ -63,8 +67,10 @@ use crate::encoder::{
 use crate::perturb::{NoiseKind, Perturbation};
 
 /// The copies of the enrollment speech that multi-condition enrollment also embeds: white and pink
-/// noise at 15 dB SNR, and a reverberant room (RT60 0.4 s) with pink noise at 25 dB.
-pub const ENROLLMENT_AUGMENTATIONS: [Perturbation; 3] = [
+/// noise at 15 dB SNR, a reverberant room (RT60 0.4 s) with pink noise at 25 dB, and babble at 15 dB
+/// made of the enrollment speech itself (see the module docs). New conditions go at the end: a
+/// profile's sums are kept in this order.
+pub const ENROLLMENT_AUGMENTATIONS: [Perturbation; 4] = [
     Perturbation {
         gain_db: 0.0,
         noise: Some((NoiseKind::White, 15.0)),
@@ -79,6 +85,11 @@ pub const ENROLLMENT_AUGMENTATIONS: [Perturbation; 3] = [
         gain_db: 0.0,
         noise: Some((NoiseKind::Pink, 25.0)),
         rt60: Some(0.4),
+    },
+    Perturbation {
+        gain_db: 0.0,
+        noise: Some((NoiseKind::Babble, 15.0)),
+        rt60: None,
     },
 ];
 
@@ -207,14 +218,14 @@ impl IdentifierConfig {
     /// Offset for brief segments (1-2 s of speech): the `speaker_id` benchmark's equal-error
     /// threshold of its 1-2 s utterances (clean and pink 20 dB) less the mean of its 30 dB and 20 dB
     /// thresholds, averaged over the six rotations.
-    pub const DEFAULT_BRIEF_OFFSET: f32 = -0.059;
+    pub const DEFAULT_BRIEF_OFFSET: f32 = -0.056;
     /// High-SNR threshold: the mean over the `speaker_id` benchmark's six leave-two-speakers-out
     /// calibrations of the equal-error threshold on queries of 30 dB SNR and cleaner.
     pub const DEFAULT_THRESHOLD: f32 = 0.801;
     /// Mid-SNR threshold: the same on queries of 20 dB SNR (and the reverberant room).
-    pub const DEFAULT_MID_SNR_THRESHOLD: f32 = 0.798;
+    pub const DEFAULT_MID_SNR_THRESHOLD: f32 = 0.802;
     /// Low-SNR threshold: the same on queries of 10 dB SNR.
-    pub const DEFAULT_LOW_SNR_THRESHOLD: f32 = 0.789;
+    pub const DEFAULT_LOW_SNR_THRESHOLD: f32 = 0.795;
     /// Threshold for short clips (~0.4 s): the equal-error point of the `speaker_id` benchmark's
     /// single recordings (EER ~4 %).
     pub const DEFAULT_SHORT_THRESHOLD: f32 = 0.83;
@@ -684,7 +695,8 @@ impl SpeakerIdentifier {
         let mut versions = vec![wav.to_vec()];
         if self.config.augment_enrollment {
             for (i, p) in ENROLLMENT_AUGMENTATIONS.iter().enumerate() {
-                let mut copy = p.apply(wav, SAMPLE_RATE, &[], 0xE11 + i as u64);
+                // The babble sources: the speech itself, the only voice enrollment has.
+                let mut copy = p.apply(wav, SAMPLE_RATE, &[wav], 0xE11 + i as u64);
                 if self.config.denoise {
                     copy = denoise(&copy);
                 }
@@ -794,6 +806,40 @@ mod tests {
         let shift = 0.9 - config.threshold;
         assert!((stricter.mid_snr_threshold - (config.mid_snr_threshold + shift)).abs() < 1e-6);
         assert!((stricter.low_snr_threshold - (config.low_snr_threshold + shift)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_profile_enrolled_with_fewer_conditions_gains_the_new_ones_in_place() {
+        // A profile stored before the babble condition (three augmented sums) and a new upload
+        // (all of ENROLLMENT_AUGMENTATIONS): the old sums add up position by position, the new
+        // condition starts from the upload alone.
+        let sums = |n: usize, v: f32| (0..n).map(|k| vec![v + k as f32; EMBEDDING]).collect();
+        let mut stored = SpeakerProfile {
+            partial_count: 8,
+            partial_sum: vec![1.0; EMBEDDING],
+            augmented_sums: sums(ENROLLMENT_AUGMENTATIONS.len() - 1, 1.0),
+            ..SpeakerProfile::default()
+        };
+        let upload = SpeakerProfile {
+            partial_count: 4,
+            partial_sum: vec![2.0; EMBEDDING],
+            augmented_sums: sums(ENROLLMENT_AUGMENTATIONS.len(), 10.0),
+            ..SpeakerProfile::default()
+        };
+        stored.add(&upload);
+        assert_eq!(stored.augmented_sums.len(), ENROLLMENT_AUGMENTATIONS.len());
+        for (k, sum) in stored.augmented_sums.iter().enumerate() {
+            let want = if k + 1 < ENROLLMENT_AUGMENTATIONS.len() {
+                11.0 + 2.0 * k as f32
+            } else {
+                10.0 + k as f32
+            };
+            assert_eq!(sum, &vec![want; EMBEDDING], "condition {k}");
+        }
+        assert_eq!(
+            stored.condition_embeddings().len(),
+            1 + ENROLLMENT_AUGMENTATIONS.len()
+        );
     }
 
     #[test]

@@ -93,6 +93,10 @@ fn killing_the_process_mid_enrollment_loses_nothing_committed() {
     }
     let mut last_total = 0;
     for round in 0..3u64 {
+        // Opened before the child starts: opening takes the write lock (the schema check), which
+        // a child writing in a tight loop can keep from it past the busy timeout on a loaded
+        // machine; reading needs no lock in WAL mode.
+        let observer = Store::open(&path).unwrap();
         let mut child = Command::new(std::env::current_exe().unwrap())
             .args(["--exact", "crash_child_writer", "--test-threads=1"])
             .env(CHILD_ENV, &path)
@@ -101,7 +105,6 @@ fn killing_the_process_mid_enrollment_loses_nothing_committed() {
             .spawn()
             .expect("spawn the child");
         // Wait until the child has committed a few more writes, then a round-dependent extra.
-        let observer = Store::open(&path).unwrap();
         let deadline = Instant::now() + Duration::from_secs(30);
         while observer
             .list("local")

@@ -35,7 +35,7 @@
 //! **What it does not settle.** The search is local. A wider one (more hypercube points,
 //! the recorder's unidentified share as an eighth parameter) fits the N row's three means
 //! better, starts fewer N sessions with every speaker apart (not in the loss), and predicts
-//! B*/C* communities up to about 0.3 higher: the N row alone does not fully determine the
+//! B* communities about 0.25 and C* about 0.4 higher: the N row alone does not fully determine the
 //! predictions (`docs/research-fidelity.md`, "Stop 23").
 
 use rand::{Rng, SeedableRng};

@@ -486,6 +486,20 @@ async fn broken_clients_do_not_stop_the_bridge_and_the_2023_client_gets_its_xml(
         .await
         .unwrap();
     drop(s);
+    // Its handler frees its slot once it has written the cut record: wait for that, or under load
+    // it still holds a slot below and one idle connection too many is closed.
+    let written = || {
+        mic::client_log::log_files(&logs).is_ok_and(|files| {
+            files
+                .iter()
+                .any(|f| std::fs::read_to_string(f).is_ok_and(|t| t.ends_with('\n')))
+        })
+    };
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while !written() && std::time::Instant::now() < deadline {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    assert!(written(), "the cut client-log line was never written");
 
     // More idle connections than the port serves: each newcomer closes the one idle longest.
     let mut idle = Vec::new();

@@ -11,7 +11,9 @@
 //! `SPEAKER_ID_UTTERANCES` the utterances per speaker and condition, default 24;
 //! `SPEAKER_ID_SEED` the seed of the utterances and perturbations, default 2026;
 //! `SPEAKER_ID_DENOISE=0` runs without the denoiser; `SPEAKER_ID_DUMP=FILE` writes every trial's
-//! embedding and the profiles' as JSON, for studying other rules offline).
+//! embedding and the profiles' as JSON, for studying other rules offline:
+//! `scripts/bench/speaker_id_rules.py FILE` replays this protocol on it for the shipped rule, a
+//! condition-posterior rule and an oracle that knows each query's noise kind).
 //!
 //! Protocol (leave two speakers out): the recordings here hold four speakers (george, jackson,
 //! nicolas, theo). Each rotation (every pair of speakers: six with four) calibrates the rule's

@@ -15,8 +15,9 @@ Rules:
 - best over conditions (shipped): a query's score for a profile is its best cosine over the
   profile's condition models (the speech as recorded and each enrollment augmentation).
 - condition posterior: the query's condition is inferred from how close it is to each condition's
-  models averaged over the candidate profiles (a softmax with temperature 0.02, the median of what
-  the calibration pairs chose), and the score is the posterior-weighted cosine. The average runs
+  models averaged over the candidate profiles (a softmax with temperature 0.02: each calibration
+  pair's lowest-EER temperature, tried with the all-profiles average below, ranged 0.01-0.05 with
+  median 0.0175 on seeds 2026 and 1), and the score is the posterior-weighted cosine. The average runs
   over the profiles a trial actually faces: averaging over every profile, the speaker's own
   included even when he is "unenrolled", looked better (20 dB EER 3.6 instead of 4.4 %) only
   because it leaked his own profile into his impostor trials.
